@@ -45,8 +45,10 @@ Traps
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import itertools
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -66,6 +68,7 @@ from .record import (
     Segment,
     Signal,
 )
+from .sim_profiles import SimulatorProfile, looks_like_xplane, recognise, xplane_to_csv
 
 if TYPE_CHECKING:
     from . import ReadOptions
@@ -80,6 +83,7 @@ __all__ = [
     "parse_column_name",
     "parse_columns",
     "read_csv",
+    "time_column_factor",
 ]
 
 #: Time columns and their factor to seconds, in order of preference when the header has several.
@@ -216,7 +220,8 @@ def read_csv(path: str | Path, options: ReadOptions) -> LogRecord:
         diags.append(
             Diagnostic("note", "The file starts with a UTF-8 byte-order mark; ignored.", damage=False)
         )
-    lines = _split_lines(data, 3 if bom else 0)
+    skip = 3 if bom else 0
+    lines = _split_lines(data, skip)
     lengths = lines.ends - lines.starts
     nonblank = np.flatnonzero(lengths > 0)
     if nonblank.size == 0:
@@ -229,8 +234,18 @@ def read_csv(path: str | Path, options: ReadOptions) -> LogRecord:
             "this is not a CSV header.",
             line=h + 1,
         )
+    converted, xplane = _to_commas(data, int(lines.starts[h]), int(lines.ends[h]), diags)
+    if converted is not None:
+        data = converted
+        lines = _split_lines(data, skip)
     header = _split_header(data[lines.starts[h] : lines.ends[h]])
-    time_col = _find_time_column(p, header, h + 1)
+    profile = recognise(header, xplane) if options.mapping is None else None
+    if profile is not None:
+        options = dataclasses.replace(options, mapping=profile.mapping)
+        time_col, t_factor = profile.time_column, profile.time_factor
+        diags.append(_profile_note(profile, header))
+    else:
+        time_col, t_factor = _find_time_column(p, header, h + 1)
     rows = nonblank[1:]
     if rows.size == 0:
         raise EmptyLogError(
@@ -242,10 +257,9 @@ def read_csv(path: str | Path, options: ReadOptions) -> LogRecord:
     columns, line_no = parse_columns(
         p, text, line_no, header, sorted({time_col, *plan.values()}), time_col, diags
     )
-    time_name = header[time_col].strip().lower()
     t_col = columns[time_col]
     with np.errstate(invalid="ignore"):
-        plausible = np.abs(t_col.values * TIME_COLUMNS[time_name]) <= MAX_ABS_TIME_S
+        plausible = np.abs(t_col.values * t_factor) <= MAX_ABS_TIME_S
     has_time = ~(t_col.bad | t_col.missing) & plausible
     if not has_time.any():
         raise CorruptLogError(
@@ -271,7 +285,7 @@ def read_csv(path: str | Path, options: ReadOptions) -> LogRecord:
     rows_t = np.flatnonzero(has_time)
     t_raw = columns[time_col].values[rows_t]
     keep, time_s, segments = _clean_time(
-        (t_raw - t_raw[0]) * TIME_COLUMNS[time_name],  # integer clocks stay exact
+        (t_raw - t_raw[0]) * t_factor,  # integer clocks stay exact
         line_no[rows_t],
         np.column_stack([columns[i].values[rows_t] for i in sorted(plan.values())])
         if plan
@@ -306,7 +320,7 @@ def read_csv(path: str | Path, options: ReadOptions) -> LogRecord:
                 damage=False,
             )
         )
-    t0 = float(t_raw[keep][0]) * TIME_COLUMNS[time_name]
+    t0 = float(t_raw[keep][0]) * t_factor
     if options.progress is not None:
         options.progress(len(data), len(data))
     return LogRecord(
@@ -365,18 +379,92 @@ def _split_header(raw: bytes) -> list[str]:
     return [name.strip().strip('"').strip() for name in text.split(",")]
 
 
-def _find_time_column(p: Path, header: list[str], line: int) -> int:
+_TIME_UNITS: dict[str, float] = {
+    **dict.fromkeys(("s", "sec", "secs", "second", "seconds"), 1.0),
+    **dict.fromkeys(("ms", "msec", "millisecond", "milliseconds"), 1e-3),
+    **dict.fromkeys(("us", "usec", "\u00b5s", "\u03bcs", "microsecond", "microseconds"), 1e-6),
+}
+_TIME_WITH_UNIT = re.compile(r"^time\s*(?:_|\(|\[|\s)\s*([a-z\u00b5\u03bc]+)\s*[)\]]?$")
+_BARE_TIME = frozenset({"time", "timestamp"})
+
+
+def time_column_factor(name: str) -> float | None:
+    """Seconds per unit of a time column named with its unit, or None.
+
+    ``time_s``, ``time_ms``, ``time_us`` and the spelled-out forms ``time (s)``, ``time [ms]``,
+    ``Time_sec``, ``time (us)`` (case-insensitive).
+    """
+    key = name.strip().lower()
+    if key in TIME_COLUMNS:
+        return TIME_COLUMNS[key]
+    m = _TIME_WITH_UNIT.match(key)
+    return _TIME_UNITS.get(m.group(1)) if m else None
+
+
+def _find_time_column(p: Path, header: list[str], line: int) -> tuple[int, float]:
     keys = [name.lower() for name in header]
     for name in TIME_COLUMNS:
         if name in keys:
-            return keys.index(name)
+            return keys.index(name), TIME_COLUMNS[name]
+    for i, name in enumerate(header):
+        factor = time_column_factor(name)
+        if factor is not None:
+            return i, factor
+    bare = [h for h in header if h.strip().lower() in _BARE_TIME]
+    if bare:
+        raise CorruptLogError(
+            p,
+            f"the time column {bare[0][:40]!r} does not state its unit; name it time_s, time_ms or "
+            "time_us (or 'time (s)', 'time [ms]'), or map the file with --map.",
+            line=line,
+        )
     shown = ", ".join(repr(h[:40]) for h in header[:_LIST_CAP])
     more = f" and {len(header) - _LIST_CAP} more" if len(header) > _LIST_CAP else ""
     raise CorruptLogError(
         p,
-        "the header has no time column; expected one named time_s, time_ms or time_us, "
-        f"found {shown}{more}.",
+        "the header has no time column; expected one named time_s, time_ms or time_us (or "
+        f"'time (s)'), with fields separated by ',', ';' or tabs; found {shown}{more}.",
         line=line,
+    )
+
+
+def _to_commas(data: bytes, start: int, end: int, diags: list[Diagnostic]) -> tuple[bytes | None, bool]:
+    """The file rewritten with comma delimiters when its header uses another; and whether it is an
+    X-Plane Data.txt. None when the file is already comma-separated (or uses no known delimiter).
+
+    Lines stay where they are (same count, same order), so every line number still holds.
+    """
+    head = data[start:end].decode("utf-8", errors="replace")
+    if looks_like_xplane(head):
+        diags.append(
+            Diagnostic("note", "'|'-separated cells (X-Plane Data.txt) read as CSV.", damage=False)
+        )
+        return xplane_to_csv(data, start, end), True
+    if "," in head:
+        return None, False
+    if ";" in head:
+        decimal = b"," in data[end:]
+        text = "; decimal commas read as points" if decimal else ""
+        diags.append(Diagnostic("note", f"Fields are separated by ';'{text}.", damage=False))
+        if decimal:
+            data = data.replace(b",", b".")
+        return data.replace(b";", b","), False
+    if "\t" in head:
+        diags.append(Diagnostic("note", "Fields are separated by tabs.", damage=False))
+        return data.replace(b"\t", b","), False
+    return None, False
+
+
+def _profile_note(profile: SimulatorProfile, header: list[str]) -> Diagnostic:
+    found = ", ".join(
+        f"{signal} from {spec.source!r}" + (" (sign flipped)" if spec.scale < 0 else "")
+        for signal, spec in profile.mapping.signals.items()
+    )
+    return Diagnostic(
+        "note",
+        f"Recognised as {profile.title} from its header; time from {header[profile.time_column]!r} "
+        f"(s); {found or 'no canonical signal among its columns'}.",
+        damage=False,
     )
 
 
@@ -612,7 +700,7 @@ def _plan_columns(
             continue
         parsed = parse_column_name(name)
         if parsed is None:
-            if name.lower() not in TIME_COLUMNS:
+            if time_column_factor(name) is None:
                 unmapped.append(f"{name[:40]!r}" if name else f"(unnamed column {i + 1})")
             continue
         signal, unit = parsed

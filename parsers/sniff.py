@@ -11,7 +11,7 @@ ulog            ``ULog`` followed by ``01 12 35``
 mcap            ``89 4D 43 41 50 30 0D 0A`` (``\\x89MCAP0\\r\\n``)
 rosbag1         ``#ROSBAG V2.0``
 rosbag2         ``SQLite format 3\\0`` (a ``.db3``) or a folder with ``metadata.yaml``
-csv             printable text whose first line has a comma and a time column
+csv             printable text whose first line holds a ``,`` ``;`` tab or ``|``
 ==============  ======================================================================
 """
 
@@ -130,12 +130,13 @@ def detect_format(path: str | Path) -> LogFormat:
 
 
 def _looks_like_csv(head: bytes) -> bool:
-    """A header line (the first non-blank one) of printable UTF-8 text with a comma in it."""
+    """A header line (the first non-blank one) of printable UTF-8 text with a delimiter in it: a
+    comma, a semicolon, a tab, or the ``|`` of an X-Plane Data.txt."""
     text = head.removeprefix(b"\xef\xbb\xbf")
     if b"\x00" in text:
         return False
     first = next((ln for ln in text.split(b"\n") if ln.strip()), b"")
-    if b"," not in first:
+    if not any(d in first for d in (b",", b";", b"\t", b"|")):
         return False
     try:
         line = first.decode("utf-8").rstrip("\r")

@@ -12,6 +12,7 @@ down (nose down), so the pitch axis flips its sign; its aileron command is posit
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import os
 import sys
@@ -188,6 +189,12 @@ def list_aircraft() -> tuple[str, ...]:
     return available_aircraft(jsbsim_root())
 
 
+def _flush_c_streams() -> None:
+    # no C library to reach (not POSIX): nothing is buffered there
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).fflush(None)
+
+
 @contextlib.contextmanager
 def quiet() -> Iterator[None]:
     """Send what C++ writes to file descriptors 1 and 2 to the null device meanwhile."""
@@ -200,6 +207,7 @@ def quiet() -> Iterator[None]:
         os.dup2(null, 2)
         yield
     finally:
+        _flush_c_streams()  # C++ writes sit in the C library's buffer until flushed
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)
         for fd in (*saved, null):
@@ -272,7 +280,8 @@ def open_aircraft(
     FlyError
         The model does not load, or its channel is not a linear surface scale.
     """
-    jsbsim = _jsbsim()
+    with quiet():
+        jsbsim = _jsbsim()
     base = jsbsim_root() if root is None else root
     resolved = resolve_aircraft(name, available_aircraft(base))
     props = AXES[axis]
