@@ -99,6 +99,12 @@ class DetectConfig:
     task_ratio_max
         Where the tracking target is logged: an oscillation whose band-passed target amplitude
         reaches this fraction of the attitude's is the task being tracked, not a PIO. [-]
+    task_line_tolerance, task_line_gain_max
+        Where the target is logged, an oscillation within ``task_line_tolerance`` (relative, at
+        least the spectrum's resolution) of one of the target's spectral lines, whose attitude
+        amplitude is at most ``task_line_gain_max`` times that line's, is the task's forced
+        response (tracking), not a PIO. A PIO at a target line is still found when it grows past
+        that gain (docs/detection.md, "Forced or self-excited"). [-]
     stick_full_scale_rad
         Deflection that a normalised stick value of 1.0 stands for. [rad]
     merge_gap_s
@@ -130,6 +136,8 @@ class DetectConfig:
     min_samples_per_cycle: float = 5.0
     filter_margin: float = 1.5
     task_ratio_max: float = 0.5
+    task_line_tolerance: float = 0.1
+    task_line_gain_max: float = 3.0
     stick_full_scale_rad: float = 10.0 * _DEG
     merge_gap_s: float = 3.0
     min_episode_s: float = 0.0

@@ -27,10 +27,12 @@ __all__ = [
     "Features",
     "HalfCycles",
     "SampledSignal",
+    "TargetLines",
     "band_for_rate",
     "circular_mean_deg",
     "compute_features",
     "half_cycles",
+    "target_lines",
     "wrap_lag_deg",
 ]
 
@@ -131,6 +133,8 @@ class Features:
     stick_noise_rad
         The stick's sample noise, from its raw samples (:func:`.stick.stick_noise_rad`); NaN when
         unknown. [rad]
+    target_lines
+        The target's spectral lines (:func:`target_lines`): where the task itself forces the loop.
     """
 
     time_s: FloatArray
@@ -150,6 +154,88 @@ class Features:
     target_bp: FloatArray | None = None
     target_amplitude_rad: FloatArray | None = None
     stick_noise_rad: float = math.nan
+    target_lines: TargetLines | None = None
+
+
+@dataclass(frozen=True)
+class TargetLines:
+    """The tracking target's spectral lines: the frequencies at which the task forces the loop.
+
+    Attributes
+    ----------
+    frequency_rad_s
+        Line frequencies (local maxima of the target's Hann-windowed spectrum holding at least
+        :data:`LINE_POWER_MIN` of its largest line's power, inside the filter band). [rad/s]
+    amplitude_rad
+        The sinusoid-equivalent amplitude of each line. [rad]
+    resolution_rad_s
+        The spectrum's resolution, ``2 pi / duration``. [rad/s]
+    """
+
+    frequency_rad_s: FloatArray
+    amplitude_rad: FloatArray
+    resolution_rad_s: float
+
+    def forced(
+        self, frequency_rad_s: FloatArray, response_amplitude_rad: FloatArray, config: DetectConfig
+    ) -> BoolArray:
+        """Where an oscillation at ``frequency_rad_s`` with that response amplitude is the task's
+        forced response: within ``task_line_tolerance`` (relative) of a line, and no larger than
+        ``task_line_gain_max`` times that line's amplitude."""
+        f = np.asarray(frequency_rad_s, dtype=float)
+        a = np.asarray(response_amplitude_rad, dtype=float)
+        out = np.zeros(f.shape, dtype=bool)
+        for w, amp in zip(self.frequency_rad_s, self.amplitude_rad, strict=True):
+            tol = max(config.task_line_tolerance * w, self.resolution_rad_s)
+            out |= (np.abs(f - w) <= tol) & (a <= config.task_line_gain_max * amp)
+        return out
+
+
+#: A spectral peak of the target is a line when it holds this share of the largest one's power.
+LINE_POWER_MIN = 0.01
+
+
+def target_lines(
+    target: FloatArray, rate_hz: float, band_rad_s: tuple[float, float]
+) -> TargetLines | None:
+    """The spectral lines of a target sampled at ``rate_hz`` (None for a target without any: a
+    hold, a step).
+
+    Parameters
+    ----------
+    target
+        The target on the uniform grid. [rad]
+    rate_hz
+        Grid rate. [Hz]
+    band_rad_s
+        Only lines inside this band count. [rad/s]
+    """
+    x = np.asarray(target, dtype=float)
+    n = x.size
+    if n < 16:
+        return None
+    win = sps.windows.hann(n, sym=False)
+    nfft = 1 << math.ceil(math.log2(4 * n))
+    spec = np.fft.rfft((x - np.mean(x)) * win, nfft)
+    amp = np.abs(spec) * 2.0 / float(np.sum(win))
+    w = 2.0 * math.pi * np.fft.rfftfreq(nfft, 1.0 / rate_hz)
+    inside = (w >= band_rad_s[0]) & (w <= band_rad_s[1])
+    peaks, _ = sps.find_peaks(amp)
+    peaks = peaks[inside[peaks]]
+    if peaks.size == 0:
+        return None
+    power = amp[peaks] ** 2
+    keep = peaks[power >= LINE_POWER_MIN * float(np.max(power))]
+    # a line must stand out of the spectrum around it (a step's spectrum decays smoothly)
+    floor = float(np.median(amp[inside])) if np.any(inside) else 0.0
+    keep = keep[amp[keep] > 10.0 * floor]
+    if keep.size == 0:
+        return None
+    return TargetLines(
+        frequency_rad_s=np.asarray(w[keep], dtype=float),
+        amplitude_rad=np.asarray(amp[keep], dtype=float),
+        resolution_rad_s=2.0 * math.pi * rate_hz / n,
+    )
 
 
 def wrap_lag_deg(lag_deg: FloatArray | float) -> FloatArray:
@@ -290,9 +376,12 @@ def compute_features(
     yb = _bandpass(y, fband, fs)
     tb: FloatArray | None = None
     amp_t: FloatArray | None = None
+    lines: TargetLines | None = None
     if target is not None and target.time_s.size >= 4:
-        tb = _bandpass(_on_grid(target, grid), fband, fs)
+        tg = _on_grid(target, grid)
+        tb = _bandpass(tg, fband, fs)
         amp_t = np.abs(sps.hilbert(tb)).astype(float)
+        lines = target_lines(tg, fs, fband)
     za = sps.hilbert(xb)
     zb = sps.hilbert(yb)
     lag = wrap_lag_deg(np.degrees(np.angle(za * np.conj(zb))))
@@ -320,4 +409,5 @@ def compute_features(
         target_bp=tb,
         target_amplitude_rad=amp_t,
         stick_noise_rad=stick_noise_rad(stick.values),
+        target_lines=lines,
     )

@@ -3,7 +3,9 @@
 Half-cycle by half-cycle of the band-passed stick, four tests at once: the half-cycle's frequency is
 in the PIO band; the stick's peak reaches a threshold; the attitude's amplitude reaches a threshold;
 the attitude lags the stick by an angle near 180 deg. Where the tracking target is logged, a fifth
-test rejects half-cycles whose oscillation the target itself carries (the task, not a PIO). A detection is declared over a run of at least
+test rejects half-cycles whose oscillation the target itself carries (the task, not a PIO), and a
+sixth those at one of the target's own spectral lines whose response stays within a tracking gain of
+that line (the task's forced response, :class:`.features.TargetLines`). A detection is declared over a run of at least
 ``min_half_cycles`` consecutive passing half-cycles whose lengths stay consistent (neighbours differ
 by at most ``max_period_ratio``). The thresholds are ours (see :mod:`.config`).
 """
@@ -33,6 +35,8 @@ def rover_half_cycle_pass(features: Features, config: DetectConfig) -> BoolArray
         & (hc.lag_deg <= rc.phase_lag_max_deg)
         & ~(hc.target_amplitude_rad >= config.task_ratio_max * hc.response_amplitude_rad)
     )
+    if features.target_lines is not None:
+        ok &= ~features.target_lines.forced(hc.frequency_rad_s, hc.response_amplitude_rad, config)
     return ok
 
 

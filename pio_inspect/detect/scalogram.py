@@ -20,7 +20,7 @@ from scipy import signal as sps
 
 from .config import DetectConfig
 from .episodes import Detection
-from .features import BoolArray, Features, FloatArray, wrap_lag_deg
+from .features import BoolArray, Features, FloatArray, TargetLines, wrap_lag_deg
 
 __all__ = ["Scalogram", "scalogram", "scalogram_detect", "scalogram_pass"]
 
@@ -46,6 +46,8 @@ class Scalogram:
         peak. [-]
     passed
         All thresholds met.
+    target_lines
+        The target's spectral lines (windows at a line within a tracking gain are the task).
     """
 
     time_s: FloatArray
@@ -56,6 +58,7 @@ class Scalogram:
     peak_fraction: FloatArray
     passed: BoolArray
     target_amplitude_rad: FloatArray | None = None
+    target_lines: TargetLines | None = None
 
 
 def scalogram(features: Features, config: DetectConfig) -> Scalogram:
@@ -109,6 +112,7 @@ def scalogram(features: Features, config: DetectConfig) -> Scalogram:
         peak_fraction=np.asarray(frac, dtype=float),
         passed=np.zeros(amp_x.shape, dtype=bool),
         target_amplitude_rad=amp_t,
+        target_lines=features.target_lines,
     )
     return replace(metrics, passed=scalogram_pass(metrics, config))
 
@@ -119,6 +123,8 @@ def scalogram_pass(sg: Scalogram, config: DetectConfig) -> BoolArray:
     task = np.zeros(sg.time_s.shape, dtype=bool)
     if sg.target_amplitude_rad is not None:
         task = sg.target_amplitude_rad >= config.task_ratio_max * sg.response_amplitude_rad
+    if sg.target_lines is not None:
+        task |= sg.target_lines.forced(sg.peak_frequency_rad_s, sg.response_amplitude_rad, config)
     passed: BoolArray = (
         (sg.stick_amplitude_rad >= sc.stick_amplitude_min_rad)
         & (sg.response_amplitude_rad >= sc.response_amplitude_min_rad)
