@@ -1,6 +1,6 @@
 """Read a CSV flight history (simulator, trainer or hand-made) into a :class:`LogRecord`.
 
-The contract (``docs/interfaces.md``, "CSV input"):
+The contract (``docs/reader-csv.md``):
 
 - The first non-blank line is a header row naming the columns; fields are separated by commas.
 - One time column: ``time_s``, ``time_ms`` or ``time_us`` (the first one in the header is used).

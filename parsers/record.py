@@ -250,7 +250,7 @@ class LogRecord:
         return self.signals.get(name)
 
     def to_dict(self) -> dict[str, object]:
-        """The ``info --json`` document of interfaces.md (values are not included)."""
+        """The ``info --json`` document (docs/json.md; values are not included)."""
         return {
             "file": self.file,
             "format": self.format,

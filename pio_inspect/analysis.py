@@ -2,7 +2,7 @@
 
 :func:`analyse_record` takes a :class:`parsers.LogRecord` and :class:`AnalyseOptions` and returns an
 :class:`AnalysisResult`, whose :meth:`~AnalysisResult.to_dict` is the ``analyse --json`` document of
-interfaces.md. Nothing here reads files or prints; a fit the log cannot support is ``None`` with a
+docs/json.md. Nothing here reads files or prints; a fit the log cannot support is ``None`` with a
 diagnostic saying why (too short, too slow a sample rate, no stick activity, missing signals).
 
 Order of work: rate saturation first (its intervals are left out of the vehicle fit), then the
@@ -197,7 +197,7 @@ class AnalysisResult:
         return doc
 
     def to_dict(self) -> dict[str, object]:
-        """The ``analyse --json`` document (interfaces.md)."""
+        """The ``analyse --json`` document (docs/json.md)."""
         return {
             "file": self.file,
             "format": self.format,

@@ -6,7 +6,7 @@ controlled errors into one line on standard error:
 
     pio-inspect: error: <file: what, where, what to do>
 
-Exit status (interfaces.md): 0 success (a detected PIO is a success), 1 failure, 2 usage error
+Exit status (docs/cli.md): 0 success (a detected PIO is a success), 1 failure, 2 usage error
 (argparse's own, and a handler's :class:`~pio_inspect.commands._output.UsageError` for an option's
 value), 3 result produced from damaged input, 4 a PIO was found and ``--fail-on-pio`` was given.
 """

@@ -1,4 +1,4 @@
-"""The model configuration of ``whatif``, ``optimise`` and ``hq`` (TOML, see interfaces.md).
+"""The model configuration of ``whatif``, ``optimise`` and ``hq`` (TOML, see docs/configuration.md).
 
 Units at this edge are the ones the file names (``_s``, ``_deg``, ``_deg_s``, ``_rad_s``); the
 dataclasses below hold SI (seconds, radians, rad/s), converted once here.
@@ -73,7 +73,7 @@ class ActuatorConfig:
 
 @dataclass(frozen=True)
 class PilotConfig:
-    """McRuer pilot ``Kp (TL s + 1)/(TI s + 1) exp(-tau s)`` (method.md eq. 3).
+    """McRuer pilot ``Kp (TL s + 1)/(TI s + 1) exp(-tau s)`` (the paper's eq. 3, docs/method.md).
 
     Attributes
     ----------

@@ -1,6 +1,6 @@
 """The what-if of ``analyse``: replay the identified pilot and vehicle with and without the PCD.
 
-The loop of method.md section 2 is rebuilt from what the log gave, then simulated twice on the
+The loop of docs/method.md section 2 is rebuilt from what the log gave, then simulated twice on the
 same inputs (:mod:`pio_inspect.sim`), without and with the PCD (``--pcd``, else the optimiser's,
 else the paper's T1 = 0.8 s, T2 = 0.35 s).
 
@@ -225,7 +225,7 @@ class WhatIfPrediction:
         return bool(self.result.without_pcd.verdict.pio and not w.verdict.pio)
 
     def to_dict(self) -> dict[str, object]:
-        """The ``whatif`` object of ``analyse --json`` (interfaces.md), with provenance."""
+        """The ``whatif`` object of ``analyse --json`` (docs/json.md), with provenance."""
         doc: dict[str, object] = {
             "pcd": {"t1_s": self.pcd.t1_s, "t2_s": self.pcd.t2_s, "k": self.pcd.k},
             "pcd_source": self.pcd_source,

@@ -1,6 +1,6 @@
 """Write a :class:`FlightHistory` as a CSV that :func:`parsers.csv_log.read_csv` reads back.
 
-The header follows ``docs/interfaces.md`` ("CSV input"): ``time_s`` first, then the history's signals
+The header follows ``docs/reader-csv.md``: ``time_s`` first, then the history's signals
 in :data:`COLUMN_ORDER`, angles and rates in degrees (``pitch_deg``, ``pitch_rate_deg_s``) or, with
 ``degrees=False``, radians (``pitch_rad``, ``pitch_rate_rad_s``). Sticks and surfaces are normalised
 values in [-1, 1] and carry no suffix. NaN is written as an empty cell. Parameters, texts and modes
@@ -63,7 +63,7 @@ def write_csv(path: str | Path, history: FlightHistory, *, degrees: bool = True)
         The flight: SI values on one time grid (angles [rad], rates [rad/s], sticks and surfaces
         normalised).
     degrees
-        Write angles [deg] and rates [deg/s] (the default, as interfaces.md shows) instead of
+        Write angles [deg] and rates [deg/s] (the default, as docs/reader-csv.md shows) instead of
         [rad] and [rad/s].
 
     Raises

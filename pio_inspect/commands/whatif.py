@@ -127,7 +127,7 @@ def format_whatif(result: WhatIfResult, config_path: str) -> str:
 
 
 def write_csv(result: WhatIfResult, path: str, step_s: float) -> None:
-    """Write the histories every ``step_s`` (interfaces.md columns first)."""
+    """Write the histories every ``step_s`` (the columns of docs/json.md first)."""
     base = result.without_pcd
     stride = max(1, round(step_s / base.dt_s))
     idx = np.arange(0, base.time_s.size, stride)

@@ -105,7 +105,7 @@ class Episode:
         return self.end_s - self.start_s
 
     def to_dict(self) -> dict[str, object]:
-        """The episode as in interfaces.md ``analyse --json``."""
+        """The episode as in ``analyse --json`` (docs/json.md)."""
         sat = self.rate_saturated_fraction
         return {
             "start_s": round(self.start_s, 2),

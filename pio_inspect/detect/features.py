@@ -8,7 +8,7 @@ stick, the stick-rate "aggression" (sliding RMS of the stick's rate), and half-c
 amplitude, mean lag).
 
 Phase convention: ``lag_deg`` is how far the response lags the stick, wrapped to [-60, 300) deg; a
-PIO's attitude lags by close to 180 deg. ``phase_deg = -lag_deg`` elsewhere (interfaces.md).
+PIO's attitude lags by close to 180 deg. ``phase_deg = -lag_deg`` elsewhere (docs/json.md).
 """
 
 from __future__ import annotations

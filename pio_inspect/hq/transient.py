@@ -1,4 +1,4 @@
-"""The transient criterion on the pitch-rate response to a stick step (method.md section 4).
+"""The transient criterion on the pitch-rate response to a stick step (docs/frequency-domain.md, 5).
 
 From the step response ``q(t)`` of stick to pitch rate (actuator and vehicle delay included; the
 rational part by ``control.step_response``, the delay applied as an exact time shift):

@@ -45,7 +45,7 @@ __all__ = [
 PilotFitMethod = Literal["frequency-domain", "time-domain", "regulation-fallback"]
 Confidence = Literal["high", "medium", "low"]
 
-#: Parameter bounds of the fits: lead and lag [s] up to the top of McRuer's range (literature.md:
+#: Parameter bounds of the fits: lead and lag [s] up to the top of McRuer's range (docs/literature.md:
 #: TL up to about 1-2 s; corners below 0.5 rad/s lie under the usual forcing band, where the lead,
 #: the lag and Kp trade off freely), delay [s] wider than McRuer's 0.1-0.4 s so that a bound hit
 #: is visible rather than forced. A parameter at its bound is reported in the fit's notes.
@@ -150,7 +150,7 @@ class PilotModelFit:
         return replace(self, crossover_rad_s=crossover_rad_s, phase_margin_deg=phase_margin_deg)
 
     def to_dict(self) -> dict[str, object]:
-        """The ``pilot_model`` object of ``analyse --json`` (interfaces.md names first)."""
+        """The ``pilot_model`` object of ``analyse --json`` (the stable names first, docs/json.md)."""
         p, s = self.params, self.std
         return {
             "kp": p.kp,

@@ -5,7 +5,7 @@
 log record and the ``analyse --json`` document with :func:`report_input_from_result`, or fill it
 directly. Sections whose data is missing say "not available: <reason>".
 
-Safety (bad-inputs.md, "The HTML report"): Jinja2 with autoescape on, every attribute quoted, log
+Safety (docs/report.md, "Safety"): Jinja2 with autoescape on, every attribute quoted, log
 strings length-capped with control and bidi characters made visible, data for the page's script
 only through escaped JSON, no log string in ``href``/``src``, and a Content-Security-Policy whose
 ``sha256`` hashes are computed from the script and stylesheet the generator emits.

@@ -20,7 +20,7 @@ __all__ = ["write_analysis_report"]
 def write_analysis_report(record: LogRecord, result: Any, path: str | os.PathLike[str]) -> Path:
     """Render the report of ``result`` (an :class:`~pio_inspect.analysis.AnalysisResult`) to ``path``.
 
-    The report reads the result's ``to_dict()`` document (interfaces.md names) and, where the
+    The report reads the result's ``to_dict()`` document (docs/json.md names) and, where the
     result carries them, the simulator's what-if runs (``result.whatif.result``, a
     :class:`~pio_inspect.sim.whatif.WhatIfResult`) for the replay plot.
 

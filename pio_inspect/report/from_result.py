@@ -1,6 +1,6 @@
 """Build a :class:`ReportInput` from a log record and the ``analyse --json`` document.
 
-The document's names are the contract of interfaces.md (``pilot_model``, ``vehicle_model``,
+The document's names are the contract of docs/json.md (``pilot_model``, ``vehicle_model``,
 ``rate_saturation``, ``episodes``, ``whatif``; degrees where the name says ``_deg``). Reading the
 document rather than the analysis objects keeps the report working while those objects change:
 whatever is absent or malformed becomes "not available" with a reason, never an exception.

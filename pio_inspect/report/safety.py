@@ -1,4 +1,4 @@
-"""Safe output of untrusted strings and data into HTML (see bad-inputs.md, "The HTML report").
+"""Safe output of untrusted strings and data into HTML (see docs/report.md, "Safety").
 
 - :func:`display_text` caps a log string's length (at a word boundary) and makes invisible or reordering characters
   (controls, bidi overrides, line and paragraph separators) visible as ``\\uXXXX``; HTML escaping

@@ -128,7 +128,7 @@ class SessionScore:
         raise KeyError(name)
 
     def to_dict(self) -> dict[str, object]:
-        """The session's entry of ``score --json`` (interfaces.md), with the evidence beside it."""
+        """The session's entry of ``score --json`` (docs/json.md), with the evidence beside it."""
         return {
             "file": self.file,
             "pilot": self.pilot,

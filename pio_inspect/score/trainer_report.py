@@ -1,6 +1,6 @@
 """The trainer report: the ranking across pilots, each pilot's trend and sessions, the explanations.
 
-Same safety rules as the analysis report (bad-inputs.md, "The HTML report"), with its machinery
+Same safety rules as the analysis report (docs/report.md, "Safety"), with its machinery
 (:mod:`pio_inspect.report.safety`): Jinja2 with autoescape on, every attribute quoted, names and
 file names through ``display_text``, no script at all, no log string in ``href``/``src``, and a
 Content-Security-Policy allowing exactly the page's one stylesheet by its hash. The trend charts

@@ -379,7 +379,7 @@ def simulate(
     gain_schedule: GainSchedule | None = None,
     verdict_options: VerdictOptions | None = None,
 ) -> SimulationResult:
-    """Simulate the closed loop of method.md section 2 at a fixed step.
+    """Simulate the closed loop of docs/method.md section 2 at a fixed step.
 
     Parameters
     ----------

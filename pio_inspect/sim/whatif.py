@@ -37,7 +37,7 @@ class WhatIfResult:
     suppression_ratio: float | None
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``whatif --json`` document (interfaces.md)."""
+        """The ``whatif --json`` document (docs/json.md)."""
         return {
             "without_pcd": self.without_pcd.verdict.to_dict(),
             "with_pcd": None if self.with_pcd is None else self.with_pcd.verdict.to_dict(),
