@@ -141,8 +141,8 @@ def _clock(streams: list[TopicStream]) -> _Clock:
 def _to_axis(clock: _Clock, seq: npt.NDArray[np.int64], t_ns: npt.NDArray[np.int64]) -> FloatArray:
     k = np.searchsorted(clock.seg_of_seq, seq, side="right") - 1
     t0 = np.asarray(clock.seg_t0_ns, dtype=np.int64)[k]
-    off = np.asarray(clock.seg_offset_s)[k]
-    return off + (t_ns - t0).astype(np.float64) * 1e-9
+    off = np.asarray(clock.seg_offset_s, dtype=np.float64)[k]
+    return np.asarray(off + (t_ns - t0).astype(np.float64) * 1e-9, dtype=np.float64)
 
 
 class _Builder:

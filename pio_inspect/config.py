@@ -45,11 +45,15 @@ class VehicleConfig:
         Polynomial coefficients, highest power first (proper: ``len(num) <= len(den)``).
     delay_s
         Pure (link and processing) delay. [s]
+    airspeed_m_s
+        True airspeed of the flight condition, where known (the CAP criterion and the normal
+        acceleration of the Smith-Geddes criterion need it). [m/s]
     """
 
     num: tuple[float, ...]
     den: tuple[float, ...]
     delay_s: float = 0.0
+    airspeed_m_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -144,7 +148,7 @@ class ModelConfig:
 
 
 _SCHEMA: dict[str, dict[str, str]] = {
-    "vehicle": {"num": "list", "den": "list", "delay_s": "nonneg"},
+    "vehicle": {"num": "list", "den": "list", "delay_s": "nonneg", "airspeed_m_s": "pos"},
     "actuator": {"time_constant_s": "pos", "rate_limit_deg_s": "pos", "position_limit_deg": "pos"},
     "pilot": {"kp": "pos", "tl_s": "nonneg", "ti_s": "nonneg", "tau_s": "nonneg"},
     "pcd": {"t1_s": "pos", "t2_s": "pos", "k": "pos"},
@@ -231,7 +235,12 @@ def _vehicle(path: str, body: Mapping[str, Any]) -> VehicleConfig:
             "pio-inspect models a stable (augmented) vehicle.",
         )
     delay = _number(path, "vehicle.delay_s", body.get("delay_s", 0.0), "nonneg")
-    return VehicleConfig(num=num, den=den, delay_s=delay)
+    airspeed = (
+        _number(path, "vehicle.airspeed_m_s", body["airspeed_m_s"], "pos")
+        if "airspeed_m_s" in body
+        else None
+    )
+    return VehicleConfig(num=num, den=den, delay_s=delay, airspeed_m_s=airspeed)
 
 
 def parse_model_config(data: Mapping[str, Any], path: str = "") -> ModelConfig:

@@ -9,6 +9,7 @@ from typing import Any
 from ..config import ModelConfig, load_model_config
 from ..hq import vehicle_bandwidth
 from ..hq.levels import Category, LevelsTable, load_levels
+from ..hq.prediction import vehicle_pio_criteria
 from ..hq.transient import transient_criterion
 from . import _output
 
@@ -18,11 +19,12 @@ __all__ = ["build_document", "format_hq", "register", "run"]
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "hq",
-        help="handling-qualities criteria of a vehicle model (bandwidth, transient)",
+        help="handling-qualities and PIO-prediction criteria of a vehicle model",
         description="The bandwidth criterion (stick to pitch attitude, actuator and delay "
-        "included), Gibson's phase rate and the pitch-rate transient criterion of the vehicle in "
-        "CONFIG.toml (see docs/frequency-domain.md). The packaged Level boundaries are marked "
-        "unverified; --levels reads a digitisation of the published figures instead.",
+        "included), Gibson's phase rate, the pitch-rate transient criterion, Neal-Smith, "
+        "Smith-Geddes and CAP of the vehicle in CONFIG.toml (see docs/frequency-domain.md and "
+        "docs/pio-criteria.md). The packaged Level boundaries are marked unverified; --levels reads "
+        "a digitisation of the published figures instead.",
     )
     p.add_argument("config", metavar="CONFIG.toml", help="model configuration")
     p.add_argument("--json", metavar="PATH|-", help="write the JSON document (- for stdout)")
@@ -60,6 +62,9 @@ def build_document(
             "applicable": bw.applicable,
         },
         "transient": transient_criterion(config, levels_table=levels_table).to_dict(),
+        **vehicle_pio_criteria(
+            config.vehicle, config.actuator, category=cat, levels_table=levels_table
+        ).to_dict(),
     }
 
 
@@ -110,4 +115,52 @@ def format_hq(doc: dict[str, Any]) -> str:
         ]
     else:
         lines.append(f"  {t['reason']}")
+    lines += _pio_criteria_lines(doc)
     return "\n".join(lines) + "\n"
+
+
+def _level(v: Any) -> str:
+    return "not judged" if v is None else f"Level {v}"
+
+
+def _pio_criteria_lines(doc: dict[str, Any]) -> list[str]:
+    """The Neal-Smith, Smith-Geddes and CAP lines of the summary."""
+    ns, sg, cap = doc["neal_smith"], doc["smith_geddes"], doc["cap"]
+    lines = [
+        f"Neal-Smith (closed-loop bandwidth {ns['bandwidth_rad_s']:g} rad/s, pilot delay "
+        f"{ns['pilot_delay_s']:g} s):"
+    ]
+    if ns["applicable"]:
+        lines += [
+            f"  pilot compensation {ns['compensation_deg']:+.1f} deg, resonance peak "
+            f"{ns['resonance_peak_db']:.1f} dB (droop {ns['droop_db']:.1f} dB)",
+            f"  {_level(ns['level'])} ({_boundaries(ns['level_boundaries'])})",
+        ]
+    else:
+        lines.append(f"  {ns['reason']}")
+    lines += [
+        "Smith-Geddes:",
+        f"  criterion frequency {sg['criterion_frequency_rad_s']:.2f} rad/s (gain slope "
+        f"{sg['gain_slope_db_oct']:.2f} dB/octave), phase {sg['phase_deg']:.1f} deg",
+    ]
+    if sg["phase_parameter_deg"] is None:
+        lines.append(f"  phase parameter not given: {sg['phase_parameter_reason']}")
+    else:
+        lines.append(f"  phase parameter {sg['phase_parameter_deg']:.1f} deg")
+    pio = "attitude PIO predicted" if sg["attitude_pio"] else "no attitude PIO predicted"
+    if sg["nz_pio"]:
+        pio += "; normal-acceleration PIO predicted"
+    level = _level(sg["level"])
+    if sg["level"] is None:
+        level += " (the Level depends on the missing phase parameter)"
+    lines.append(f"  {pio}; {level} ({_boundaries(sg['level_boundaries'])})")
+    lines.append("CAP (control anticipation parameter):")
+    if cap["applicable"]:
+        lines += [
+            f"  CAP {cap['cap']:.3f} 1/(g s^2), short-period damping {cap['damping']:.3f}, "
+            f"omega_sp {cap['omega_sp_rad_s']:.3f} rad/s, n/alpha {cap['n_alpha_g_rad']:.2f} g/rad",
+            f"  {_level(cap['level'])} (Category {cap['category']}; {_boundaries(cap['level_boundaries'])})",
+        ]
+    else:
+        lines.append(f"  {cap['reason']}")
+    return lines

@@ -30,7 +30,7 @@ from ..config import ModelConfig
 from ..freq.loop import FrequencyFunction, vehicle_attitude_function
 from .levels import BandwidthLevels, Category, LevelsTable, bandwidth_levels
 
-__all__ = ["BandwidthResult", "bandwidth_criterion", "vehicle_bandwidth"]
+__all__ = ["BandwidthResult", "bandwidth_criterion", "low_frequency_sign", "vehicle_bandwidth"]
 
 
 @dataclass(frozen=True)
@@ -215,7 +215,7 @@ def vehicle_bandwidth(
 ) -> BandwidthResult:
     """The bandwidth criterion of a configuration's vehicle (actuator and delay included)."""
     raw = vehicle_attitude_function(config.vehicle, config.actuator)
-    sign = _low_frequency_sign(config.vehicle.num, config.vehicle.den)
+    sign = low_frequency_sign(config.vehicle.num, config.vehicle.den)
 
     def fn(w: NDArray[np.float64]) -> NDArray[np.complex128]:
         return np.asarray(sign * raw(w), dtype=complex)
@@ -223,7 +223,7 @@ def vehicle_bandwidth(
     return bandwidth_criterion(fn, category=category, levels_table=levels_table)
 
 
-def _low_frequency_sign(num: tuple[float, ...], den: tuple[float, ...]) -> float:
+def low_frequency_sign(num: tuple[float, ...], den: tuple[float, ...]) -> float:
     """Sign of the vehicle's low-frequency gain (a vehicle answering a positive stick with a
     negative pitch rate is judged as its mirror image)."""
     n = [c for c in num if c != 0.0]

@@ -11,7 +11,6 @@ configuration (:class:`~pio_inspect.errors.ConfigError` names the file and the k
 from __future__ import annotations
 
 import itertools
-import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -24,6 +23,17 @@ import numpy as np
 
 from ..config import read_toml_file
 from ..errors import ConfigError
+from ._toml import number as _number
+from ._toml import provenance as _provenance
+from ._toml import table as _table
+from .pio_levels import (
+    CapLevels,
+    NealSmithLevels,
+    SmithGeddesLevels,
+    parse_cap,
+    parse_neal_smith,
+    parse_smith_geddes,
+)
 
 __all__ = [
     "LEVELS_FILE",
@@ -32,10 +42,13 @@ __all__ = [
     "LevelsTable",
     "TransientLevels",
     "bandwidth_levels",
+    "cap_levels",
     "default_levels",
     "load_levels",
+    "neal_smith_levels",
     "parse_levels",
     "point_in_polygon",
+    "smith_geddes_levels",
     "transient_levels",
 ]
 
@@ -142,48 +155,23 @@ class LevelsTable:
         The transient criterion's limits.
     path
         The file read ("" for the packaged default, whose name is :data:`LEVELS_FILE`).
+    neal_smith, smith_geddes, cap
+        The PIO-prediction criteria's boundaries (:mod:`.pio_levels`); None where the file has no
+        such table (the packaged one is then used).
     """
 
     bandwidth: Mapping[str, BandwidthLevels]
     transient: TransientLevels
     path: str
+    neal_smith: NealSmithLevels | None = None
+    smith_geddes: SmithGeddesLevels | None = None
+    cap: CapLevels | None = None
 
 
-_TOP_KEYS = {"version", "bandwidth", "transient"}
+_TOP_KEYS = {"version", "bandwidth", "transient", "neal_smith", "smith_geddes", "cap"}
 _BANDWIDTH_KEYS = {"verified", "source", "note", "A", "C"}
 _REGION_KEYS = {"level1", "level2"}
 _TRANSIENT_KEYS = {"verified", "source", "note", "max_div", "max_tau0_s"}
-
-
-def _table(data: Mapping[str, Any], key: str, allowed: set[str], path: str) -> Mapping[str, Any]:
-    value = data.get(key.rsplit(".", 1)[-1])
-    if not isinstance(value, Mapping):
-        raise ConfigError(path, key, "is missing or not a table.")
-    unknown = sorted(set(value) - allowed)
-    if unknown:
-        raise ConfigError(
-            path, f"{key}.{unknown[0]}", f"is not a known key (allowed: {', '.join(sorted(allowed))})."
-        )
-    return value
-
-
-def _provenance(data: Mapping[str, Any], key: str, path: str) -> tuple[bool, str, str]:
-    verified = data.get("verified")
-    if not isinstance(verified, bool):
-        raise ConfigError(path, f"{key}.verified", "must be true or false (was the figure checked?).")
-    source = data.get("source")
-    if not isinstance(source, str) or not source.strip():
-        raise ConfigError(path, f"{key}.source", "must name the published figure the values come from.")
-    note = data.get("note", "")
-    if not isinstance(note, str):
-        raise ConfigError(path, f"{key}.note", "must be a string.")
-    return verified, source, note
-
-
-def _number(value: Any, key: str, path: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ConfigError(path, key, f"must be a finite number, got {value!r}.")
-    return float(value)
 
 
 def _parse_polygon(raw: Any, key: str, path: str) -> tuple[tuple[float, float], ...]:
@@ -228,6 +216,9 @@ def parse_levels(data: Mapping[str, Any], path: str = "") -> LevelsTable:
         [bandwidth.A]          # level1, level2: [[omega_BW rad/s, tau_p s], ...] polygons
         [bandwidth.C]
         [transient]            # verified, source, note, max_div = [L1, L2, L3], max_tau0_s = [...]
+        [neal_smith]           # optional: see pio_levels.parse_neal_smith
+        [smith_geddes]         # optional: see pio_levels.parse_smith_geddes
+        [cap]                  # optional: see pio_levels.parse_cap
 
     Each Level 1 vertex must lie inside or on the Level 2 polygon (the regions are nested).
 
@@ -271,7 +262,14 @@ def parse_levels(data: Mapping[str, Any], path: str = "") -> LevelsTable:
         note=t_note,
         file=path,
     )
-    return LevelsTable(bandwidth=regions, transient=transient, path=path)
+    return LevelsTable(
+        bandwidth=regions,
+        transient=transient,
+        path=path,
+        neal_smith=parse_neal_smith(data, path) if "neal_smith" in data else None,
+        smith_geddes=parse_smith_geddes(data, path) if "smith_geddes" in data else None,
+        cap=parse_cap(data, path) if "cap" in data else None,
+    )
 
 
 @cache
@@ -298,3 +296,24 @@ def bandwidth_levels(category: Category, table: LevelsTable | None = None) -> Ba
 def transient_levels(table: LevelsTable | None = None) -> TransientLevels:
     """The transient criterion's limits (default table unless given)."""
     return (table or default_levels()).transient
+
+
+def neal_smith_levels(table: LevelsTable | None = None) -> NealSmithLevels:
+    """The Neal-Smith boundaries (the table's, else the packaged ones)."""
+    found = (table or default_levels()).neal_smith or default_levels().neal_smith
+    assert found is not None, "the packaged levels file has a [neal_smith] table"
+    return found
+
+
+def smith_geddes_levels(table: LevelsTable | None = None) -> SmithGeddesLevels:
+    """The Smith-Geddes boundaries (the table's, else the packaged ones)."""
+    found = (table or default_levels()).smith_geddes or default_levels().smith_geddes
+    assert found is not None, "the packaged levels file has a [smith_geddes] table"
+    return found
+
+
+def cap_levels(table: LevelsTable | None = None) -> CapLevels:
+    """The CAP boundaries (the table's, else the packaged ones)."""
+    found = (table or default_levels()).cap or default_levels().cap
+    assert found is not None, "the packaged levels file has a [cap] table"
+    return found

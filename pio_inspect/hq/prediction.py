@@ -1,0 +1,82 @@
+"""The PIO-prediction criteria of one vehicle model together: Neal-Smith, Smith-Geddes and CAP.
+
+The bandwidth criterion with Gibson's phase rate (:mod:`.bandwidth`) is the fourth; it is computed
+on its own because the report and ``hq`` already show it separately.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..config import ActuatorConfig, VehicleConfig
+from ..freq.loop import integrator_count, vehicle_attitude_function
+from .bandwidth import low_frequency_sign
+from .cap import CapResult, cap_criterion
+from .levels import LevelsTable
+from .neal_smith import NealSmithResult, neal_smith_criterion
+from .pio_levels import CapCategory
+from .short_period import short_period
+from .smith_geddes import SmithGeddesResult, smith_geddes_criterion
+
+__all__ = ["PioCriteria", "vehicle_pio_criteria"]
+
+
+@dataclass(frozen=True)
+class PioCriteria:
+    """Neal-Smith, Smith-Geddes and CAP of one vehicle (see each result's type)."""
+
+    neal_smith: NealSmithResult
+    smith_geddes: SmithGeddesResult
+    cap: CapResult
+
+    def to_dict(self) -> dict[str, object]:
+        """The three criteria's JSON objects under their names."""
+        return {
+            "neal_smith": self.neal_smith.to_dict(),
+            "smith_geddes": self.smith_geddes.to_dict(),
+            "cap": self.cap.to_dict(),
+        }
+
+
+def vehicle_pio_criteria(
+    vehicle: VehicleConfig,
+    actuator: ActuatorConfig | None,
+    *,
+    category: CapCategory = "A",
+    levels_table: LevelsTable | None = None,
+) -> PioCriteria:
+    """The criteria of a stick-to-pitch-rate vehicle (its delay and the linear actuator included).
+
+    A vehicle answering a positive stick with a negative pitch rate is judged as its mirror image.
+    """
+    raw = vehicle_attitude_function(vehicle, actuator)
+    sign = low_frequency_sign(vehicle.num, vehicle.den)
+
+    def theta(w: NDArray[np.float64]) -> NDArray[np.complex128]:
+        return np.asarray(sign * raw(w), dtype=complex)
+
+    sp = short_period(vehicle)
+    airspeed = vehicle.airspeed_m_s
+    if isinstance(sp, str):
+        nz_fn, nz_reason = None, f"no normal acceleration: {sp}"
+    elif airspeed is None:
+        nz_fn, nz_reason = None, "no normal acceleration: no airspeed is given ([vehicle] airspeed_m_s)"
+    else:
+        period = sp
+
+        def nz(w: NDArray[np.float64]) -> NDArray[np.complex128]:
+            return np.asarray(theta(w) * period.nz_per_theta(w, airspeed), dtype=complex)
+
+        nz_fn, nz_reason = nz, ""
+    return PioCriteria(
+        neal_smith=neal_smith_criterion(
+            theta, integrators=integrator_count(vehicle), levels_table=levels_table
+        ),
+        smith_geddes=smith_geddes_criterion(
+            theta, nz_fn=nz_fn, nz_reason=nz_reason, levels_table=levels_table
+        ),
+        cap=cap_criterion(vehicle, airspeed, category=category, levels_table=levels_table),
+    )
