@@ -13,6 +13,7 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ._numba_cache import use_user_cache_dir
 from .errors import (
@@ -24,21 +25,54 @@ from .errors import (
     StrictModeError,
     UnsupportedFormatError,
 )
-from .mapping import ChannelMap, load_channel_map
-from .record import (
-    CANONICAL_SIGNALS,
-    FORMATS,
-    Diagnostic,
-    Event,
-    LogFormat,
-    LogRecord,
-    Segment,
-    Signal,
-)
-from .sniff import detect_format
+
+if TYPE_CHECKING:
+    from .mapping import ChannelMap, load_channel_map
+    from .record import (
+        CANONICAL_SIGNALS,
+        FORMATS,
+        Diagnostic,
+        Event,
+        LogFormat,
+        LogRecord,
+        Segment,
+        Signal,
+    )
+    from .sniff import detect_format
 
 # before any reader imports numba (the modules above do not): parsers/_numba_cache.py
 use_user_cache_dir()
+
+#: Names re-exported from the submodules, imported on first use (numpy is not needed to import
+#: this package, so a command line that only parses its arguments stays fast). The errors above
+#: import only the standard library and are loaded at once.
+_LAZY: dict[str, str] = {
+    "CANONICAL_SIGNALS": "record",
+    "FORMATS": "record",
+    "Diagnostic": "record",
+    "Event": "record",
+    "LogFormat": "record",
+    "LogRecord": "record",
+    "Segment": "record",
+    "Signal": "record",
+    "ChannelMap": "mapping",
+    "load_channel_map": "mapping",
+    "detect_format": "sniff",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "CANONICAL_SIGNALS",
@@ -120,6 +154,8 @@ def read_log(
     LogError
         The log cannot be read (a subclass says why; the message names the file and the place).
     """
+    from .sniff import detect_format
+
     opts = options or ReadOptions()
     fmt = detect_format(path)
     target = _READERS[fmt]

@@ -7,7 +7,6 @@ Dask worker can run it. A log that cannot be read or analysed comes back as a ``
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import resource
@@ -201,13 +200,10 @@ _SEVERITY_ORDER = ("none", "mild", "moderate", "severe")
 
 
 def _write_json(path: Path, doc: dict[str, Any]) -> None:
-    from ..commands._output import to_jsonable
+    from ..jsondoc import json_text
 
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(
-        json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False, allow_nan=False) + "\n",
-        encoding="utf-8",
-    )
+    tmp.write_text(json_text(doc), encoding="utf-8")
     tmp.replace(path)
 
 

@@ -2,19 +2,20 @@
 
 from __future__ import annotations
 
-import json
-import math
+import os
 import re
 import sys
 import unicodedata
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
-
-from parsers import LogRecord
+from typing import TYPE_CHECKING, Any
 
 from ..errors import PioInspectError
+from ..jsondoc import json_text, to_jsonable
+
+if TYPE_CHECKING:
+    from parsers import LogRecord
 
 __all__ = [
     "EXIT_DAMAGED",
@@ -23,6 +24,8 @@ __all__ = [
     "EXIT_PIO",
     "EXIT_USAGE",
     "UsageError",
+    "check_output_dir",
+    "check_output_paths",
     "count_text",
     "error",
     "progress_bar",
@@ -105,17 +108,63 @@ def warn(message: str) -> None:
     sys.stderr.write(f"pio-inspect: warning: {terminal_safe(message, 2000)}\n")
 
 
-def to_jsonable(obj: Any) -> Any:
-    """Make a document JSON-safe: NaN and infinities become null, numpy scalars plain numbers."""
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [to_jsonable(v) for v in obj]
-    if hasattr(obj, "tolist") and not isinstance(obj, str):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+def _check_folder(folder: Path, what: str) -> None:
+    """Refuse a folder that is missing, not a folder, or not writable (message names ``what``)."""
+    if not folder.exists():
+        raise PioInspectError(
+            f"{what}: the folder {folder} does not exist; create it or choose another path."
+        )
+    if not folder.is_dir():
+        raise PioInspectError(f"{what}: {folder} is not a folder; choose another path.")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise PioInspectError(f"{what}: the folder {folder} is not writable; choose another path.")
+
+
+def check_output_paths(**paths: str | None) -> None:
+    """Check, before any work, that each output file named by an option can be written.
+
+    Keywords are option names (``report="r.html"`` is ``--report``; ``-`` and None are skipped).
+    A file can be written when it is not a folder, its folder exists and is writable, and it is
+    writable itself if it exists already. Nothing is created.
+
+    Raises
+    ------
+    PioInspectError
+        One line naming the option, the path and what to do (status 1).
+    """
+    for option, path in paths.items():
+        if path is None or path == "-":
+            continue
+        what = f"--{option.replace('_', '-')} {path}"
+        target = Path(path)
+        if target.is_dir():
+            raise PioInspectError(f"{what}: is a folder; give a file name.")
+        _check_folder(target.parent if str(target.parent) else Path("."), what)
+        if target.exists() and not os.access(target, os.W_OK):
+            raise PioInspectError(f"{what}: the file is not writable; choose another path.")
+
+
+def check_output_dir(option: str, path: str) -> None:
+    """Check, before any work, that the output folder ``path`` exists or can be created.
+
+    Raises
+    ------
+    PioInspectError
+        When ``path`` is a file, or its nearest existing parent is not a writable folder.
+    """
+    what = f"--{option} {path}"
+    target = Path(path)
+    if target.exists():
+        if not target.is_dir():
+            raise PioInspectError(f"{what}: is a file, not a folder; choose another path.")
+        _check_folder(target, what)
+        return
+    parent = target.absolute().parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise PioInspectError(f"{what}: {parent} is not a folder, so it cannot be created.")
+    _check_folder(parent, what)
 
 
 def write_json(doc: dict[str, Any], dest: str) -> None:
@@ -126,7 +175,7 @@ def write_json(doc: dict[str, Any], dest: str) -> None:
     PioInspectError
         When the file cannot be written (the message names it and the reason).
     """
-    text = json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+    text = json_text(doc)
     if dest == "-":
         sys.stdout.write(text)
         sys.stdout.flush()

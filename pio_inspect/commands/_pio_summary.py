@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from ..analysis import AnalysisResult
-from ..config import PCDConfig
-from ..replay import PCD_PIO_SHARE
 from . import _output
+
+if TYPE_CHECKING:
+    from ..analysis import AnalysisResult
+    from ..config import PCDConfig
 
 __all__ = ["add_pio_arguments", "detection_lines", "parse_pcd", "pio_exit_status"]
 
@@ -40,6 +41,8 @@ def parse_pcd(text: str | None) -> PCDConfig | Literal["optimise"] | None:
     UsageError
         For a malformed value (the CLI's status 2).
     """
+    from ..config import PCDConfig
+
     if text is None:
         return None
     if text.strip().lower() in ("optimise", "optimize"):
@@ -69,6 +72,8 @@ def _verdict(doc: Any, episode: bool, without: Any = None) -> str:
     In a replayed episode the run with the PCD is judged by the episode rule (replay.py), not by
     its growth: the line says the rule instead of the growth (the JSON keeps ``growth_ratio``).
     """
+    from ..replay import PCD_PIO_SHARE
+
     v = doc.verdict
     word = "PIO" if v.pio else "no PIO"
     if not episode:

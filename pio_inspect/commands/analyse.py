@@ -5,19 +5,16 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from parsers import LogRecord
-
-from ..analysis import AnalyseOptions, AnalysisResult, analyse_record
-from ..errors import PioInspectError
 from . import _output
 from ._pio_summary import add_pio_arguments, detection_lines, parse_pcd, pio_exit_status
 from .info import read_for_command
 
-__all__ = ["check_window", "format_analysis", "options_from_args", "register", "run"]
+if TYPE_CHECKING:
+    from ..analysis import AnalyseOptions, AnalysisResult
+
+__all__ = ["format_analysis", "options_from_args", "register", "run"]
 
 _DEG = math.pi / 180.0
 
@@ -83,6 +80,8 @@ def options_from_args(args: argparse.Namespace) -> AnalyseOptions:
         )
     if args.window < 0:
         raise _output.UsageError(f"--window must not be negative, got {args.window}.")
+    from ..analysis import AnalyseOptions
+
     return AnalyseOptions(
         axis=args.axis,
         rate_limit_rad_s=None if args.rate_limit is None else args.rate_limit * _DEG,
@@ -94,46 +93,17 @@ def options_from_args(args: argparse.Namespace) -> AnalyseOptions:
     )
 
 
-def check_window(record: LogRecord, start_s: float | None, end_s: float | None) -> None:
-    """Refuse a ``--start``/``--end`` window that holds no sample of the log's canonical signals.
-
-    A window beyond the log's end is not a usage error (the value is valid, the log is short) but a
-    failed analysis: it would otherwise run on nothing and report that every model is missing.
-
-    Raises
-    ------
-    PioInspectError
-        Naming the window and the span of the log (status 1).
-    """
-    if start_s is None and end_s is None:
-        return
-    signals = [s for name, s in record.signals.items() if not name.startswith("raw:") and s.samples]
-    if not signals:
-        return  # nothing canonical at all: the analysis's own notes say which signals are missing
-    lo = 0.0 if start_s is None else start_s
-    hi = math.inf if end_s is None else end_s
-    if any(np.any((s.time_s >= lo) & (s.time_s <= hi)) for s in signals):
-        return
-    first = min(float(s.time_s[0]) for s in signals)
-    last = max(float(s.time_s[-1]) for s in signals)
-    shown = f"{lo:g} to {hi:g} s" if end_s is not None else f"from {lo:g} s to the end"
-    raise PioInspectError(
-        f"{record.file}: the window {shown} holds no samples; the log spans {first:g}-{last:g} s "
-        "(give --start and --end inside it)."
-    )
-
-
 def run(args: argparse.Namespace) -> int:
     options = options_from_args(args)
+    _output.check_output_paths(json=args.json, report=getattr(args, "report", None))
+    from ..api import analyse, write_report
+
     record = read_for_command(args)
-    check_window(record, options.start_s, options.end_s)
-    result = analyse_record(record, options)
+    result = analyse(record, options)
     if args.json:
         _output.write_json(result.to_dict(), args.json)
     if getattr(args, "report", None):
-        from ..report import write_analysis_report
-
-        write_analysis_report(record, result, args.report)
+        write_report(record, result, args.report)
     if args.json != "-":
         sys.stdout.write(format_analysis(result))
     if getattr(args, "report", None):

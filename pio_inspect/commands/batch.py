@@ -6,9 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from ..analysis import AnalyseOptions
-from ..batch import run_batch
-from ..store import default_db_path
+from ..store.paths import default_db_path
 from . import _output
 from .score import add_db_argument
 
@@ -46,10 +44,15 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise _output.UsageError(f"--jobs must be at least 1, got {args.jobs}.")
-    options = AnalyseOptions(axis=args.axis, whatif=not args.no_whatif)
     pilot = args.pilot.strip()
     if args.pilot and not pilot:
         raise _output.UsageError("--pilot must name the pilot (it is blank).")
+    _output.check_output_dir("out", args.out)
+    _output.check_output_paths(json=args.json)
+    from ..analysis import AnalyseOptions
+    from ..batch import run_batch
+
+    options = AnalyseOptions(axis=args.axis, whatif=not args.no_whatif)
     history = (args.db or str(default_db_path())) if pilot else None
     with _output.progress_bar("batch") as progress:
         summary = run_batch(

@@ -7,7 +7,6 @@ import sys
 from typing import Any
 
 from ..errors import PioInspectError
-from ..score import write_trainer_report
 from . import _output
 from .score import (
     add_db_argument,
@@ -35,6 +34,9 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    _output.check_output_paths(json=args.json, report=args.report)
+    from ..score import write_trainer_report
+
     with open_store(args, create=False) as store:
         standings, docs = standings_and_documents(store)
         names = store.pilots()

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..config import ModelConfig, load_model_config
-from ..hq import vehicle_bandwidth
-from ..hq.levels import Category, LevelsTable, load_levels
-from ..hq.transient import transient_criterion
 from . import _output
+
+if TYPE_CHECKING:
+    from ..config import ModelConfig
+    from ..hq.levels import Category, LevelsTable
 
 __all__ = ["build_document", "format_hq", "register", "run"]
 
@@ -45,6 +45,9 @@ def build_document(
     config: ModelConfig, category: str = "A", levels_table: LevelsTable | None = None
 ) -> dict[str, Any]:
     """The ``hq --json`` document (Level boundaries from ``levels_table``, the packaged ones by default)."""
+    from ..hq import vehicle_bandwidth
+    from ..hq.transient import transient_criterion
+
     cat: Category = "C" if category == "C" else "A"
     rest: Category = "A" if cat == "C" else "C"
     bw = vehicle_bandwidth(config, category=cat, levels_table=levels_table)
@@ -64,6 +67,10 @@ def build_document(
 
 
 def run(args: argparse.Namespace) -> int:
+    _output.check_output_paths(json=args.json)
+    from ..config import load_model_config
+    from ..hq.levels import load_levels
+
     config = load_model_config(args.config)
     table = load_levels(args.levels) if args.levels else None
     doc = build_document(config, args.category, table)

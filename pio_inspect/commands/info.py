@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
-
-from parsers import LogRecord, ReadOptions, load_channel_map, read_log
+from typing import TYPE_CHECKING, Any
 
 from . import _output
+
+if TYPE_CHECKING:
+    from parsers import LogRecord
 
 __all__ = ["register", "run"]
 
@@ -25,16 +26,23 @@ def register(sub: Any) -> None:
 
 def read_for_command(args: argparse.Namespace) -> LogRecord:
     """Read ``args.log`` with the options every log command shares (map, system id, strict)."""
+    from ..api import read_log
+
     system_id = getattr(args, "system_id", None)
     if system_id is not None and not 0 <= system_id <= 255:
         raise _output.UsageError(f"--system-id must be a MAVLink system id, 0-255, got {system_id}.")
-    mapping = load_channel_map(args.map) if getattr(args, "map", None) else None
     with _output.progress_bar(f"reading {args.log}") as progress:
-        opts = ReadOptions(mapping=mapping, system_id=system_id, progress=progress)
-        return read_log(args.log, opts, strict=getattr(args, "strict", False))
+        return read_log(
+            args.log,
+            mapping=getattr(args, "map", None) or None,
+            system_id=system_id,
+            strict=getattr(args, "strict", False),
+            progress=progress,
+        )
 
 
 def run(args: argparse.Namespace) -> int:
+    _output.check_output_paths(json=args.json)
     record = read_for_command(args)
     if args.json:
         _output.write_json(record.to_dict(), args.json)

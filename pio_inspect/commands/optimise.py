@@ -8,15 +8,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..config import ModelConfig, load_model_config
 from ..errors import PioInspectError
-from ..freq.harmonic import predict_limit_cycles
-from ..freq.loop import analyse_loop
-from ..optimise import FLAT_TOLERANCE, OptimiseResult, optimise_pilot
-from ..sim import whatif
 from . import _output
+
+if TYPE_CHECKING:
+    from ..config import ModelConfig
+    from ..optimise import OptimiseResult
 
 __all__ = ["build_document", "format_optimise", "register", "run"]
 
@@ -45,6 +44,10 @@ def build_document(
     config: ModelConfig, result: OptimiseResult, *, replay: bool = True
 ) -> dict[str, Any]:
     """The ``optimise --json`` document."""
+    from ..freq.harmonic import predict_limit_cycles
+    from ..freq.loop import analyse_loop
+    from ..sim import whatif
+
     doc: dict[str, Any] = {"file": config.path}
     doc.update(result.to_dict())
     doc["loop"] = result.loop.to_dict()
@@ -78,6 +81,10 @@ def run(args: argparse.Namespace) -> int:
         raise _output.UsageError("--free-pcd and --no-pcd exclude each other; give one.")
     if args.seed < 0:
         raise _output.UsageError(f"--seed must not be negative, got {args.seed}.")
+    _output.check_output_paths(json=args.json)
+    from ..config import load_model_config
+    from ..optimise import optimise_pilot
+
     config = load_model_config(args.config)
     result = optimise_pilot(
         config, free_pcd=args.free_pcd, use_pcd=False if args.no_pcd else None, seed=args.seed
@@ -99,6 +106,8 @@ _UNITS = {"kp": "", "tl_s": " s", "ti_s": " s", "tau_s": " s", "t1_s": " s", "t2
 
 def _search_lines(doc: dict[str, Any]) -> list[str]:
     """The optimiser's convergence and whether its answer is the only one."""
+    from ..optimise import FLAT_TOLERANCE
+
     gens = doc.get("generations")
     if doc.get("converged"):
         search = f"search      converged ({gens} generations of differential evolution, then polished)"

@@ -6,17 +6,18 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from parsers import LogError, ReadOptions, read_log
-from parsers.mapping import load_channel_map
+from parsers import LogError
 
-from ..analysis import AnalyseOptions, analyse_record
-from ..batch.runner import find_logs
 from ..errors import PioInspectError
-from ..score import PilotStanding, rank_pilots, score_session, write_trainer_report
-from ..store import HistoryStore, content_hash, default_db_path
+from ..store.paths import default_db_path
 from . import _output
+
+if TYPE_CHECKING:
+    from ..analysis import AnalyseOptions
+    from ..score import PilotStanding
+    from ..store import HistoryStore
 
 __all__ = [
     "format_standings",
@@ -61,6 +62,8 @@ def add_db_argument(p: argparse.ArgumentParser) -> None:
 
 def open_store(args: argparse.Namespace, *, create: bool = True) -> HistoryStore:
     """The history the command's ``--db`` names (or the default one); ``create=False`` for readers."""
+    from ..store import HistoryStore
+
     return HistoryStore(Path(args.db) if args.db else default_db_path(), create=create)
 
 
@@ -68,6 +71,8 @@ def standings_and_documents(
     store: HistoryStore,
 ) -> tuple[tuple[PilotStanding, ...], dict[str, list[dict[str, Any]]]]:
     """All pilots ranked, and each pilot's session documents in the order they were scored."""
+    from ..score import rank_pilots
+
     stored = store.sessions()
     standings = rank_pilots(
         [(s.pilot, s.score if s.score is not None else float("nan"), s.pio_rating) for s in stored],
@@ -82,13 +87,16 @@ def standings_and_documents(
 def _score_one(
     path: str, args: argparse.Namespace, store: HistoryStore, options: AnalyseOptions
 ) -> tuple[dict[str, Any], int]:
+    from ..api import analyse, read_log
+    from ..score import score_session
+    from ..store import content_hash
+
     digest = content_hash(path)
     known = store.session_document(args.pilot, digest)
     if known is not None:
         return known, _output.EXIT_OK
-    mapping = load_channel_map(args.map) if args.map else None
-    record = read_log(path, ReadOptions(mapping=mapping), strict=args.strict)
-    result = analyse_record(record, options)
+    record = read_log(path, mapping=args.map or None, strict=args.strict)
+    result = analyse(record, options)
     session = score_session(record, result, pilot=args.pilot, content_hash=digest)
     doc = session.to_dict()
     store.add_session(session, doc)
@@ -98,6 +106,11 @@ def _score_one(
 def run(args: argparse.Namespace) -> int:
     if not args.pilot.strip():
         raise _output.UsageError("--pilot must name the pilot (it is empty).")
+    _output.check_output_paths(json=args.json, report=args.report)
+    from ..analysis import AnalyseOptions
+    from ..batch.runner import find_logs
+    from ..score import write_trainer_report
+
     options = AnalyseOptions(axis=args.axis, whatif=False)
     search = find_logs(args.logs)
     logs = [str(p) for p in search.logs]

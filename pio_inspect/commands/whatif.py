@@ -6,14 +6,13 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from ..config import load_model_config
 from ..errors import PioInspectError
-from ..sim import SimulationResult, WhatIfResult, whatif
 from . import _output
+
+if TYPE_CHECKING:
+    from ..sim import SimulationResult, WhatIfResult
 
 __all__ = ["format_whatif", "register", "run", "write_csv"]
 
@@ -53,6 +52,10 @@ def run(args: argparse.Namespace) -> int:
         raise _output.UsageError(f"--duration must be in (0, 36000] s, got {args.duration}.")
     if not (math.isfinite(args.csv_step) and args.csv_step > 0):
         raise _output.UsageError(f"--csv-step must be > 0, got {args.csv_step}.")
+    _output.check_output_paths(json=args.json, csv=args.csv)
+    from ..config import load_model_config
+    from ..sim import whatif
+
     config = load_model_config(args.config)
     try:
         result = whatif(config, dt_s=args.dt, duration_s=args.duration)
@@ -82,6 +85,8 @@ def _fmt(x: float, spec: str) -> str:
 
 def format_whatif(result: WhatIfResult, config_path: str) -> str:
     """The human-readable comparison."""
+    import numpy as np
+
     safe = _output.terminal_safe
     runs: list[tuple[str, SimulationResult]] = [("without PCD", result.without_pcd)]
     if result.with_pcd is not None:
@@ -128,6 +133,8 @@ def format_whatif(result: WhatIfResult, config_path: str) -> str:
 
 def write_csv(result: WhatIfResult, path: str, step_s: float) -> None:
     """Write the histories every ``step_s`` (interfaces.md columns first)."""
+    import numpy as np
+
     base = result.without_pcd
     stride = max(1, round(step_s / base.dt_s))
     idx = np.arange(0, base.time_s.size, stride)
