@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.ndimage import median_filter
 
 from ._tlog_scan import MessageTable
 from .record import FloatArray, Segment
@@ -65,6 +64,26 @@ RX_OUTLIER_US = 2_000_000.0
 #: Neighbourhood for the receive-clock median (frames, odd).
 RX_WINDOW = 9
 _WRAP_US = 2**32
+#: Rows per block of the running median (bounds its temporary window matrix to ~20 MB).
+_MEDIAN_BLOCK = 262_144
+
+
+def running_median(x: FloatArray, size: int) -> FloatArray:
+    """Median of each sample's ``size`` neighbours (odd; edges repeat the end values). [x's unit]
+
+    The same values as ``scipy.ndimage.median_filter(x, size, mode="nearest")`` (the middle of the
+    sorted window, exactly), computed with numpy in blocks, so that reading a tlog does not import
+    scipy.ndimage (a fifth of a second of start-up) and memory stays bounded by the block.
+    """
+    half = size // 2
+    padded = np.pad(x, half, mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, size)
+    out = np.empty_like(x)
+    for a in range(0, x.size, _MEDIAN_BLOCK):
+        block = np.array(windows[a : a + _MEDIAN_BLOCK])
+        block.partition(half, axis=1)
+        out[a : a + _MEDIAN_BLOCK] = block[:, half]
+    return out
 
 
 def boot_ms(
@@ -107,7 +126,7 @@ def repair_receive_clock(
         rx = table.rx_us.astype(np.float64)
         if rx.size >= 3:
             base = rx[0]
-            med = median_filter(rx - base, size=RX_WINDOW, mode="nearest") + base
+            med = running_median(rx - base, RX_WINDOW) + base
             bad = np.abs(rx - med) > RX_OUTLIER_US
             if bad.any():
                 idx = np.flatnonzero(bad)

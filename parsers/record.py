@@ -13,11 +13,16 @@ Conventions
 
 from __future__ import annotations
 
+import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal, overload
 
 import numpy as np
 import numpy.typing as npt
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "CANONICAL_SIGNALS",
@@ -29,6 +34,7 @@ __all__ = [
     "LogRecord",
     "Segment",
     "Signal",
+    "column_name",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -74,6 +80,23 @@ DiagnosticKind = Literal[
     "library-chatter",  # lines a library printed, captured and counted
     "note",  # information, not damage
 ]
+
+
+#: Column-name suffix of each unit in :meth:`LogRecord.to_pandas`.
+_UNIT_SUFFIX: dict[str, str] = {"rad": "rad", "rad/s": "rad_s", "1": "norm", "": ""}
+
+
+def column_name(name: str, unit: str) -> str:
+    """A signal's DataFrame column: its name and unit, ``pitch_rad``, ``pitch_rate_rad_s``.
+
+    A normalised stick or surface (unit ``"1"``, values in [-1, 1]) ends in ``_norm``; a raw
+    stream of unknown unit (``""``) keeps its name (``raw:PIDP.Tar``); another unit is appended
+    with ``/`` as ``_`` (``raw:VFR_HUD.airspeed_m_s``).
+    """
+    suffix = _UNIT_SUFFIX.get(unit)
+    if suffix is None:
+        suffix = re.sub(r"[^0-9A-Za-z]+", "_", unit).strip("_")
+    return f"{name}_{suffix}" if suffix else name
 
 
 @dataclass(frozen=True)
@@ -249,6 +272,152 @@ class LogRecord:
     def signal(self, name: str) -> Signal | None:
         return self.signals.get(name)
 
+    def rate_groups(self, names: Iterable[str] | None = None) -> dict[str, tuple[Signal, ...]]:
+        """The signals grouped by their sample times (one group per message or stream).
+
+        Signals share a group when their time arrays are equal. A group is named after its
+        messages' common source prefix (``"ATTITUDE"`` for ``ATTITUDE.pitch`` and
+        ``ATTITUDE.pitchspeed``), else after its rate (``"50 Hz"``); repeated names get ``" #2"``.
+
+        Parameters
+        ----------
+        names
+            The signals to include (canonical or ``raw:`` names); None for all.
+
+        Raises
+        ------
+        KeyError
+            A name is not a signal of the record.
+        """
+        chosen = list(self.signals) if names is None else list(names)
+        missing = [n for n in chosen if n not in self.signals]
+        if missing:
+            raise KeyError(f"{self.file}: no signal {', '.join(map(repr, missing))} in the record")
+        groups: list[list[Signal]] = []
+        for name in chosen:
+            sig = self.signals[name]
+            for members in groups:
+                if np.array_equal(members[0].time_s, sig.time_s):
+                    members.append(sig)
+                    break
+            else:
+                groups.append([sig])
+        out: dict[str, tuple[Signal, ...]] = {}
+        for members in groups:
+            prefixes = {m.source.split(".", 1)[0] for m in members if "." in m.source}
+            if len(prefixes) == 1 and all("." in m.source for m in members):
+                label = prefixes.pop()
+            else:
+                label = f"{members[0].rate_hz:.3g} Hz"
+            key, k = label, 1
+            while key in out:
+                k += 1
+                key = f"{label} #{k}"
+            out[key] = tuple(members)
+        return out
+
+    @overload
+    def to_pandas(
+        self,
+        rate_hz: None = None,
+        *,
+        signals: Iterable[str] | None = None,
+        max_gap_s: float | None = None,
+    ) -> dict[str, pd.DataFrame]: ...
+
+    @overload
+    def to_pandas(
+        self,
+        rate_hz: float,
+        *,
+        signals: Iterable[str] | None = None,
+        max_gap_s: float | None = None,
+    ) -> pd.DataFrame: ...
+
+    def to_pandas(
+        self,
+        rate_hz: float | None = None,
+        *,
+        signals: Iterable[str] | None = None,
+        max_gap_s: float | None = None,
+    ) -> dict[str, pd.DataFrame] | pd.DataFrame:
+        """The signals as pandas DataFrames, indexed by ``time_s`` with units in the column names.
+
+        Column names are :func:`column_name` (``pitch_rad``, ``pitch_rate_rad_s``,
+        ``stick_pitch_norm``); ``df.attrs["units"]`` and ``df.attrs["sources"]`` map each column to
+        its unit and provenance. The values are the record's own arrays (SI: rad, rad/s).
+
+        Parameters
+        ----------
+        rate_hz
+            None (the default) for one DataFrame per rate group (:meth:`rate_groups`), the samples
+            as logged. A rate for one DataFrame on a uniform grid from the first to the last sample
+            at that rate, each signal linearly interpolated. [Hz]
+        signals
+            The signals to include (canonical or ``raw:`` names); None for all.
+        max_gap_s
+            With ``rate_hz``: grid points between two samples of a signal further apart than this
+            are NaN (a resampled column never bridges a gap in its signal), as are points outside
+            the signal's span. None for three times the signal's median sample interval. [s]
+
+        Returns
+        -------
+        dict of str to DataFrame, or DataFrame
+            The groups by name, or the resampled frame.
+
+        Raises
+        ------
+        ValueError
+            ``rate_hz`` or ``max_gap_s`` is not a positive number, or the grid would hold more
+            than ten times the record's samples (a clock jump makes the span huge: give a lower
+            rate or pick the signals of one stretch).
+        KeyError
+            A name of ``signals`` is not a signal of the record.
+        """
+        import pandas as pd
+
+        groups = self.rate_groups(signals)
+
+        def frame(
+            index: FloatArray, columns: dict[str, FloatArray], sigs: Iterable[Signal]
+        ) -> pd.DataFrame:
+            df = pd.DataFrame(columns, index=pd.Index(index, name="time_s"))
+            members = list(sigs)
+            df.attrs["units"] = {column_name(m.name, m.unit): m.unit for m in members}
+            df.attrs["sources"] = {column_name(m.name, m.unit): m.source for m in members}
+            return df
+
+        if rate_hz is None:
+            return {
+                key: frame(
+                    members[0].time_s,
+                    {column_name(m.name, m.unit): m.values for m in members},
+                    members,
+                )
+                for key, members in groups.items()
+            }
+        if not (np.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"rate_hz must be a positive number of Hz, got {rate_hz}")
+        if max_gap_s is not None and not (np.isfinite(max_gap_s) and max_gap_s > 0):
+            raise ValueError(f"max_gap_s must be a positive number of seconds, got {max_gap_s}")
+        sigs = [m for members in groups.values() for m in members if m.samples]
+        if not sigs:
+            return frame(np.zeros(0), {}, ())
+        t0 = min(float(m.time_s[0]) for m in sigs)
+        t1 = max(float(m.time_s[-1]) for m in sigs)
+        rows = int(np.floor((t1 - t0) * rate_hz + 1e-9)) + 1
+        limit = max(10 * sum(m.samples for m in sigs), 1_000_000)
+        if rows > limit:
+            raise ValueError(
+                f"{self.file}: {t1 - t0:.6g} s at {rate_hz:g} Hz is {rows} rows, more than ten times "
+                "the record's samples; give a lower rate_hz or the signals of one stretch"
+            )
+        grid: FloatArray = t0 + np.arange(rows, dtype=np.float64) / rate_hz
+        columns: dict[str, FloatArray] = {}
+        for m in sigs:
+            columns[column_name(m.name, m.unit)] = _resample(m, grid, max_gap_s)
+        return frame(grid, columns, sigs)
+
     def to_dict(self) -> dict[str, object]:
         """The ``info --json`` document of interfaces.md (values are not included)."""
         return {
@@ -279,3 +448,25 @@ class LogRecord:
             "diagnostics": [d.to_dict() for d in self.diagnostics],
             "damaged": self.damaged,
         }
+
+
+def _resample(sig: Signal, grid: FloatArray, max_gap_s: float | None) -> FloatArray:
+    """``sig`` interpolated linearly onto ``grid``; NaN outside its span and inside its gaps."""
+    t, v = sig.time_s, sig.values
+    out: FloatArray = np.full(grid.shape, np.nan)
+    if t.size == 0:
+        return out
+    if t.size == 1:
+        out[grid == t[0]] = v[0]
+        return out
+    dt = np.diff(t)
+    if max_gap_s is None:
+        positive = dt[dt > 0]
+        max_gap_s = 3.0 * float(np.median(positive)) if positive.size else np.inf
+    inside = (grid >= t[0]) & (grid <= t[-1])
+    out[inside] = np.interp(grid[inside], t, v)
+    # the sample interval each grid point falls in; NaN where that interval is a gap
+    after = np.clip(np.searchsorted(t, grid, side="right"), 1, t.size - 1)
+    gap = (t[after] - t[after - 1]) > max_gap_s
+    out[gap & inside & (grid != t[after - 1])] = np.nan
+    return out
