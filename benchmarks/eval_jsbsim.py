@@ -79,26 +79,11 @@ def run_case(case: Case) -> dict[str, Any]:
     from parsers import read_log
     from parsers.writers.csv import write_csv
     from pio_inspect.analysis import AnalyseOptions, analyse_record
-    from pio_inspect.config import ActuatorConfig, InputConfig, PilotConfig
-    from pio_inspect.fly import FlightCondition, SessionSpec, fly
+    from pio_inspect.fly import fly
     from pio_inspect.fly.record import history, truth
-    from pio_inspect.sim.tasks import GainSchedule, Remnant
 
-    tl, ti, tau = case.pilot
-    spec = SessionSpec(
-        aircraft=case.aircraft,
-        condition=FlightCondition(case.speed_kt * KT, 1524.0),
-        pilot=PilotConfig(kp=case.kp, tl_s=tl, ti_s=ti, tau_s=tau),
-        task=InputConfig(
-            kind="sines",
-            amplitudes_rad=(2 * D, 1.2 * D, 0.6 * D),
-            frequencies_rad_s=(0.31, 0.73, 1.57),
-            duration_s=120.0,
-        ),
-        actuator=ActuatorConfig(time_constant_s=0.05, rate_limit_rad_s=case.rate_limit_deg_s * D),
-        remnant=Remnant(std_rad=0.3 * D, seed=case.seed),
-        gain_schedule=GainSchedule(*SCHEDULE) if case.pio else None,
-    )
+    tau = case.pilot[2]
+    spec = _spec(case, None)
     session = fly(spec)
     doc = truth(session)
     with tempfile.TemporaryDirectory() as tmp:
@@ -118,6 +103,109 @@ def run_case(case: Case) -> dict[str, Any]:
         row["tau_err_s"] = pm.params.tau_s - tau
         row["vaf"] = pm.vaf
     return row
+
+
+PAPER_PCD = (0.8, 0.35, 1.0)
+
+
+def _spec(case: Case, pcd: tuple[float, float, float] | None) -> Any:
+    from pio_inspect.config import ActuatorConfig, InputConfig, PCDConfig, PilotConfig
+    from pio_inspect.fly import FlightCondition, SessionSpec
+    from pio_inspect.sim.tasks import GainSchedule, Remnant
+
+    tl, ti, tau = case.pilot
+    return SessionSpec(
+        aircraft=case.aircraft,
+        condition=FlightCondition(case.speed_kt * KT, 1524.0),
+        pilot=PilotConfig(kp=case.kp, tl_s=tl, ti_s=ti, tau_s=tau),
+        task=InputConfig(
+            kind="sines",
+            amplitudes_rad=(2 * D, 1.2 * D, 0.6 * D),
+            frequencies_rad_s=(0.31, 0.73, 1.57),
+            duration_s=120.0,
+        ),
+        actuator=ActuatorConfig(time_constant_s=0.05, rate_limit_rad_s=case.rate_limit_deg_s * D),
+        remnant=Remnant(std_rad=0.3 * D, seed=case.seed),
+        gain_schedule=GainSchedule(*SCHEDULE) if case.pio else None,
+        pcd=None if pcd is None else PCDConfig(*pcd),
+    )
+
+
+def run_whatif(case: Case) -> dict[str, Any]:
+    """Fly a PIO session without and with the paper's PCD (same pilot, same remnant seed), and
+    analyse the one without: what the what-if predicted against what flew."""
+    from parsers import read_log
+    from parsers.writers.csv import write_csv
+    from pio_inspect.analysis import AnalyseOptions, analyse_record
+    from pio_inspect.fly import fly
+    from pio_inspect.fly.record import history, truth
+
+    without = fly(_spec(case, None))
+    with_pcd = fly(_spec(case, PAPER_PCD))
+    t0, t1 = truth(without), truth(with_pcd)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "s.csv"
+        write_csv(path, history(without))
+        rec = read_log(path)
+    res = analyse_record(rec, AnalyseOptions(whatif=True))
+    wi = res.whatif
+    row: dict[str, Any] = {"case": case, "truth": t0, "truth_pcd": t1}
+    if wi is None:
+        row["whatif"] = None
+        return row
+    ep = wi.episode
+    row["whatif"] = {
+        "prevented": wi.prevented,
+        "suppression": wi.result.suppression_ratio,
+        "episode": None if ep is None else ep.to_dict(),
+        "split_at_surface": wi.split_at_surface,
+        "pilot": None if wi.pilot is None else (wi.pilot.kp, wi.pilot.tau_s),
+        "vehicle": None
+        if res.vehicle_model is None
+        else (list(res.vehicle_model.num), list(res.vehicle_model.den), res.vehicle_model.delay_s),
+    }
+    return row
+
+
+def whatif_table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| aircraft | flown without PCD (high-gain window) | flown with the PCD | flown suppression | "
+        "flown: PCD prevents | predicted: prevents | predicted suppression | replay without PCD | "
+        "observed episode |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in rows:
+        c = r["case"]
+        a, b = r["truth"]["high_gain"], r["truth_pcd"]["high_gain"]
+        calm_b = r["truth_pcd"]["calm"]
+        supp = b["amplitude_deg"] / a["amplitude_deg"]
+        flown_pio_b = b["amplitude_deg"] >= 1.0 and b["amplitude_deg"] >= 2.0 * calm_b["amplitude_deg"]
+        stop = " (departed)" if r["truth_pcd"]["stopped"] else ""
+        wi = r["whatif"]
+        if wi is None:
+            pred = ("not run", "-", "-", "-")
+        else:
+            ep = wi["episode"]
+            rep = (
+                "-"
+                if ep is None
+                else (
+                    f"{ep['without_pcd_amplitude_deg']:.1f} deg @ {ep['without_pcd_frequency_rad_s']:.2f}"
+                )
+            )
+            obs = (
+                "-"
+                if ep is None
+                else (f"{ep['observed_amplitude_deg']:.1f} deg @ {ep['observed_frequency_rad_s']:.2f}")
+            )
+            pred = (str(wi["prevented"]), f"{wi['suppression']:.2f}", rep, obs)
+        lines.append(
+            f"| {c.aircraft} {c.speed_kt:.0f} kt | {a['amplitude_deg']:.1f} deg @ "
+            f"{a['frequency_rad_s'] or math.nan:.2f} | {b['amplitude_deg']:.1f} deg @ "
+            f"{b['frequency_rad_s'] or math.nan:.2f}{stop} | {supp:.2f} | {not flown_pio_b} | "
+            f"{pred[0]} | {pred[1]} | {pred[2]} | {pred[3]} |"
+        )
+    return "\n".join(lines)
 
 
 def label(row: dict[str, Any]) -> str:
@@ -208,8 +296,26 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--write-docs", action="store_true", help="put the tables into docs/fly.md")
+    ap.add_argument(
+        "--whatif",
+        action="store_true",
+        help="instead: fly each aircraft's PIO session (first pilot, first seed) again with the "
+        "paper's PCD and compare with analyse's what-if",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
+    if args.whatif:
+        subset = [c for c in cases() if c.pio and c.pilot == PILOTS[0] and c.seed == SEEDS[0]]
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            wrows = list(pool.map(run_whatif, subset))
+        text = whatif_table(wrows) + "\n"
+        print(text)
+        for r in wrows:
+            print(r["case"].aircraft, r["whatif"])
+        print(f"({len(wrows)} cases in {time.perf_counter() - t0:.0f} s)")
+        if args.write_docs:
+            _write(text, "eval-jsbsim-whatif")
+        return 0
     todo = cases()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(run_case, todo))
@@ -222,15 +328,19 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     print(f"({len(rows)} sessions in {time.perf_counter() - t0:.0f} s)")
     if args.write_docs:
-        doc = DOC.read_text(encoding="utf-8")
-        new = re.sub(
-            r"(<!-- eval-jsbsim -->\n).*?(<!-- /eval-jsbsim -->)",
-            lambda m: m.group(1) + text + m.group(2),
-            doc,
-            flags=re.S,
-        )
-        DOC.write_text(new, encoding="utf-8")
+        _write(text, "eval-jsbsim")
     return 0
+
+
+def _write(text: str, marker: str) -> None:
+    doc = DOC.read_text(encoding="utf-8")
+    new = re.sub(
+        rf"(<!-- {marker} -->\n).*?(<!-- /{marker} -->)",
+        lambda m: m.group(1) + text + m.group(2),
+        doc,
+        flags=re.S,
+    )
+    DOC.write_text(new, encoding="utf-8")
 
 
 if __name__ == "__main__":
