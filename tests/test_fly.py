@@ -174,3 +174,14 @@ def test_cli_unknown_aircraft_is_one_line(capsys: pytest.CaptureFixture[str]) ->
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
     assert err[0].startswith("pio-inspect: error: boeing-747: no such JSBSim aircraft")
+
+
+def test_cli_bad_output_folder_fails_before_flying(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "missing" / "s.csv"
+    assert main(["fly", "c172p", "--out", str(out)]) == 1
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    (line,) = cap.err.strip().splitlines()
+    assert "does not exist" in line

@@ -198,8 +198,6 @@ def _positive(option: str, value: float | None, upper: float = math.inf) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-
     from ..fly import FlightCondition, SessionSpec, fly, list_aircraft
     from ..fly.record import history, truth
 
@@ -224,6 +222,10 @@ def run(args: argparse.Namespace) -> int:
     out = None if args.out is None else Path(args.out)
     if out is not None and out.suffix.lower() not in (".csv", ".tlog"):
         raise _output.UsageError(f"--out must end in .csv or .tlog, got {args.out!r}.")
+    truth_out = args.truth
+    if truth_out is None and out is not None:
+        truth_out = str(out.with_name(out.stem + ".truth.json"))
+    _output.check_output_paths(out=args.out, truth=truth_out, json=args.json)
 
     from ..config import ActuatorConfig
     from ..sim.tasks import Remnant
@@ -273,12 +275,8 @@ def run(args: argparse.Namespace) -> int:
             from parsers.writers.tlog import write_tlog
 
             write_tlog(out, log)
-        truth_path = Path(args.truth) if args.truth else out.with_name(out.stem + ".truth.json")
-        truth_path.write_text(json.dumps(_output.to_jsonable(doc), indent=2) + "\n", encoding="utf-8")
-    elif args.truth:
-        Path(args.truth).write_text(
-            json.dumps(_output.to_jsonable(doc), indent=2) + "\n", encoding="utf-8"
-        )
+    if truth_out is not None:
+        _output.write_json(doc, truth_out)
     if args.json is not None:
         _output.write_json(doc, args.json)
     if args.json != "-":
