@@ -1,6 +1,7 @@
 """Accuracy on independent physics: detection and identification on sessions flown in JSBSim.
 
-    python benchmarks/eval_jsbsim.py [--jobs 2] [--write-docs]
+    python benchmarks/eval_jsbsim.py [--jobs 2] [--seeds 1|2] [--write-docs]
+    python benchmarks/eval_jsbsim.py --whatif [--jobs 1] [--write-docs]
 
 The held-out set (nothing in pio-inspect was tuned on it; the grid below is fixed): five JSBSim
 aircraft at a cruise condition each, two McRuer pilots (lead, lag, delay), two remnant seeds, and
@@ -297,6 +298,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--write-docs", action="store_true", help="put the tables into docs/fly.md")
     ap.add_argument(
+        "--seeds", type=int, default=len(SEEDS), help=f"use the first N remnant seeds (of {len(SEEDS)})"
+    )
+    ap.add_argument(
         "--whatif",
         action="store_true",
         help="instead: fly each aircraft's PIO session (first pilot, first seed) again with the "
@@ -316,9 +320,17 @@ def main(argv: list[str] | None = None) -> int:
         if args.write_docs:
             _write(text, "eval-jsbsim-whatif")
         return 0
-    todo = cases()
+    todo = [c for c in cases() if c.seed in SEEDS[: args.seeds]]
+    rows: list[dict[str, Any]] = []
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        rows = list(pool.map(run_case, todo))
+        for row in pool.map(run_case, todo):
+            rows.append(row)
+            c = row["case"]
+            print(
+                f"  {len(rows)}/{len(todo)} {c.aircraft} {'PIO' if c.pio else 'calm'} "
+                f"seed {c.seed}: {label(row)}, episodes {len(row['episodes'])}",
+                flush=True,
+            )
     head = (
         "| set | sessions | PIO | calm | marginal | PIO detected | false alarms | "
         "rate limit found | pilot Kp median abs. err (calm) | pilot tau median abs. err (calm) |\n"
