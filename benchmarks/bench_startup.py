@@ -1,0 +1,173 @@
+"""Benchmark: start-up and whole-process speed of the command line, against baselines in the same run.
+
+    python benchmarks/bench_startup.py [--hours 1] [--repeat 3] [--compare DIR] [--skip-analyse]
+
+Every command runs as a whole fresh process (``python -m pio_inspect.cli ...``, as a user types it),
+``--repeat`` times after one untimed warm-up (numba's cache and the file cache are then warm), and
+the median wall and CPU (user + system) times are kept. The baselines, measured in the same run:
+
+1. ``python -c "import numpy"``: ``--version``, ``--help`` and every ``CMD --help`` against it
+   (target: within 2.5x);
+2. pymavlink's read-everything loop (``mavlogfile`` + ``recv_match()`` over every message, in
+   process, as benchmarks/bench_tlog.py times it) on the 1-hour tlog that bench_tlog.py generates
+   (cached under benchmarks/out/): ``info`` on that tlog as a whole process against it (target: at
+   least 20x faster);
+3. ``analyse sample_logs/pio_flight.csv`` as a whole process, with ``--compare DIR`` also for the
+   checkout DIR (e.g. an export of the commit before a change): no slower than before.
+
+It also reports numba's cost in a fresh process beside the warm figure: ``import numba``, then the
+tlog walker's kernels and the simulator's actuator kernel loaded from the cache on their first call,
+against the same call warm. On a shared, loaded machine the CPU times are the fairer comparison; the
+targets are judged on them (wall times are printed beside).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from bench_tlog import generate, pymavlink_loop  # noqa: E402
+
+SAMPLE = ROOT / "sample_logs" / "pio_flight.csv"
+SAMPLE_TLOG = ROOT / "sample_logs" / "pio_flight.tlog"
+COMMANDS = ("info", "analyse", "whatif", "optimise", "hq", "score", "history", "batch")
+
+
+def _run(argv: list[str], root: Path) -> tuple[float, float]:
+    """Run ``argv`` in a fresh process with ``root`` first on the path; its (wall, CPU) seconds."""
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    r = subprocess.run(argv, cwd=root, env=env, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if r.returncode not in (0, 3, 4):
+        raise SystemExit(f"{' '.join(argv)} failed ({r.returncode}): {r.stderr.strip()[-400:]}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def timed(argv: list[str], root: Path, repeat: int) -> tuple[float, float]:
+    """Median (wall, CPU) of ``repeat`` runs after one untimed warm-up. [s]"""
+    _run(argv, root)
+    runs = [_run(argv, root) for _ in range(repeat)]
+    return statistics.median(w for w, _ in runs), statistics.median(c for _, c in runs)
+
+
+def cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "pio_inspect.cli", *args]
+
+
+def numba_load(root: Path) -> dict[str, float]:
+    """numba in a fresh process: import, first (cache-loading) and warm calls of two kernels. [s]"""
+    code = textwrap.dedent(
+        f"""
+        import sys, time
+        sys.path.insert(0, {str(root)!r})
+        import numpy as np
+        import pio_inspect  # sets numba's cache folder
+        pc = time.perf_counter
+        t0 = pc(); import numba; t1 = pc()
+        from parsers._mavlink_fast import scan_fast
+        names = ["ATTITUDE", "RC_CHANNELS", "SERVO_OUTPUT_RAW", "HEARTBEAT"]
+        t2 = pc(); scan_fast({str(SAMPLE_TLOG)!r}, names); t3 = pc()
+        scan_fast({str(SAMPLE_TLOG)!r}, names); t4 = pc()
+        from pio_inspect.sim.kernel import rate_limited_actuator
+        u = np.sin(np.arange(2000) * 0.01)
+        t5 = pc(); rate_limited_actuator(u, 0.01, 0.05, 0.5); t6 = pc()
+        rate_limited_actuator(u, 0.01, 0.05, 0.5); t7 = pc()
+        print(t1 - t0, t3 - t2, t4 - t3, t6 - t5, t7 - t6)
+        """
+    )
+    _run([sys.executable, "-c", code], root)  # warm-up: compiles into the cache where it is cold
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=root, env=env, capture_output=True, text=True, check=True
+    )
+    imp, walk_first, walk_warm, act_first, act_warm = (float(v) for v in out.stdout.split())
+    return {
+        "import": imp,
+        "walk_first": walk_first,
+        "walk_warm": walk_warm,
+        "act_first": act_first,
+        "act_warm": act_warm,
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--hours", type=float, default=1.0, help="length of the tlog for info [h]")
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs of each command (median)")
+    ap.add_argument(
+        "--compare",
+        metavar="DIR",
+        type=Path,
+        help="another checkout (e.g. `git archive` of the commit before a change) timed alike",
+    )
+    ap.add_argument("--skip-analyse", action="store_true", help="skip analyse on the sample")
+    args = ap.parse_args()
+    roots = [("this checkout", ROOT)]
+    if args.compare is not None:
+        roots.append((f"compare {args.compare}", args.compare.resolve()))
+
+    tlog = generate(args.hours)
+    print(f"tlog: {tlog} ({tlog.stat().st_size / 1e6:.1f} MB)")
+    numpy_wall, numpy_cpu = timed([sys.executable, "-c", "import numpy"], ROOT, args.repeat)
+    print(f'baseline python -c "import numpy":   {numpy_wall:6.3f} s wall, {numpy_cpu:6.3f} s CPU')
+    t_all, c_all, n_all, _ = pymavlink_loop(tlog, None)
+    print(
+        f"baseline pymavlink read-all loop:     {t_all:6.2f} s wall, {c_all:6.2f} s CPU "
+        f"({n_all} messages)"
+    )
+    ok = True
+    for label, root in roots:
+        print(f"\n== {label}")
+        startup = [("--version", cli("--version")), ("--help", cli("--help"))]
+        startup += [(f"{c} --help", cli(c, "--help")) for c in COMMANDS]
+        worst = 0.0
+        for name, argv in startup:
+            wall, cpu = timed(argv, root, args.repeat)
+            worst = max(worst, cpu / numpy_cpu)
+            print(
+                f"  {name:<18} {wall:6.3f} s wall, {cpu:6.3f} s CPU   "
+                f"{wall / numpy_wall:5.2f}x / {cpu / numpy_cpu:5.2f}x import numpy (wall / CPU)"
+            )
+        verdict = "met" if worst <= 2.5 else "NOT met"
+        print(f"  worst start-up {worst:.2f}x import numpy (CPU; target <= 2.5x: {verdict})")
+        ok = ok and (label != "this checkout" or worst <= 2.5)
+        wall, cpu = timed(cli("info", str(tlog)), root, args.repeat)
+        ratio = c_all / cpu
+        print(
+            f"  info {args.hours:g} h tlog      {wall:6.3f} s wall, {cpu:6.3f} s CPU   "
+            f"{t_all / wall:5.1f}x / {ratio:5.1f}x faster than the pymavlink loop "
+            f"(target >= 20x CPU: {'met' if ratio >= 20 else 'NOT met'})"
+        )
+        if not args.skip_analyse:
+            wall, cpu = timed(cli("analyse", str(SAMPLE)), root, args.repeat)
+            print(
+                f"  analyse sample      {wall:6.3f} s wall, {cpu:6.3f} s CPU   "
+                f"{cpu / numpy_cpu:5.1f}x import numpy (CPU)"
+            )
+        n = numba_load(root)
+        print(
+            f"  numba in a fresh process: import {n['import']:.3f} s; tlog walker on the sample "
+            f"{n['walk_first']:.3f} s first call (kernels loaded from the cache) vs "
+            f"{n['walk_warm']:.3f} s warm; actuator kernel {n['act_first']:.3f} s first vs "
+            f"{n['act_warm']:.4f} s warm (wall)"
+        )
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
