@@ -125,14 +125,17 @@ def _one_error_line(err: str, *fragments: str) -> None:
     [
         (
             ["analyse", str(SAMPLE), "--report", "/nonexistent/dir/r.html"],
-            ("--report /nonexistent/dir/r.html", "/nonexistent/dir does not exist"),
+            (
+                "/nonexistent/dir/r.html: cannot write the report (--report)",
+                "the folder /nonexistent/dir does not exist",
+            ),
         ),
         (
             ["analyse", str(SAMPLE), "--json", "/nonexistent/dir/a.json"],
-            ("--json", "/nonexistent/dir does not exist"),
+            ("cannot write the JSON (--json)", "/nonexistent/dir does not exist"),
         ),
         (["info", str(SAMPLE), "--json", "/nonexistent/i.json"], ("--json", "/nonexistent")),
-        (["whatif", str(PAPER), "--csv", "/nonexistent/w.csv"], ("--csv", "/nonexistent")),
+        (["whatif", str(PAPER), "--csv", "/nonexistent/w.csv"], ("the CSV (--csv)", "/nonexistent")),
         (["hq", str(PAPER), "--json", "/nonexistent/h.json"], ("--json", "/nonexistent")),
         (["optimise", str(PAPER), "--json", "/nonexistent/o.json"], ("--json", "/nonexistent")),
         (
@@ -159,15 +162,15 @@ def test_an_output_that_is_a_folder_or_under_a_file_is_refused(
 ) -> None:
     _forbid_work(monkeypatch)
     assert main(["analyse", str(SAMPLE), "--report", str(tmp_path)]) == 1
-    _one_error_line(capsys.readouterr().err, "is a folder")
+    _one_error_line(capsys.readouterr().err, "it is a folder")
     a_file = tmp_path / "plain.txt"
     a_file.write_text("x", encoding="utf-8")
     assert main(["analyse", str(SAMPLE), "--json", str(a_file / "a.json")]) == 1
     _one_error_line(capsys.readouterr().err, "is not a folder")
     assert main(["batch", str(SAMPLE), "--out", str(a_file / "sub" / "out")]) == 1
-    _one_error_line(capsys.readouterr().err, "--out", "cannot be created")
+    _one_error_line(capsys.readouterr().err, "cannot create the output folder (--out)", "is a file")
     assert main(["batch", str(SAMPLE), "--out", str(a_file)]) == 1
-    _one_error_line(capsys.readouterr().err, "--out", "is a file")
+    _one_error_line(capsys.readouterr().err, "(--out): it is a file")
     assert not (a_file.parent / "sub").exists()
 
 

@@ -108,8 +108,12 @@ def warn(message: str) -> None:
     sys.stderr.write(f"pio-inspect: warning: {terminal_safe(message, 2000)}\n")
 
 
+#: What each output option writes, for the messages of :func:`check_output_paths`.
+_OUTPUTS: dict[str, str] = {"json": "the JSON", "report": "the report", "csv": "the CSV"}
+
+
 def _check_folder(folder: Path, what: str) -> None:
-    """Refuse a folder that is missing, not a folder, or not writable (message names ``what``)."""
+    """Refuse a folder that is missing, not a folder, or not writable (message starts ``what``)."""
     if not folder.exists():
         raise PioInspectError(
             f"{what}: the folder {folder} does not exist; create it or choose another path."
@@ -130,15 +134,17 @@ def check_output_paths(**paths: str | None) -> None:
     Raises
     ------
     PioInspectError
-        One line naming the option, the path and what to do (status 1).
+        One line naming the path, the option and what to do (status 1):
+        ``r.html: cannot write the report (--report): the folder d does not exist; ...``.
     """
     for option, path in paths.items():
         if path is None or path == "-":
             continue
-        what = f"--{option.replace('_', '-')} {path}"
+        thing = _OUTPUTS.get(option, "the output")
+        what = f"{path}: cannot write {thing} (--{option.replace('_', '-')})"
         target = Path(path)
         if target.is_dir():
-            raise PioInspectError(f"{what}: is a folder; give a file name.")
+            raise PioInspectError(f"{what}: it is a folder; give a file name.")
         _check_folder(target.parent if str(target.parent) else Path("."), what)
         if target.exists() and not os.access(target, os.W_OK):
             raise PioInspectError(f"{what}: the file is not writable; choose another path.")
@@ -152,18 +158,18 @@ def check_output_dir(option: str, path: str) -> None:
     PioInspectError
         When ``path`` is a file, or its nearest existing parent is not a writable folder.
     """
-    what = f"--{option} {path}"
+    what = f"{path}: cannot create the output folder (--{option})"
     target = Path(path)
     if target.exists():
         if not target.is_dir():
-            raise PioInspectError(f"{what}: is a file, not a folder; choose another path.")
+            raise PioInspectError(f"{what}: it is a file; choose another path.")
         _check_folder(target, what)
         return
     parent = target.absolute().parent
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent
     if not parent.is_dir():
-        raise PioInspectError(f"{what}: {parent} is not a folder, so it cannot be created.")
+        raise PioInspectError(f"{what}: {parent} is a file, not a folder; choose another path.")
     _check_folder(parent, what)
 
 
