@@ -419,7 +419,7 @@ class LogRecord:
         return frame(grid, columns, sigs)
 
     def to_dict(self) -> dict[str, object]:
-        """The ``info --json`` document of interfaces.md (values are not included)."""
+        """The ``info --json`` document (docs/json.md; values are not included)."""
         return {
             "file": self.file,
             "format": self.format,

@@ -132,7 +132,7 @@ def format_whatif(result: WhatIfResult, config_path: str) -> str:
 
 
 def write_csv(result: WhatIfResult, path: str, step_s: float) -> None:
-    """Write the histories every ``step_s`` (interfaces.md columns first)."""
+    """Write the histories every ``step_s`` (the columns of docs/json.md first)."""
     import numpy as np
 
     base = result.without_pcd
