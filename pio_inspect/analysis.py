@@ -197,7 +197,12 @@ class AnalysisResult:
         return doc
 
     def to_dict(self) -> dict[str, object]:
-        """The ``analyse --json`` document (docs/json.md)."""
+        """The ``analyse --json`` document (docs/json.md).
+
+        The command line writes ``pio_inspect.jsondoc.json_text(result.to_dict())``: this method is
+        the one implementation of the document. Values may be numpy scalars or arrays and NaN;
+        :func:`pio_inspect.jsondoc.to_jsonable` gives them as the JSON has them (numbers, null).
+        """
         return {
             "file": self.file,
             "format": self.format,
