@@ -193,3 +193,21 @@ def test_analyse_refuses_an_empty_window_and_unknown_options() -> None:
         pio_inspect.analyse(record, start_s=50.0, end_s=60.0)
     with pytest.raises(TypeError):
         pio_inspect.analyse(record, no_such_option=1)
+
+
+def test_read_log_takes_a_map_file_or_a_loaded_map(tmp_path: Path) -> None:
+    log = tmp_path / "renamed.csv"
+    log.write_text("time_s,theta\n0,1\n1,2\n2,-3\n", encoding="utf-8")
+    toml = tmp_path / "map.toml"
+    toml.write_text('[signals.pitch]\nsource = "theta"\nunit = "deg"\n', encoding="utf-8")
+    from parsers import load_channel_map
+
+    for mapping in (str(toml), toml, load_channel_map(toml)):
+        rec = pio_inspect.read_log(log, mapping=mapping)
+        np.testing.assert_allclose(rec.signals["pitch"].values, np.radians([1.0, 2.0, -3.0]))
+        assert rec.signals["pitch"].source == "theta"
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time_s,pitch_deg\n0,1\n1,x\n2,3\n", encoding="utf-8")
+    assert pio_inspect.read_log(bad).damaged
+    with pytest.raises(pio_inspect.LogError, match="line 3"):
+        pio_inspect.read_log(bad, strict=True)
