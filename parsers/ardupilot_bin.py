@@ -608,11 +608,12 @@ def _monotonic(t: Int64Array, one_second: int) -> np.ndarray:
     prev, cur, nxt = t[:-2], t[1:-1], t[2:]
     spike = ((cur > nxt) & (nxt >= prev)) | ((cur < prev) & (nxt >= prev))
     good[1:-1] &= ~spike
-    d1 = t[2] - t[1]
-    if t[1] - t[0] > 100 * max(d1, 1) + one_second or (t[0] > t[1] and t[2] >= t[1]):
+    # the ends in Python integers: a damaged 64-bit timestamp must not overflow (nor warn)
+    a0, a1, a2 = (int(x) for x in t[:3])
+    z3, z2, z1 = (int(x) for x in t[-3:])
+    if a1 - a0 > 100 * max(a2 - a1, 1) + one_second or (a0 > a1 and a2 >= a1):
         good[0] = False
-    dn = t[-2] - t[-3]
-    if t[-1] - t[-2] > 100 * max(dn, 1) + one_second:
+    if z1 - z2 > 100 * max(z2 - z3, 1) + one_second:
         good[-1] = False
     idx = np.flatnonzero(good)
     kept = t[idx]

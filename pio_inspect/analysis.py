@@ -22,6 +22,7 @@ import numpy as np
 from parsers import Diagnostic, LogRecord, Signal
 
 from .config import PCDConfig
+from .continuity import check_grid_span, continuous_window
 from .detect import DetectConfig, DetectionResult, Episode
 from .identify.grid import Grid, GridError, common_grid
 from .identify.loop import loop_margins
@@ -593,14 +594,19 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
     Raises
     ------
     AnalysisError
-        When the axis's attitude, target or rate is beyond its physical range in at least 1% of
-        its samples (a unit mistake, :mod:`pio_inspect.plausibility`); fewer such samples are
-        left out and counted as damage.
+        When the window's uniform grid would hold far more points than the log has samples (a
+        damaged clock, :mod:`pio_inspect.continuity`), or when the axis's attitude, target or
+        rate is beyond its physical range in at least 1% of its samples (a unit mistake,
+        :mod:`pio_inspect.plausibility`); fewer such samples are left out and counted as damage.
     """
     opts = options or AnalyseOptions()
     names = AXIS_SIGNALS[opts.axis]
     notes: list[Diagnostic] = []
-    window = _window(record, opts)
+    axis_signals = (names.stick, names.attitude, names.rate, names.target, names.command, names.surface)
+    window, step_note = continuous_window(record, axis_signals, _window(record, opts))
+    if step_note is not None:
+        notes.append(step_note)
+        opts = replace(opts, start_s=window[0], end_s=window[1])
     if window[1] <= window[0]:
         notes.append(_note(f"the analysis window {window[0]:.1f}-{window[1]:.1f} s is empty."))
         return AnalysisResult(
@@ -615,6 +621,9 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
             (),
             record.diagnostics + tuple(notes),
         )
+    check_grid_span(
+        record, (names.stick, names.attitude), window, max(opts.detect.grid_rate_hz, opts.fit_rate_hz)
+    )
     record, implausible = check_plausible(record, (names.attitude, names.target), (names.rate,))
     stick = record.signals.get(names.stick)
     sat = _saturation(record, names, opts, notes)

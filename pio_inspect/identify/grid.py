@@ -9,6 +9,7 @@ slowest stream's rate (capped at ``max_rate_hz``). Every repair is counted in th
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,7 @@ import numpy as np
 from parsers import Signal
 from parsers.record import FloatArray
 
-__all__ = ["Grid", "GridError", "common_grid", "stream_gaps"]
+__all__ = ["Grid", "GridError", "common_grid", "common_stretches", "stream_gaps"]
 
 
 class GridError(ValueError):
@@ -85,13 +86,37 @@ def stream_gaps(time_s: FloatArray, max_gap_s: float) -> list[tuple[float, float
 
 
 def _intersect(a: list[tuple[float, float]], b: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Overlaps of two sorted lists of disjoint stretches (one linear sweep)."""
     out = []
-    for s0, e0 in a:
-        for s1, e1 in b:
-            s, e = max(s0, s1), min(e0, e1)
-            if e > s:
-                out.append((s, e))
+    i = j = 0
+    while i < len(a) and j < len(b):
+        s, e = max(a[i][0], b[j][0]), min(a[i][1], b[j][1])
+        if e > s:
+            out.append((s, e))
+        if a[i][1] < b[j][1]:
+            i += 1
+        else:
+            j += 1
     return out
+
+
+def common_stretches(
+    times_s: Iterable[FloatArray], max_gap_s: Iterable[float]
+) -> list[tuple[float, float]]:
+    """Stretches where no stream steps by more than its own ``max_gap_s``: ``(start, end)`` pairs.
+
+    Parameters
+    ----------
+    times_s
+        Each stream's sample times, increasing. [s]
+    max_gap_s
+        Each stream's longest step inside a stretch. [s]
+    """
+    stretches: list[tuple[float, float]] | None = None
+    for t, gap in zip(times_s, max_gap_s, strict=True):
+        pieces = stream_gaps(t, gap)
+        stretches = pieces if stretches is None else _intersect(stretches, pieces)
+    return stretches or []
 
 
 def common_grid(
@@ -122,16 +147,14 @@ def common_grid(
     """
     cleaned: dict[str, tuple[FloatArray, FloatArray]] = {}
     dropped: dict[str, int] = {}
-    stretches: list[tuple[float, float]] | None = None
     for name, sig in signals.items():
         t, v, n_drop = _clean(sig, start_s, end_s)
         if t.size < 4:
             raise GridError(f"signal {name!r} has fewer than 4 valid samples in the window")
         cleaned[name] = (t, v)
         dropped[name] = n_drop
-        dt_med = float(np.median(np.diff(t)))
-        pieces = stream_gaps(t, max(5.0 * dt_med, 0.25))
-        stretches = pieces if stretches is None else _intersect(stretches, pieces)
+    times = [t for t, _ in cleaned.values()]
+    stretches = common_stretches(times, [max(5.0 * float(np.median(np.diff(t))), 0.25) for t in times])
     if not stretches:
         raise GridError("the signals have no common time stretch without gaps")
     s, e = max(stretches, key=lambda p: p[1] - p[0])
