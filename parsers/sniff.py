@@ -23,7 +23,7 @@ from pathlib import Path
 from .errors import EmptyLogError, LogNotFoundError, UnsupportedFormatError
 from .record import LogFormat
 
-__all__ = ["detect_format", "looks_like_tlog"]
+__all__ = ["detect_format", "looks_like_tlog", "require_regular_file"]
 
 _SNIFF_BYTES = 4096
 # A tlog timestamp is microseconds since 1970: accept 1995 .. 2100.
@@ -79,6 +79,24 @@ def _frame_chain(head: bytes, pos: int) -> bool:
     return _frame_at(head, nxt)
 
 
+def require_regular_file(path: str | Path) -> None:
+    """Refuse, by its status and never by opening it, a path that is not an existing regular file.
+
+    Opening a FIFO for reading blocks until a writer comes (forever, in a batch walk), and a device
+    can be endless: every reader, the format sniffing and the content hash check here first.
+
+    Raises
+    ------
+    LogNotFoundError
+        The path does not exist, or is a FIFO, socket, device or folder.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise LogNotFoundError(p, "no such file; check the path.")
+    if not p.is_file():
+        raise LogNotFoundError(p, "is not a regular file (a device, socket or pipe); give a log file.")
+
+
 def detect_format(path: str | Path) -> LogFormat:
     """Return the format of the log at ``path`` from its content.
 
@@ -96,10 +114,7 @@ def detect_format(path: str | Path) -> LogFormat:
         if (p / "metadata.yaml").is_file() or any(p.glob("*.db3")) or any(p.glob("*.mcap")):
             return "rosbag2"
         raise LogNotFoundError(p, "is a directory, not a log file; give the path of a log file.")
-    if not p.exists():
-        raise LogNotFoundError(p, "no such file; check the path.")
-    if not p.is_file():
-        raise LogNotFoundError(p, "is not a regular file (a device, socket or pipe); give a log file.")
+    require_regular_file(p)
     try:
         with p.open("rb") as fh:
             head = fh.read(_SNIFF_BYTES)

@@ -28,6 +28,8 @@ table { border-collapse: collapse; margin: 1em 0; }
 th, td { border: 1px solid #ccc; padding: 0.3em 0.6em; text-align: left; vertical-align: top; }
 th { background: #f3f3f3; }
 .failed { background: #fde8e8; }
+.damaged { background: #fff4d6; }
+.warning { color: #8a4b00; font-weight: bold; }
 .num { text-align: right; font-variant-numeric: tabular-nums; }
 .note { color: #555; max-width: 60em; }
 svg { background: #fafafa; border: 1px solid #ddd; }
@@ -43,22 +45,27 @@ _TEMPLATE = """<!DOCTYPE html>
 </head>
 <body>
 <h1>pio-inspect batch</h1>
-<p>{{ ok }} analysed ({{ not_examined }} of them not examined for PIO: detection was not possible),
-{{ failed }} failed, {{ total }} logs in all.{% if not_logs %} Skipped {{ not_logs }} file{{ "" if not_logs == 1 else "s" }}
-that {{ "is" if not_logs == 1 else "are" }} not logs (summary.json lists them).{% endif %}</p>
-<table>
+{% if not total %}<p class="warning">No log was found in the folders given{% if not_logs %} (only
+{{ not_logs }} file{{ "" if not_logs == 1 else "s" }} that {{ "is not a log" if not_logs == 1 else "are not logs" }},
+listed in summary.json){% endif %}.</p>
+{% else %}<p>{{ ok }} analysed ({{ damaged }} of them damaged: the result uses what could be recovered;
+{{ not_examined }} not examined for PIO: detection was not possible), {{ failed }} failed, {{ total }}
+logs in all.{% if not_logs %} Skipped {{ not_logs }} file{{ "" if not_logs == 1 else "s" }}
+that {{ "is not a log" if not_logs == 1 else "are not logs" }} (summary.json lists them).{% endif %}</p>
+{% endif %}<table>
 <thead><tr><th>log</th><th>status</th><th>format</th><th class="num">duration [s]</th>
 <th class="num">PIO episodes</th><th>worst</th><th class="num">score</th><th class="num">PIO rating</th>
-<th>report</th></tr></thead>
+<th>reason / note</th><th>report</th></tr></thead>
 <tbody>
 {% for r in rows %}
 <tr class="{{ r.css }}">
-<td>{{ r.file }}</td><td>{{ r.status }}{% if r.message %}: {{ r.message }}{% endif %}</td>
+<td>{{ r.file }}</td><td>{{ r.status }}</td>
 <td>{{ r.format }}</td><td class="num">{{ r.duration }}</td>
-{% if r.not_examined %}<td colspan="2">not examined: {{ r.not_examined }}</td>
+{% if r.not_examined %}<td colspan="2">not examined</td>
 {% else %}<td class="num">{{ r.episodes }}</td><td>{{ r.worst }}</td>{% endif %}
-<td class="num">{{ r.score }}{% if r.score_reason %} <span class="note">({{ r.score_reason }})</span>{% endif %}</td>
+<td class="num">{{ r.score }}</td>
 <td class="num">{{ r.rating }}</td>
+<td class="note">{{ r.reason }}</td>
 <td>{% if r.report %}<a href="{{ r.report }}">report</a>{% endif %}
 {% if r.json %} <a href="{{ r.json }}">JSON</a>{% endif %}</td>
 </tr>
@@ -98,28 +105,59 @@ def _dash(row: dict[str, Any], key: str) -> str:
     return _fmt(row.get(key)) or "-"
 
 
+def _damaged(row: dict[str, Any]) -> bool:
+    """An analysed log whose reader recovered it from damage (``damaged`` true, or "True" from CSV)."""
+    return row.get("status") == "ok" and str(row.get("damaged")).lower() == "true"
+
+
+def _status(row: dict[str, Any]) -> str:
+    return "damaged" if _damaged(row) else display_text(row.get("status", ""), 10)
+
+
+def _reason(row: dict[str, Any]) -> str:
+    """The one reason a row gives: why it failed, why it was not examined, or its score's note.
+
+    A score note that only repeats the not-examined reason is not shown twice.
+    """
+    if row.get("status") == "failed":
+        return display_text(row.get("message", "") or "", 300)
+    parts = []
+    not_examined = str(row.get("not_examined_reason") or "")
+    if not_examined:
+        parts.append(f"not examined: {not_examined}")
+    score_reason = str(row.get("score_reason") or "")
+    if score_reason and not (not_examined and not_examined in score_reason):
+        parts.append(score_reason)
+    if _damaged(row):
+        parts.append("damaged: the result uses what could be recovered (its report lists the damage)")
+    return display_text("; ".join(parts), 400)
+
+
 def render_index(rows: list[dict[str, Any]], *, not_logs: int = 0) -> str:
     """The index page of a batch's summary rows (as ``summary.json`` lists them).
 
-    A log where detection was not possible shows "not examined" with the reason in place of its
-    episodes; ``not_logs`` is the count of files skipped as not logs.
+    A damaged log (read with recovery) shows "damaged" as its status; a log where detection was
+    not possible shows "not examined" in place of its episodes; one column gives each row's
+    reason (why it failed, why it was not examined, what its score means). ``not_logs`` is the
+    count of files skipped as not logs; a page without any log says so.
     """
     shown = [
         {
             "file": display_text(r.get("file", ""), 160),
-            "status": display_text(r.get("status", ""), 10),
-            "message": display_text(r.get("message", "") or "", 300),
+            "status": _status(r),
             "format": _fmt(r.get("format")),
             "duration": _fmt(r.get("duration_s")),
             "episodes": _fmt(r.get("episodes")),
             "worst": _fmt(r.get("worst_severity")),
-            "not_examined": display_text(r.get("not_examined_reason") or "", 300),
+            "not_examined": bool(r.get("not_examined_reason")),
             "score": _dash(r, "score"),
-            "score_reason": display_text(r.get("score_reason") or "", 300),
             "rating": _dash(r, "pio_rating"),
+            "reason": _reason(r),
             "report": _link(r.get("report")),
             "json": _link(r.get("json")),
-            "css": "failed" if r.get("status") == "failed" else "ok",
+            "css": "failed"
+            if r.get("status") == "failed"
+            else ("damaged" if _damaged(r) else "ok"),
         }
         for r in rows
     ]
@@ -133,6 +171,7 @@ def render_index(rows: list[dict[str, Any]], *, not_logs: int = 0) -> str:
             total=len(rows),
             ok=sum(r.get("status") == "ok" for r in rows),
             not_examined=sum(bool(r.get("not_examined_reason")) for r in rows),
+            damaged=sum(_damaged(r) for r in rows),
             not_logs=int(not_logs),
             failed=sum(r.get("status") == "failed" for r in rows),
         )

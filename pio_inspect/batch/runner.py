@@ -20,7 +20,7 @@ from typing import Any
 
 from parsers import LogError
 from parsers.errors import UnsupportedFormatError
-from parsers.sniff import detect_format
+from parsers.sniff import detect_format, require_regular_file
 
 from ..analysis import AnalyseOptions
 from ..errors import PioInspectError
@@ -79,6 +79,8 @@ class BatchSummary:
         Ledger logs read and analysed but where PIO detection was not possible.
     stored_sessions
         Sessions written to the history database this run (``--pilot``).
+    found
+        Logs the walk over this run's inputs found (0: no log at all; the command warns, status 1).
     """
 
     total: int
@@ -90,6 +92,7 @@ class BatchSummary:
     not_logs: tuple[str, ...] = ()
     not_examined: int = 0
     stored_sessions: int = 0
+    found: int = 0
 
 
 @dataclass(frozen=True)
@@ -104,7 +107,9 @@ class LogSearch:
         Files in walked folders that are not logs: side files (``.json``, ``.md``, ``.txt``,
         ``.toml``, ``.html``, ``.png``, SQLite files) and files whose content matches no supported
         format (:func:`parsers.sniff.detect_format`) unless their name ends in a log's extension
-        (:data:`LOG_SUFFIXES`: then they are damaged logs, tried and failed). Skipped, not failed.
+        (:data:`LOG_SUFFIXES`: then they are damaged logs, tried and failed), and files that are
+        not regular files (a FIFO, socket or device, whatever its name: never opened, as opening
+        a FIFO blocks). Skipped, not failed.
     """
 
     logs: tuple[Path, ...]
@@ -137,6 +142,20 @@ def is_bag_folder(folder: Path) -> bool:
 #: Extensions only logs use: a file with one whose content matches no format is a damaged log
 #: (tried, and it fails with the reader's message), not a side file to skip.
 LOG_SUFFIXES = (".tlog", ".bin", ".ulg", ".mcap", ".bag", ".db3", ".csv")
+
+
+def _is_regular(path: Path) -> bool:
+    """False for a FIFO, socket or device in a walked folder (skipped, never opened).
+
+    A dangling link stays a log: tried, so that its failure is reported.
+    """
+    if not path.exists():
+        return True
+    try:
+        require_regular_file(path)
+    except LogError:
+        return False
+    return True
 
 
 def _is_log_file(path: Path) -> bool:
@@ -187,7 +206,11 @@ def find_logs(paths: Iterable[str | Path], out_dir: str | Path | None = None) ->
                     path = r / f
                     if f.startswith("."):
                         continue
-                    if f.lower().endswith(_SKIP_SUFFIXES) or not _is_log_file(path):
+                    if (
+                        f.lower().endswith(_SKIP_SUFFIXES)
+                        or not _is_regular(path)
+                        or not _is_log_file(path)
+                    ):
                         not_logs.append(path)
                     else:
                         found.append(path)
@@ -349,6 +372,7 @@ def run_batch(
         not_logs=not_logs,
         not_examined=sum(bool(r.get("not_examined_reason")) for r in rows),
         stored_sessions=stored,
+        found=len(logs),
     )
 
 

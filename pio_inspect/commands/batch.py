@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
         "failed": summary.failed,
         "not_examined": summary.not_examined,
         "not_logs": list(summary.not_logs),
+        "found": summary.found,
         "stored_sessions": summary.stored_sessions,
         "history": history,
         "failures": [
@@ -97,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
             )
         if n:
             lines.append(
-                f"skipped {n} file{'' if n == 1 else 's'} that {'is' if n == 1 else 'are'} not logs"
+                f"skipped {n} file{'' if n == 1 else 's'} that "
+                f"{'is not a log' if n == 1 else 'are not logs'}"
             )
         if history is not None:
             lines.append(
@@ -106,4 +108,11 @@ def run(args: argparse.Namespace) -> int:
             )
         lines.append(f"index: {args.out}/index.html")
         sys.stdout.write("\n".join(lines) + "\n")
+    if not summary.found:
+        _output.warn(
+            f"no log was found in {', '.join(args.paths)}"
+            + (f" ({len(summary.not_logs)} file(s) that are not logs)" if summary.not_logs else "")
+            + "; give log files or folders holding them."
+        )
+        return _output.EXIT_FAILURE
     return _output.EXIT_DAMAGED if summary.failed else _output.EXIT_OK

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from parsers.errors import LogNotFoundError
+from parsers.sniff import require_regular_file
 
 __all__ = ["content_hash"]
 
@@ -23,7 +24,8 @@ def content_hash(path: str | Path) -> str:
     Raises
     ------
     parsers.errors.LogNotFoundError
-        The file (or a file of the folder) cannot be read.
+        The file (or a file of the folder) cannot be read, or is not a regular file (a FIFO,
+        socket or device: never opened).
     """
     p = Path(path)
     if p.is_dir():
@@ -34,6 +36,7 @@ def content_hash(path: str | Path) -> str:
 
 
 def _feed(h: Any, path: Path) -> None:
+    require_regular_file(path)  # never open a FIFO or a device: it would block or never end
     try:
         with open(path, "rb") as f:
             while chunk := f.read(_CHUNK):
