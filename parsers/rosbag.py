@@ -38,7 +38,7 @@ from __future__ import annotations
 import sqlite3
 import struct
 from collections.abc import Iterable
-from pathlib import Path
+from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import TYPE_CHECKING, Any
 
 import apsw  # rosbags' own sqlite binding (a rosbags dependency): its errors escape AnyReader
@@ -140,10 +140,31 @@ def _metadata(folder: Path) -> tuple[dict[str, Any] | None, str]:
     return info, ""
 
 
+def _inside(folder: Path, entry: str) -> Path:
+    """``folder / entry``, refused when the entry is absolute or climbs out with ``..``.
+
+    A bag's files live in its folder: a metadata.yaml naming ``../elsewhere/secret.db3`` or
+    ``/etc/passwd`` is refused rather than read (the check is on the name, so a file inside the
+    folder that is a symbolic link still reads).
+    """
+    pure = PurePosixPath(entry.replace("\\", "/"))
+    if pure.is_absolute() or PureWindowsPath(entry).drive or ".." in pure.parts:
+        raise CorruptLogError(
+            folder,
+            f"metadata.yaml lists {entry!r} in relative_file_paths, a path outside the bag's "
+            "folder; a bag's files must be inside it. Nothing was read: fix or remove that entry "
+            "(without metadata.yaml the folder's own .mcap or .db3 files are read).",
+        )
+    return folder / pure
+
+
 def _files(folder: Path, info: dict[str, Any] | None) -> list[Path]:
     if info is not None:
         rel = info.get("relative_file_paths") or []
-        files = [folder / str(r) for r in rel if (folder / str(r)).is_file()]
+        if not isinstance(rel, list):
+            rel = [rel]
+        named = [_inside(folder, str(r)) for r in rel]
+        files = [f for f in named if f.is_file()]
         if files:
             return files
     return sorted(folder.glob("*.mcap")) or sorted(folder.glob("*.db3"))
