@@ -24,6 +24,10 @@ format       how
              whose combined CRC is the block's CRC) by ``bz2.BZ2Decompressor``, which checks the
              CRC. A block that fails is dropped and the blocks after it are decoded: they form a
              new piece whose place in the chunk's output is unknown (the caller resynchronises).
+             The last block, when no end mark follows it (the stream's end overwritten, or
+             garbage where it should be), is found by feeding it to the decoder until output
+             comes, then tried at each bit of that byte as a one-block stream: kept when its CRC
+             checks, as lz4 keeps its complete blocks before a damaged end.
 ===========  ==================================================================================
 
 Bounds: the output of one chunk is capped at ``max_bytes`` (the chunk's declared size, itself
@@ -287,7 +291,17 @@ def _bz2(data: bytes, max_bytes: int) -> Inflated:
         if not is_block:
             continue
         if i + 1 == len(marks):
-            cut = True  # the stream ends inside this block
+            # no mark follows: the stream ends inside this block (cut), or the block is whole and
+            # the stream's end mark was overwritten (garbage after the last block)
+            out, cut = _bz2_open_block(data, start, max_bytes - got)
+            if out is None:
+                if not cut:
+                    bad += 1
+                    details.append(f"the bz2 block at bit {start} fails its CRC or cannot be decoded")
+                break
+            details.append("the bz2 stream's end mark is missing or damaged (after its last block)")
+            run.append(out)
+            got += len(out)
             break
         out = _bz2_block(data, start, marks[i + 1][0], max_bytes - got)
         if out is None:
@@ -306,6 +320,61 @@ def _bz2(data: bytes, max_bytes: int) -> Inflated:
     if cut:
         details.append("the bz2 stream is cut inside a block")
     return Inflated(tuple(pieces), from_start, not details, bad, cut, "; ".join(details[:1]))
+
+
+#: Bytes fed to the decoder at once while looking for where an open-ended block stops.
+_OPEN_STEP_BYTES = 1 << 16
+
+
+def _bz2_open_block(data: bytes, start: int, room: int) -> tuple[bytes | None, bool]:
+    """The output of the block starting at bit ``start`` that no mark follows, or None; and
+    whether the data ends inside the block (cut: the decoder wanted more, and never failed).
+
+    Its end is not known: the block is fed to the decoder (as a stream of its own, from ``start``
+    to the end of ``data``) in steps, then a byte at a time within the step where output first
+    comes or the decoder fails. The decoder emits output once it has read the block's last bit,
+    so that byte holds the block's end; each of its bit positions (and the byte's before) is then
+    tried as the end of a one-block stream, whose decoding checks the block's CRC
+    (:func:`_bz2_block`). None when the block is cut (the data ends inside it), damaged, or its
+    output exceeds ``room``.
+    """
+    nbits = 8 * len(data) - start
+    if nbits <= _BZ2_BLOCK_HEAD_BITS:
+        return None, True
+    pad = -nbits % 8
+    stream = b"BZh9" + (_bits(data, start, 8 * len(data)) << pad).to_bytes((nbits + pad) // 8, "big")
+    step_at = _first_output(stream, range(0, len(stream), _OPEN_STEP_BYTES), _OPEN_STEP_BYTES, b"")
+    if step_at < 0:
+        return None, True
+    last = min(step_at + _OPEN_STEP_BYTES, len(stream))
+    byte_at = _first_output(stream, range(step_at, last), 1, stream[:step_at])
+    if byte_at < 0:
+        return None, False
+    for end_bit in range(8 * byte_at + 8, 8 * byte_at - 8, -1):
+        end = start + end_bit - 32  # stream bits after "BZh9" are the data's bits from ``start``
+        if end <= start + _BZ2_BLOCK_HEAD_BITS or end > 8 * len(data):
+            continue
+        out = _bz2_block(data, start, end, room)
+        if out is not None:
+            return out, False
+    return None, False
+
+
+def _first_output(stream: bytes, starts: range, step: int, before: bytes) -> int:
+    """The first of ``starts`` whose feed of ``step`` bytes gives output or fails, or -1."""
+    dec = bz2.BZ2Decompressor()
+    try:
+        if before and dec.decompress(before):
+            return -1  # output before the step: not the case this is called for
+    except (OSError, EOFError, ValueError):
+        return -1
+    for at in starts:
+        try:
+            if dec.decompress(stream[at : at + step]):
+                return at
+        except (OSError, EOFError, ValueError):
+            return at
+    return -1
 
 
 def _bz2_block(data: bytes, start: int, end: int, room: int) -> bytes | None:

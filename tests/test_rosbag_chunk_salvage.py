@@ -282,3 +282,55 @@ def test_a_bz2_stream_whose_header_is_damaged_keeps_every_block() -> None:
     assert not got.complete
     assert got.bad_blocks == 0
     assert "header" in got.detail
+
+
+#: A bzip2 stream ends with a 48-bit end magic, the 32-bit combined CRC and at most 7 bits of
+#: padding: its last 10 bytes (80 bits) hold nothing of the last block (bzip2's format).
+_BZ2_TRAILER_BYTES = 10
+
+
+@pytest.mark.parametrize(
+    ("kind", "level"), [("bz2", 9), ("bz2", 1), ("lz4", None)], ids=["bz2-1-block", "bz2", "lz4"]
+)
+def test_garbage_over_a_chunks_stream_end_keeps_every_block(
+    tmp_path: Path, kind: str, level: int | None, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The fuzz finding: garbage where a bz2 chunk's stream ends lost the whole chunk ("a linear
+    walk found no message record") while lz4 kept its complete blocks; both keep them now."""
+    path = tmp_path / "one_chunk.bag"
+    n = 3000
+    kw = {"bz2_level": level} if level is not None else {}
+    write_imu_bag(path, RATES[:n], compression=kind, chunk_bytes=10**7, **kw)  # type: ignore[arg-type]
+    (chunk,) = _layout(path, kind)
+    data = path.read_bytes()
+    end = chunk.data_start + chunk.data_len
+    trailer = _BZ2_TRAILER_BYTES if kind == "bz2" else 4  # lz4: the end mark (no content checksum)
+    junk = np.random.default_rng(7).bytes(trailer)
+    damaged = tmp_path / "garbage_end.bag"
+    damaged.write_bytes(data[: end - trailer] + junk + data[end:])
+
+    rec = read_log(damaged)
+    np.testing.assert_array_equal(rec.signals["roll_rate"].values, RATES[:n])
+    note = next(d for d in rec.diagnostics if d.offset == chunk.pos)
+    assert note.kind == "bad-frames" and note.damage
+    assert f"{n} message(s) read" in note.message
+    if kind == "bz2":
+        assert "end mark is missing or damaged" in note.message
+    assert main(["info", str(damaged)]) == 3
+
+
+def test_garbage_into_the_last_bz2_block_drops_only_that_block(tmp_path: Path) -> None:
+    path = tmp_path / "blocks.bag"
+    write_imu_bag(path, RATES[:3000], compression="bz2", bz2_level=1, chunk_bytes=10**7)
+    (chunk,) = _layout(path, "bz2")
+    data = path.read_bytes()
+    stream = data[chunk.data_start : chunk.data_start + chunk.data_len]
+    cut_at = chunk.data_len - 40  # 30 bytes into the last block: it fails its CRC
+    before = _prefix_output("bz2", stream[:cut_at])  # the output of the blocks before it
+    end = chunk.data_start + chunk.data_len
+    damaged = tmp_path / "garbage_last_block.bag"
+    damaged.write_bytes(data[: end - 40] + bytes(40) + data[end:])
+    rec = read_log(damaged)
+    kept = [i for i, _s, e in chunk.messages if e <= before]
+    assert 0 < len(kept) < len(chunk.messages)
+    np.testing.assert_array_equal(rec.signals["roll_rate"].values, RATES[kept])
