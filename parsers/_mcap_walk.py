@@ -19,6 +19,8 @@ chunk CRC mismatch          the chunk is skipped and counted
 decompression bomb          a chunk declaring more than the budget is skipped; so is a chunk
                             whose output exceeds its declaration
 duplicated chunks           a chunk whose header and CRC repeat an earlier one is skipped
+a cut in the summary        the data section is whole (read to DataEnd); the missing footer and
+                            closing magic are noted as a truncation at the file's size
 ==========================  =====================================================================
 
 Messages are handed to the caller one chunk at a time (:class:`MessageBatch`), so memory is bounded
@@ -343,6 +345,8 @@ class _Walker:
                 stop, status = end, 0
             self._records(buf, ops, offs, lens, file_base)
             if footer.size:
+                if file_base is not None:
+                    self._check_end(buf)
                 return
             pos = int(stop)
             if status == 0:
@@ -361,6 +365,33 @@ class _Walker:
                 return
             self._skip(where, nxt - pos)
             pos = nxt
+
+    def _check_end(self, buf: U8Array) -> None:
+        """After DataEnd: the file must end with the Footer record (op 2, length 20) and the magic.
+
+        The summary between them is never read, but a file cut inside it has lost its end: that
+        is noted as damage (with the file's size as the offset), the data section being whole.
+        """
+        size = self.size
+        footer_at = size - len(MAGIC) - (1 + 8 + 20)
+        whole = (
+            footer_at >= len(MAGIC)
+            and bytes(buf[size - len(MAGIC) : size]) == MAGIC
+            and int(buf[footer_at]) == OP_FOOTER
+            and int.from_bytes(bytes(buf[footer_at + 1 : footer_at + 9]), "little") == 20
+        )
+        if whole:
+            return
+        self.result.diagnostics.append(
+            Diagnostic(
+                "truncated",
+                f"the file ends at byte {size} without its footer and closing magic (it was cut "
+                "after the data section, in the summary, which this reader does not need); every "
+                "message of the data section was read.",
+                count=1,
+                offset=size,
+            )
+        )
 
     def _truncated(self, where: int) -> None:
         if any(d.kind == "truncated" for d in self.result.diagnostics):

@@ -267,12 +267,19 @@ def test_dangling_channel_and_schema_references(tmp_path: Path) -> None:
 def test_broken_summary_and_footer_cost_nothing(tmp_path: Path, zstd: bytes) -> None:
     ops = top_records(zstd)
     data_end, length = next((off, ln) for op, off, ln in ops if op == 15)
-    # The summary after DataEnd is garbage: never read, no damage.
+    # The summary after DataEnd is garbage: never read, no damage (the footer and magic are whole).
     after = data_end + length
-    damaged = zstd[:after] + np.random.default_rng(3).bytes(len(zstd) - after)
+    tail = len(MAGIC) + 29  # the Footer record and the closing magic
+    garbage = np.random.default_rng(3).bytes(len(zstd) - after)
+    damaged = zstd[:after] + garbage[:-tail] + zstd[-tail:]
     rec = read_log(_write(tmp_path, damaged))
     assert rec.message_counts == {"/imu": N, "/joy": N}
     assert not rec.damaged
+    # Garbage over the footer and the magic too: the data is all there, the lost end is damage.
+    damaged = zstd[:after] + garbage
+    rec = read_log(_write(tmp_path, damaged, "a.mcap"))
+    assert rec.message_counts == {"/imu": N, "/joy": N}
+    assert [d.kind for d in rec.diagnostics if d.damage] == ["truncated"]
     # DataEnd destroyed too: the data is all there; the garbage is counted, not trusted.
     damaged = zstd[:data_end] + np.random.default_rng(3).bytes(len(zstd) - data_end)
     rec = read_log(_write(tmp_path, damaged, "b.mcap"))
@@ -310,3 +317,37 @@ def test_fuzz_overwritten_regions_never_raise_anything_but_log_error(
     assert sum(rec.message_counts.values()) <= 2 * N + 1
     for sig in rec.signals.values():
         assert bool(np.all(np.diff(sig.time_s) >= 0))
+
+
+def _summary_start(data: bytes) -> int:
+    """Where the summary section begins, from the Footer record before the closing magic (MCAP
+    spec: op 0x02, length 20, summary_start u64, summary_offset_start u64, summary_crc u32)."""
+    footer = len(data) - len(MAGIC) - 29
+    assert data[footer] == 2 and struct.unpack_from("<Q", data, footer + 1)[0] == 20
+    (start,) = struct.unpack_from("<Q", data, footer + 9)
+    assert 0 < start < footer
+    return int(start)
+
+
+@pytest.mark.parametrize("where", [0.0, 0.5, "footer", "magic"])
+def test_a_cut_inside_the_summary_is_noted_with_its_offset(
+    tmp_path: Path, zstd: bytes, where: float | str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The fuzz finding: a file cut after its data section was reported clean (rc 0) although its
+    footer was gone. The messages are all there; the missing end is damage, at the file's size."""
+    start = _summary_start(zstd)
+    cut = {
+        "footer": len(zstd) - len(MAGIC) - 10,  # inside the Footer record
+        "magic": len(zstd) - 3,  # inside the closing magic
+    }.get(str(where), start + int(float(where if not isinstance(where, str) else 0) * (len(zstd) - start)))
+    assert start <= cut < len(zstd)
+    path = _write(tmp_path, zstd[:cut])
+    rec = read_log(path)
+    assert rec.message_counts == {"/imu": N, "/joy": N}
+    (note,) = [d for d in rec.diagnostics if d.kind == "truncated"]
+    assert note.damage and note.offset == cut
+    assert "without its footer and closing magic" in note.message
+    from pio_inspect.cli import main
+
+    assert main(["info", str(path)]) == 3
+    assert f"byte {cut}" in capsys.readouterr().err
