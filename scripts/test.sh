@@ -1,7 +1,32 @@
 #!/usr/bin/env bash
-# Install pio-inspect with its test tools and run the whole test suite (the README's second command).
+# Install pio-inspect's test tools and run the whole test suite (the README's second command).
+#
+# - When pio-inspect is already installed (for instance by the README's `pip install .`), only the
+#   test tools of the `test` extra are installed beside it: what you installed is not replaced.
+#   When it is not installed, it is installed in editable mode with its test tools, and this says so.
+#   The tests import the checkout itself either way (pytest's pythonpath is the repository).
+# - The report's browser test needs headless Chromium: scripts/install_chromium.sh installs Debian's
+#   `chromium` with apt-get when it is absent and this runs as root, saying so first; otherwise the
+#   test is skipped. PIO_INSPECT_NO_BROWSER=1 skips both the install and the browser test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-python3 -m pip install --quiet --disable-pip-version-check -e '.[test]'
-bash scripts/install_chromium.sh  # headless Chromium for the report's browser test, when absent
+pip=(python3 -m pip install --quiet --disable-pip-version-check)
+if python3 -m pip show --quiet pio-inspect >/dev/null 2>&1; then
+    mapfile -t extras < <(python3 - <<'PY'
+import tomllib
+with open("pyproject.toml", "rb") as f:
+    print("\n".join(tomllib.load(f)["project"]["optional-dependencies"]["test"]))
+PY
+)
+    echo "test.sh: pio-inspect is installed; adding only its test tools (${extras[*]}), not reinstalling it" >&2
+    "${pip[@]}" "${extras[@]}"
+else
+    echo "test.sh: pio-inspect is not installed; installing it in editable mode with its test tools (pip install -e '.[test]')" >&2
+    "${pip[@]}" -e '.[test]'
+fi
+if [ "${PIO_INSPECT_NO_BROWSER:-}" = "1" ]; then
+    echo "test.sh: PIO_INSPECT_NO_BROWSER=1: no Chromium install, the browser test is skipped" >&2
+else
+    bash scripts/install_chromium.sh  # headless Chromium for the report's browser test, when absent
+fi
 python3 -m pytest "$@"

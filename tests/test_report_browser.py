@@ -8,6 +8,7 @@ under ``tests/artefacts/`` (git-ignored). ``scripts/install_chromium.sh`` instal
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -39,6 +40,8 @@ FLAGS = (
 
 
 def _chromium() -> str:
+    if os.environ.get("PIO_INSPECT_NO_BROWSER") == "1":
+        pytest.skip("PIO_INSPECT_NO_BROWSER=1: the browser test is skipped")
     for name in ("chromium", "chromium-browser"):
         path = shutil.which(name)
         if path:
