@@ -8,6 +8,7 @@ from typing import Any, Literal
 
 from ..analysis import AnalysisResult
 from ..config import PCDConfig
+from ..detect.episodes import category_text
 from ..replay import PCD_PIO_SHARE
 from . import _output
 
@@ -106,7 +107,7 @@ def detection_lines(result: AnalysisResult) -> list[str]:
     else:
         lines.append(f"PIO       {len(det.episodes)} episode(s)")
         for e in det.episodes:
-            cat = "category ?" if e.category is None else f"category {e.category}"
+            cat = f"category {category_text(e.category)}"
             sat = (
                 ""
                 if math.isnan(e.rate_saturated_fraction)

@@ -174,7 +174,9 @@ def format_analysis(result: AnalysisResult) -> str:
         lines.append("pilot     no fit (see the notes below)")
     else:
         q, s = p.params, p.std
-        unit = result.kp_unit.replace("1/rad", "/rad")
+        from ..report.model import kp_unit_text
+
+        unit = kp_unit_text(result.kp_unit)
         lines.append(
             f"pilot     Kp {q.kp:.3g} ± {s.kp:.2g}{' ' + unit if unit else ''}  TL {q.tl_s:.2f} s  "
             f"TI {q.ti_s:.2f} s  tau {q.tau_s:.3f} ± {s.tau_s:.3f} s  VAF {100 * p.vaf:.0f}%"

@@ -21,10 +21,28 @@ from .config import DetectConfig
 from .features import BoolArray, Features, FloatArray, circular_mean_deg
 from .stick import stick_oscillation_rad, stick_threshold_rad
 
-__all__ = ["Detection", "Episode", "EpisodeScreen", "Rejection", "build_episodes", "merge_episodes"]
+__all__ = [
+    "CATEGORY_UNKNOWN",
+    "Detection",
+    "Episode",
+    "EpisodeScreen",
+    "Rejection",
+    "build_episodes",
+    "category_text",
+    "merge_episodes",
+]
 
 Category = Literal["I", "II"]
 Severity = Literal["mild", "moderate", "severe"]
+
+#: An episode's category where it cannot be told (the actuator's rate saturation is unknown: no
+#: surface signal), written so in ``analyse``'s text and in the report alike (JSON: null).
+CATEGORY_UNKNOWN = "unknown"
+
+
+def category_text(category: str | None) -> str:
+    """``"I"``, ``"II"`` or :data:`CATEGORY_UNKNOWN`: the one wording of an episode's category."""
+    return category or CATEGORY_UNKNOWN
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from markupsafe import Markup
 
 from parsers import LogRecord, Signal
 
+from ..detect.episodes import category_text
 from .derive import bandwidth_chart, bode_curves, default_omega, nyquist_curves, pilot_fit
 from .model import PilotWindow, ReportInput, Section
 from .safety import display_text
@@ -106,6 +107,11 @@ def _num(v: float, fmt: str = ".2f", unit: str = "") -> str:
     return f"{v:{fmt}}{unit}"
 
 
+def _kp_unit(inp: ReportInput) -> str:
+    """The pilot gain's unit as written (``/rad``, ``rad/rad``), "" when the report has no fit."""
+    return "" if inp.pilot_model is None else inp.pilot_model.kp_unit_text
+
+
 def _pct(v: float) -> str:
     return "n/a" if not math.isfinite(v) else f"{100.0 * v:.0f}%"
 
@@ -181,7 +187,17 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
                 )
                 + " Model Kp (TL s+1)/(TI s+1) e^-τs:",
                 rows=(
-                    ("Kp", _num(p.kp, ".3g")),
+                    ("Kp", _num(p.kp, ".3g", f" {p.kp_unit_text}" if p.kp_unit_text else "")),
+                    *(
+                        (
+                            (
+                                "Kp in the paper's units",
+                                _num(p.kp_deg_per_deg, ".3g", " deg/deg (assumed full scale)"),
+                            ),
+                        )
+                        if math.isfinite(p.kp_deg_per_deg) and p.kp_unit == "1/rad"
+                        else ()
+                    ),
                     ("TL", _num(p.tl_s, ".3f", " s")),
                     ("TI", _num(p.ti_s, ".3f", " s")),
                     ("τ (delay)", _num(p.tau_s, ".3f", " s")),
@@ -286,7 +302,7 @@ def _episode_rows(inp: ReportInput) -> tuple[dict[str, str], ...] | None:
                 "amplitude": _num(e.amplitude_rad * DEG, ".1f"),
                 "phase": _num(e.phase_rad * DEG, ".0f"),
                 "saturated": _pct(e.rate_saturated_fraction),
-                "category": display_text(e.category, 8) or "–",
+                "category": display_text(category_text(e.category), 8),
                 "severity": display_text(e.severity, 20) or "–",
                 "detectors": display_text(", ".join(e.detectors), 60) or "–",
                 "mode": display_text(e.mode, 24) or "–",
@@ -466,7 +482,7 @@ def _evidence(inp: ReportInput) -> Evidence:
             series,
             title=f"Pilot gain Kp in sliding {length:.0f} s windows, by fit confidence",
             x_label="time [s] (window centre)",
-            y_label="Kp",
+            y_label=f"Kp [{kp_unit}]" if (kp_unit := _kp_unit(inp)) else "Kp",
             bands=[b for b in bands if b.kind == "episode"],
             x_range=(0.0, x_end if x_end > 0 else 1.0),
             chart_id="pilot-windows",

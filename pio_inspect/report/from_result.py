@@ -72,6 +72,8 @@ def _pilot(d: Any) -> PilotModelSummary | None:
         phase_margin_rad=_float(d, "phase_margin_deg") * _RAD,
         window_s=_pair(d.get("window_s")),
         confidence_label=str(d.get("confidence") or "")[:20],
+        kp_unit=str(d.get("kp_unit") or "")[:10],
+        kp_deg_per_deg=_float(d, "kp_deg_per_deg"),
     )
 
 

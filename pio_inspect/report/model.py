@@ -114,6 +114,12 @@ class SetAsideInterval:
     reason: str
 
 
+def kp_unit_text(unit: str) -> str:
+    """The pilot gain's unit as the text and the report write it: ``"1/rad"`` -> ``"/rad"``
+    (normalised stick per rad of error), ``"rad/rad"`` kept, anything else ""."""
+    return {"1/rad": "/rad", "rad/rad": "rad/rad"}.get(unit, "")
+
+
 @dataclass(frozen=True)
 class PilotModelSummary:
     """The identified McRuer pilot model ``Kp (TL s + 1) / (TI s + 1) exp(-tau s)``.
@@ -134,6 +140,11 @@ class PilotModelSummary:
         The fit window (start, end). [s]
     confidence_label
         The identification's own word for its confidence, when it gives one ("" otherwise).
+    kp_unit
+        Unit of ``kp``: ``"1/rad"`` (normalised stick per rad of error), ``"rad/rad"``, or ""
+        when not known.
+    kp_deg_per_deg
+        ``kp`` in the paper's units (deg of stick per deg of error), NaN when not known. [deg/deg]
     """
 
     kp: float
@@ -145,6 +156,13 @@ class PilotModelSummary:
     phase_margin_rad: float = float("nan")
     window_s: tuple[float, float] | None = None
     confidence_label: str = ""
+    kp_unit: str = ""
+    kp_deg_per_deg: float = float("nan")
+
+    @property
+    def kp_unit_text(self) -> str:
+        """``kp``'s unit as ``analyse``'s text writes it (:func:`kp_unit_text`)."""
+        return kp_unit_text(self.kp_unit)
 
     @property
     def confidence(self) -> str:
