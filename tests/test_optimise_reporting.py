@@ -156,3 +156,21 @@ def test_an_iteration_limit_is_not_called_convergence(paper: ModelConfig) -> Non
     assert r.generations <= 3
     assert not r.converged
     assert r.to_dict()["converged"] is False
+
+
+def test_round_off_amplitudes_read_none_with_the_floor(paper: ModelConfig, free: OptimiseResult) -> None:
+    """A settled replay of the paper's config printed 'amplitude 5.19e-13 deg' (issue 17)."""
+    doc = {"file": "paper.toml", **free.to_dict()}
+    doc["config_pilot"] = {"loop": analyse_loop(paper, use_pcd=True).to_dict()}
+    doc["limit_cycles"] = {
+        "with_pcd": [{"frequency_rad_s": 2.0, "pitch_amplitude_deg": 3e-9, "stable": True}]
+    }
+    doc["whatif"] = {
+        "without_pcd": {"pio": False, "amplitude_deg": 5.19e-13, "rate_saturated_fraction": 0.0},
+        "with_pcd": {"pio": True, "amplitude_deg": 2.5, "rate_saturated_fraction": 0.4},
+    }
+    text = format_optimise(doc)
+    assert "e-13" not in text and "e-09" not in text
+    assert "replay without pcd: no PIO, amplitude none (under 0.001 deg), rate-saturated 0%" in text
+    assert "replay with pcd: PIO, amplitude 2.5 deg, rate-saturated 40%" in text
+    assert "pitch none (under 0.001 deg) (stable)" in text

@@ -125,6 +125,8 @@ def _search_lines(doc: dict[str, Any]) -> list[str]:
 
 def format_optimise(doc: dict[str, Any]) -> str:
     """The human-readable summary of ``optimise``."""
+    from ..sim.verdict import amplitude_text
+
     p = doc["pilot"]
     lines = [
         f"file        {_output.terminal_safe(str(doc['file']), 300)}",
@@ -160,7 +162,8 @@ def format_optimise(doc: dict[str, Any]) -> str:
         for c in cycles:
             lines.append(
                 f"limit cycle {where}: {c['frequency_rad_s']:.3g} rad/s, pitch "
-                f"{c['pitch_amplitude_deg']:.3g} deg ({'stable' if c['stable'] else 'unstable'})"
+                f"{amplitude_text(c['pitch_amplitude_deg'])} "
+                f"({'stable' if c['stable'] else 'unstable'})"
             )
     w = doc["whatif"]
     if w is not None:
@@ -170,7 +173,7 @@ def format_optimise(doc: dict[str, Any]) -> str:
                 continue
             lines.append(
                 f"replay {key.replace('_', ' ')}: {'PIO' if v['pio'] else 'no PIO'}, "
-                f"amplitude {v['amplitude_deg']:.3g} deg, "
+                f"amplitude {amplitude_text(v['amplitude_deg'])}, "
                 f"rate-saturated {100 * v['rate_saturated_fraction']:.0f}%"
             )
     return "\n".join(lines) + "\n"

@@ -37,13 +37,26 @@ from parsers.record import FloatArray
 from . import kernel as _k
 
 __all__ = [
+    "AMPLITUDE_FLOOR_DEG",
     "PIOVerdict",
     "VerdictOptions",
     "band_pass_sos",
     "verdict_from_stats",
     "verdict_reference",
+    "amplitude_text",
     "verdict_windows",
 ]
+
+#: An oscillation amplitude below this is the simulation's round-off (a replay that settled gives
+#: 1e-13 deg), not an oscillation: it is written "none" with this floor. [deg]
+AMPLITUDE_FLOOR_DEG = 1e-3
+
+
+def amplitude_text(amplitude_deg: float) -> str:
+    """``"0.812 deg"``, or ``"none (under 0.001 deg)"`` below :data:`AMPLITUDE_FLOOR_DEG`."""
+    if amplitude_deg < AMPLITUDE_FLOOR_DEG:
+        return f"none (under {AMPLITUDE_FLOOR_DEG:g} deg)"
+    return f"{amplitude_deg:.3g} deg"
 
 _RAD2DEG = 180.0 / math.pi
 
