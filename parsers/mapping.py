@@ -112,6 +112,11 @@ class ChannelMap:
     signals: dict[str, SignalMap] = field(default_factory=dict)
     path: str = ""
 
+    @property
+    def angles_given(self) -> frozenset[str]:
+        """Canonical signals the map gives in an angle unit (``rad`` or ``deg``): the user's word."""
+        return frozenset(n for n, sm in self.signals.items() if sm.unit in ("rad", "deg"))
+
 
 _SIGNAL_KEYS = {"source", "unit", "scale", "pwm", "reversed"}
 

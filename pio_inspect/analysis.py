@@ -94,6 +94,11 @@ class AnalyseOptions:
         the paper's (T1 = 0.8 s, T2 = 0.35 s).
     whatif
         Run the what-if replay.
+    angles_given
+        Canonical signals whose angle unit the user gave (a ``--map`` entry's ``unit = "rad"`` or
+        ``"deg"``: ``parsers.ChannelMap.angles_given``): an attitude among them lying within
+        0..2 pi is a wrapped angle (a heading such as turtlesim's ``theta``), wrapped to +-pi with
+        a note rather than refused as degrees (:mod:`pio_inspect.plausibility`).
     """
 
     axis: Axis = "pitch"
@@ -107,6 +112,7 @@ class AnalyseOptions:
     detect: DetectConfig = field(default_factory=DetectConfig)
     pcd: PCDConfig | Literal["optimise"] | None = None
     whatif: bool = True
+    angles_given: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True)
@@ -624,7 +630,9 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
     check_grid_span(
         record, (names.stick, names.attitude), window, max(opts.detect.grid_rate_hz, opts.fit_rate_hz)
     )
-    record, implausible = check_plausible(record, (names.attitude, names.target), (names.rate,))
+    record, implausible = check_plausible(
+        record, (names.attitude, names.target), (names.rate,), opts.angles_given
+    )
     stick = record.signals.get(names.stick)
     sat = _saturation(record, names, opts, notes)
     vehicle = _vehicle(record, names, opts, sat, notes)

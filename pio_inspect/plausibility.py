@@ -10,6 +10,12 @@ gyro's full scale, at most 2000 deg/s (35 rad/s) on the sensors flight controlle
 (:class:`~pio_inspect.errors.AnalysisError`, naming the file, the signal, its extreme value and the
 likely fix). Where fewer are, they are isolated bad samples: they become NaN (left out by every
 fit and by the detectors) and a damage diagnostic counts them.
+
+One exception: an attitude whose angle unit the user gave (a ``--map`` entry with ``unit = "rad"``
+or ``"deg"``) and whose values all lie within 0..2 pi is a wrapped angle written from 0 (a heading,
+such as turtlesim's ``theta``), not degrees: it is wrapped to +-pi and a note says so. A degree
+mistake still refuses: its values pass 2 pi (a 20 deg attitude), or its unit was not given (a CSV
+header or a reader's default, where a 0..6 deg attitude read as rad is as likely).
 """
 
 from __future__ import annotations
@@ -33,17 +39,36 @@ RATE_LIMIT_RAD_S = math.radians(2000.0)
 UNIT_MISTAKE_SHARE = 0.01
 
 
-def _fix(name: str, unit: str) -> str:
+def _fix(name: str, unit: str, wrapped_range: bool = False) -> str:
     deg = "deg_s" if unit == "rad/s" else "deg"
+    heading = (
+        "; if it is an angle from 0 to 2 pi rad (a heading), give its unit in a --map file and it "
+        "is wrapped to +-pi"
+        if wrapped_range
+        else ""
+    )
     return (
         f"the values look like degrees{' per second' if unit == 'rad/s' else ''}: in a CSV name the "
         f"column {name}_{deg} (not {name}_{deg.replace('deg', 'rad')}), or give the unit in the "
-        "--map file"
+        f"--map file{heading}"
     )
 
 
+#: Slack of the 0..2 pi range of a wrapped angle (float round-off of the writer). [rad]
+_WRAP_SLACK_RAD = 1e-6
+
+
+def _zero_to_two_pi(v: np.ndarray) -> bool:
+    """True when every finite value lies within 0..2 pi (the range of an angle written from 0)."""
+    f = v[np.isfinite(v)]
+    return bool(f.size) and float(f.min()) >= -_WRAP_SLACK_RAD and float(f.max()) <= 2 * math.pi + _WRAP_SLACK_RAD
+
+
 def check_plausible(
-    record: LogRecord, names: tuple[str, ...], rate_names: tuple[str, ...]
+    record: LogRecord,
+    names: tuple[str, ...],
+    rate_names: tuple[str, ...],
+    angles_given: frozenset[str] = frozenset(),
 ) -> tuple[LogRecord, tuple[Diagnostic, ...]]:
     """Check attitude-like ``names`` against +-pi and ``rate_names`` against 35 rad/s.
 
@@ -55,6 +80,9 @@ def check_plausible(
         Signals in rad that are attitudes (attitude, target); absent ones are skipped.
     rate_names
         Signals in rad/s that are body rates.
+    angles_given
+        Signals whose angle unit the user gave (``ChannelMap.angles_given``): an attitude among
+        them within 0..2 pi is wrapped to +-pi (with a note) instead of refused.
 
     Returns
     -------
@@ -86,9 +114,24 @@ def check_plausible(
             f"{'/s' if unit == 'rad/s' else ''}) in {n_bad} of {n} samples, beyond the physical "
             f"+-{bound:.3g} {unit}"
         )
+        wrapped_range = unit == "rad" and _zero_to_two_pi(v)
+        if wrapped_range and name in angles_given:
+            signals[name] = replace(sig, values=np.angle(np.exp(1j * v)))
+            diags.append(
+                Diagnostic(
+                    "note",
+                    f"{name} (source {sig.source}, unit given as an angle) lies within 0..2 pi rad, "
+                    f"up to {peak:.4g} rad: a wrapped angle written from 0 (a heading), so it is "
+                    "wrapped to +-pi for the analysis.",
+                    count=n_bad,
+                    damage=False,
+                )
+            )
+            continue
         if n_bad >= UNIT_MISTAKE_SHARE * n:
             raise AnalysisError(
-                f"{record.file}: {what} (source {sig.source}); {_fix(name, unit)}. Nothing was analysed."
+                f"{record.file}: {what} (source {sig.source}); {_fix(name, unit, wrapped_range)}. "
+                "Nothing was analysed."
             )
         clean = v.copy()
         clean[bad] = np.nan

@@ -80,3 +80,54 @@ def test_cli_refuses_a_degree_csv_in_one_line(
     assert "deg.csv" in err
     assert "degrees" in err
     assert err.count("\n") == 1
+
+
+def _heading(t: np.ndarray) -> np.ndarray:
+    """A heading written from 0 to 2 pi, as turtlesim's theta: turning left 0.2 rad/s, wrapping."""
+    return np.mod(0.2 * t + 0.3 * np.sin(2.7 * t), 2 * math.pi)
+
+
+def test_a_zero_to_two_pi_angle_whose_unit_was_given_is_wrapped_not_refused() -> None:
+    t = np.arange(3000) * 0.02
+    theta = _heading(t)
+    assert theta.max() > ATTITUDE_LIMIT_RAD  # beyond +-pi in far more than 1% of the samples
+    rec, diags = check_plausible(_record(theta), ("pitch",), ("pitch_rate",), frozenset({"pitch"}))
+    np.testing.assert_allclose(rec.signals["pitch"].values, np.angle(np.exp(1j * theta)))
+    assert np.abs(rec.signals["pitch"].values).max() <= math.pi
+    (note,) = diags
+    assert not note.damage
+    assert "wrapped to +-pi" in note.message
+    # the same angle unwrapped is the heading itself (one motion, not jumps)
+    np.testing.assert_allclose(np.unwrap(rec.signals["pitch"].values), np.unwrap(theta), atol=1e-9)
+
+
+def test_the_same_angle_without_a_given_unit_still_refuses_and_says_how() -> None:
+    t = np.arange(3000) * 0.02
+    with pytest.raises(AnalysisError, match="give its unit in a --map file"):
+        check_plausible(_record(_heading(t)), ("pitch",), ("pitch_rate",))
+
+
+def test_degrees_refuse_even_when_the_unit_was_given() -> None:
+    t = np.arange(3000) * 0.02
+    degrees = 10.0 + 8.0 * np.sin(2.7 * t)  # 2..18 "rad": past 2 pi, so not a wrapped angle
+    with pytest.raises(AnalysisError, match="look like degrees"):
+        check_plausible(_record(degrees), ("pitch",), ("pitch_rate",), frozenset({"pitch"}))
+
+
+@pytest.mark.real_logs
+def test_turtlesim_theta_mapped_as_pitch_is_analysed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = Path(__file__).resolve().parents[1].parent / "shared" / "real_logs" / "ros1-bag" / "example.bag"
+    if not bag.is_file():
+        pytest.skip(f"{bag} is absent")
+    mapping = tmp_path / "turtle.toml"
+    mapping.write_text(
+        '[signals.pitch]\nsource = "/turtle1/pose.theta"\nunit = "rad"\n'
+        '[signals.stick_pitch]\nsource = "/turtle1/cmd_vel.angular.z"\nunit = "1"\n',
+        encoding="utf-8",
+    )
+    rc = main(["analyse", str(bag), "--map", str(mapping), "--no-whatif"])
+    out = capsys.readouterr()
+    assert rc != 1, out.err  # before: refused, 'pitch reaches 4.512 rad ... look like degrees'
+    assert "pitch (source /turtle1/pose.theta, unit given as an angle) lies within 0..2 pi" in out.out

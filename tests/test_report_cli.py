@@ -31,7 +31,7 @@ def test_analyse_writes_a_report_for_the_sample_log(
     # the pilot model of the JSON document is the one in the report
     doc = json.loads((tmp_path / "a.json").read_text(encoding="utf-8"))
     assert doc["pilot_model"] is not None
-    assert f'<td class="n">{doc["pilot_model"]["kp"]:.3g}</td>' in html
+    assert f'<td class="n">{doc["pilot_model"]["kp"]:.3g} /rad</td>' in html  # with its unit
     captured = capsys.readouterr()
     assert "Kp" in captured.out
     assert f"pio-inspect: report written to {out}" in captured.err

@@ -126,6 +126,12 @@ def check_window(record: LogRecord, start_s: float | None, end_s: float | None) 
 def run(args: argparse.Namespace) -> int:
     options = options_from_args(args)
     record = read_for_command(args)
+    if getattr(args, "map", None):
+        from dataclasses import replace
+
+        from parsers import load_channel_map
+
+        options = replace(options, angles_given=load_channel_map(args.map).angles_given)
     check_window(record, options.start_s, options.end_s)
     result = analyse_record(record, options)
     if args.json:

@@ -88,6 +88,10 @@ def _score_one(
         return known, _output.EXIT_OK
     mapping = load_channel_map(args.map) if args.map else None
     record = read_log(path, ReadOptions(mapping=mapping), strict=args.strict)
+    if mapping is not None:
+        from dataclasses import replace
+
+        options = replace(options, angles_given=mapping.angles_given)
     result = analyse_record(record, options)
     session = score_session(record, result, pilot=args.pilot, content_hash=digest)
     doc = session.to_dict()
