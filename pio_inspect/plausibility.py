@@ -61,7 +61,11 @@ _WRAP_SLACK_RAD = 1e-6
 def _zero_to_two_pi(v: np.ndarray) -> bool:
     """True when every finite value lies within 0..2 pi (the range of an angle written from 0)."""
     f = v[np.isfinite(v)]
-    return bool(f.size) and float(f.min()) >= -_WRAP_SLACK_RAD and float(f.max()) <= 2 * math.pi + _WRAP_SLACK_RAD
+    return (
+        bool(f.size)
+        and float(f.min()) >= -_WRAP_SLACK_RAD
+        and float(f.max()) <= 2 * math.pi + _WRAP_SLACK_RAD
+    )
 
 
 def check_plausible(

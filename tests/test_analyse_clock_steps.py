@@ -169,7 +169,9 @@ def _burst_record(bursts: int, gap_s: float) -> LogRecord:
     t = (np.arange(bursts)[:, None] * gap_s + np.array([0.0, 0.02])[None, :]).ravel()
     stick = Signal("stick_pitch", t, np.sin(t), "1", "test")
     pitch = Signal("pitch", t, 0.01 * np.cos(t), "rad", "test")
-    return LogRecord("bursts.csv", "csv", {"stick_pitch": stick, "pitch": pitch}, duration_s=float(t[-1]))
+    return LogRecord(
+        "bursts.csv", "csv", {"stick_pitch": stick, "pitch": pitch}, duration_s=float(t[-1])
+    )
 
 
 def test_span_no_grid_can_hold_is_refused() -> None:
@@ -177,7 +179,9 @@ def test_span_no_grid_can_hold_is_refused() -> None:
     gap = CLOCK_STEP_S - 1.0
     rec = _burst_record(20_000, gap)
     assert 50.0 * rec.duration_s / 40_000 > GRID_POINTS_PER_SAMPLE
-    with pytest.raises(AnalysisError, match=r"bursts.csv: 40000 samples spread over .* clock looks damaged"):
+    with pytest.raises(
+        AnalysisError, match=r"bursts.csv: 40000 samples spread over .* clock looks damaged"
+    ):
         analyse_record(rec, AnalyseOptions(whatif=False))
 
 

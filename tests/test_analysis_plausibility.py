@@ -118,7 +118,9 @@ def test_degrees_refuse_even_when_the_unit_was_given() -> None:
 def test_turtlesim_theta_mapped_as_pitch_is_analysed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    bag = Path(__file__).resolve().parents[1].parent / "shared" / "real_logs" / "ros1-bag" / "example.bag"
+    bag = (
+        Path(__file__).resolve().parents[1].parent / "shared" / "real_logs" / "ros1-bag" / "example.bag"
+    )
     if not bag.is_file():
         pytest.skip(f"{bag} is absent")
     mapping = tmp_path / "turtle.toml"

@@ -323,7 +323,8 @@ def _summary_start(data: bytes) -> int:
     """Where the summary section begins, from the Footer record before the closing magic (MCAP
     spec: op 0x02, length 20, summary_start u64, summary_offset_start u64, summary_crc u32)."""
     footer = len(data) - len(MAGIC) - 29
-    assert data[footer] == 2 and struct.unpack_from("<Q", data, footer + 1)[0] == 20
+    assert data[footer] == 2
+    assert struct.unpack_from("<Q", data, footer + 1)[0] == 20
     (start,) = struct.unpack_from("<Q", data, footer + 9)
     assert 0 < start < footer
     return int(start)
@@ -336,16 +337,19 @@ def test_a_cut_inside_the_summary_is_noted_with_its_offset(
     """The fuzz finding: a file cut after its data section was reported clean (rc 0) although its
     footer was gone. The messages are all there; the missing end is damage, at the file's size."""
     start = _summary_start(zstd)
-    cut = {
-        "footer": len(zstd) - len(MAGIC) - 10,  # inside the Footer record
-        "magic": len(zstd) - 3,  # inside the closing magic
-    }.get(str(where), start + int(float(where if not isinstance(where, str) else 0) * (len(zstd) - start)))
+    if where == "footer":
+        cut = len(zstd) - len(MAGIC) - 10  # inside the Footer record
+    elif where == "magic":
+        cut = len(zstd) - 3  # inside the closing magic
+    else:
+        cut = start + int(float(where) * (len(zstd) - start))
     assert start <= cut < len(zstd)
     path = _write(tmp_path, zstd[:cut])
     rec = read_log(path)
     assert rec.message_counts == {"/imu": N, "/joy": N}
     (note,) = [d for d in rec.diagnostics if d.kind == "truncated"]
-    assert note.damage and note.offset == cut
+    assert note.damage
+    assert note.offset == cut
     assert "without its footer and closing magic" in note.message
     from pio_inspect.cli import main
 

@@ -170,7 +170,8 @@ def test_round_off_amplitudes_read_none_with_the_floor(paper: ModelConfig, free:
         "with_pcd": {"pio": True, "amplitude_deg": 2.5, "rate_saturated_fraction": 0.4},
     }
     text = format_optimise(doc)
-    assert "e-13" not in text and "e-09" not in text
+    assert "e-13" not in text
+    assert "e-09" not in text
     assert "replay without pcd: no PIO, amplitude none (under 0.001 deg), rate-saturated 0%" in text
     assert "replay with pcd: PIO, amplitude 2.5 deg, rate-saturated 40%" in text
     assert "pitch none (under 0.001 deg) (stable)" in text

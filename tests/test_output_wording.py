@@ -32,7 +32,8 @@ def test_unknown_category_reads_the_same_in_text_report_and_json(
     assert rc in (0, 4)  # 4: a PIO was found
     text = capsys.readouterr().out
     episodes = json.loads(js.read_text(encoding="utf-8"))["episodes"]
-    assert episodes and all(e["category"] is None for e in episodes)
+    assert episodes
+    assert all(e["category"] is None for e in episodes)
     assert text.count("category unknown") == len(episodes)
     assert "category ?" not in text
     html = report.read_text(encoding="utf-8")
@@ -53,7 +54,8 @@ def test_kp_carries_its_unit_in_the_report(tmp_path: Path, capsys: pytest.Captur
     cell = re.search(r"<th>Kp</th><td class=\"n\">([^<]+)</td>", html)
     assert cell is not None
     assert cell.group(1) == f"{pilot['kp']:.3g} /rad"
-    assert f"Kp {pilot['kp']:.3g} ± " in text and " /rad  TL" in text  # the text's wording
+    assert f"Kp {pilot['kp']:.3g} ± " in text
+    assert " /rad  TL" in text
     paper = re.search(r"<th>Kp in the paper&#39;s units</th><td class=\"n\">([0-9.]+) deg/deg", html)
     assert paper is not None
     assert float(paper.group(1)) == pytest.approx(pilot["kp_deg_per_deg"], rel=1e-2)

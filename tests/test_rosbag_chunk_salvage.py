@@ -312,7 +312,8 @@ def test_garbage_over_a_chunks_stream_end_keeps_every_block(
     rec = read_log(damaged)
     np.testing.assert_array_equal(rec.signals["roll_rate"].values, RATES[:n])
     note = next(d for d in rec.diagnostics if d.offset == chunk.pos)
-    assert note.kind == "bad-frames" and note.damage
+    assert note.kind == "bad-frames"
+    assert note.damage
     assert f"{n} message(s) read" in note.message
     if kind == "bz2":
         assert "end mark is missing or damaged" in note.message

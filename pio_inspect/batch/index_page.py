@@ -155,9 +155,7 @@ def render_index(rows: list[dict[str, Any]], *, not_logs: int = 0) -> str:
             "reason": _reason(r),
             "report": _link(r.get("report")),
             "json": _link(r.get("json")),
-            "css": "failed"
-            if r.get("status") == "failed"
-            else ("damaged" if _damaged(r) else "ok"),
+            "css": "failed" if r.get("status") == "failed" else ("damaged" if _damaged(r) else "ok"),
         }
         for r in rows
     ]

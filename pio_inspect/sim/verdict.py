@@ -40,10 +40,10 @@ __all__ = [
     "AMPLITUDE_FLOOR_DEG",
     "PIOVerdict",
     "VerdictOptions",
+    "amplitude_text",
     "band_pass_sos",
     "verdict_from_stats",
     "verdict_reference",
-    "amplitude_text",
     "verdict_windows",
 ]
 
@@ -57,6 +57,7 @@ def amplitude_text(amplitude_deg: float) -> str:
     if amplitude_deg < AMPLITUDE_FLOOR_DEG:
         return f"none (under {AMPLITUDE_FLOOR_DEG:g} deg)"
     return f"{amplitude_deg:.3g} deg"
+
 
 _RAD2DEG = 180.0 / math.pi
 
