@@ -114,9 +114,11 @@ def reference() -> dict[str, object]:
 def test_csv_clock_jump_is_split_not_resampled(tmp_path: Path, reference: dict[str, object]) -> None:
     log = tmp_path / "jump.csv"
     half = _jumped_csv(log)
-    p = _run("analyse", str(log), "--json", "-")
+    report = tmp_path / "jump.html"
+    p = _run("analyse", str(log), "--json", "-", "--report", str(report))
     _clean_stderr(p.stderr)
     assert p.returncode == 0, p.stderr
+    assert report.stat().st_size < 5 * 2**20  # the report's charts too are bounded by the samples
     doc = json.loads(p.stdout)
     # the later stretch is the longer one (3001 samples against 3000) and is the one analysed
     assert doc["window_s"][0] == pytest.approx(half * 0.02 + JUMP_S)
