@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Any
 
 from parsers.errors import LogNotFoundError
-from parsers.sniff import require_regular_file
 
 __all__ = ["content_hash"]
 
@@ -36,6 +35,8 @@ def content_hash(path: str | Path) -> str:
 
 
 def _feed(h: Any, path: Path) -> None:
+    from parsers.sniff import require_regular_file  # here: the sniffer's import pulls numpy
+
     require_regular_file(path)  # never open a FIFO or a device: it would block or never end
     try:
         with open(path, "rb") as f:
