@@ -192,3 +192,20 @@ def test_sparse_but_honest_log_is_not_refused() -> None:
     rec = _burst_record(200, 2.0)
     result = analyse_record(rec, AnalyseOptions(whatif=False))
     assert result.window_s == (0.0, rec.duration_s)
+
+
+def test_stretch_intersection_matches_the_brute_force() -> None:
+    """The linear sweep (random timestamps give thousands of stretches per stream) against every
+    pair compared."""
+    from pio_inspect.identify.grid import _intersect
+
+    rng = np.random.default_rng(0)
+
+    def pieces() -> list[tuple[float, float]]:
+        x = np.sort(rng.uniform(0.0, 100.0, 2 * int(rng.integers(1, 15))))
+        return [(float(x[i]), float(x[i + 1])) for i in range(0, x.size, 2)]
+
+    for _ in range(2000):
+        a, b = pieces(), pieces()
+        brute = [(max(s0, s1), min(e0, e1)) for s0, e0 in a for s1, e1 in b if min(e0, e1) > max(s0, s1)]
+        assert _intersect(a, b) == brute
