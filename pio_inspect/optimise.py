@@ -8,15 +8,19 @@ the quasi-linear one of :mod:`pio_inspect.freq.loop` (linear actuator, the PCD a
 function). The paper's tracking-accuracy bound ``Delta < 0.05`` is met by every stable loop here:
 the attitude integrator leaves no steady-state error on a step.
 
-Method: scipy's differential evolution (seeded, vectorised over the population on one frequency
-grid) on a penalised objective, then an SLSQP polish with the constraints explicit, then an exact
-re-evaluation (:func:`pio_inspect.freq.loop.analyse_loop`) of the answer; if the re-evaluated peak
-overshoots the bound by the grid's error, ``Kp`` is trimmed until it holds. Between the polish and
-the re-evaluation a ridge scan moves each parameter but ``Kp`` across its range with ``Kp``
-re-trimmed to the resonance bound: a better point there is polished and taken, and where the
+Method. For given shape parameters (``TL, TI, tau_p`` and ``T1, T2``) the crossover grows with
+``Kp`` (the band where ``|L| >= 1`` widens), so the best ``Kp`` is the largest below the first gain
+at which the resonance peak reaches its bound; :func:`gain_at_resonance_bound` gives it in closed
+form on a frequency grid (the M circle met along the ray ``Kp L``), and below it the closed loop
+is as stable as at vanishing gain. The search therefore runs over the shape parameters only, ``Kp``
+eliminated: scipy's differential evolution (seeded, vectorised over the population on one
+frequency grid), a bounded Powell polish of the best few distinct members on a finer grid, then a
+ridge check: each shape parameter across its range through the answer; a better point there is
+polished and taken, until the check finds none (``OptimiseResult.converged``), and where the
 crossover stays within ``FLAT_TOLERANCE`` over a wide range the optimum is reported as not unique
-(``OptimiseResult.flat``): with ``--free-pcd`` the lead ``TL`` and the gain trade against each
-other at nearly the same crossover.
+(``OptimiseResult.flat``). The answer is re-evaluated exactly
+(:func:`pio_inspect.freq.loop.analyse_loop`) and ``Kp`` trimmed should the exact peak exceed the
+bound by the grid's error.
 """
 
 from __future__ import annotations
@@ -29,9 +33,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq, differential_evolution, minimize
 
-from .config import ModelConfig, PCDConfig, PilotConfig
+from .config import ActuatorConfig, ModelConfig, PCDConfig, PilotConfig, VehicleConfig
 from .errors import AnalysisError
-from .freq.describing import pcd_df
+from .freq.describing import pcd_df, pcd_df_from_phase
 from .freq.loop import (
     LoopAnalysis,
     analyse_loop,
@@ -40,7 +44,16 @@ from .freq.loop import (
     vehicle_attitude_function,
 )
 
-__all__ = ["FLAT_SHARE", "FLAT_TOLERANCE", "OptimiseBounds", "OptimiseResult", "optimise_pilot"]
+__all__ = [
+    "CONVERGENCE_TOLERANCE",
+    "FLAT_SHARE",
+    "FLAT_TOLERANCE",
+    "OptimiseBounds",
+    "OptimiseResult",
+    "gain_at_resonance_bound",
+    "optimise_pcd",
+    "optimise_pilot",
+]
 
 
 @dataclass(frozen=True)
@@ -93,13 +106,19 @@ class OptimiseResult:
     message
         What the optimiser said.
     converged
-        The differential evolution met its tolerance (False: it stopped at its generation limit
-        and the answer rests on the local polish and the ridge scan).
+        The search is done: differential evolution met its tolerance and the final ridge check
+        (each shape parameter across its range through the answer, ``Kp`` at the resonance
+        bound) finds no feasible crossover more than ``CONVERGENCE_TOLERANCE`` above the answer's.
     flat
         Parameters along which the optimum is not unique: ``(name, low, high)`` where, with
-        ``Kp`` re-trimmed to the resonance bound, the crossover stays within
-        ``FLAT_TOLERANCE`` of the answer's from ``low`` to ``high`` (a range over
-        ``FLAT_SHARE`` of the search box). Empty: a distinct optimum. [s]
+        ``Kp`` at the resonance bound, the crossover stays within ``FLAT_TOLERANCE`` of the
+        answer's from ``low`` to ``high`` (a range over ``FLAT_SHARE`` of the search box). Empty:
+        no such range on the ridge check's lines. [s]
+    global_converged
+        Differential evolution met its tolerance (False: it stopped at its generation limit).
+    ridge_gain
+        How much higher, as a fraction of the answer's, the best crossover the final ridge check
+        found is (0: none higher). [1]
     """
 
     pilot: PilotConfig
@@ -112,6 +131,8 @@ class OptimiseResult:
     message: str
     converged: bool = False
     flat: tuple[tuple[str, float, float], ...] = ()
+    global_converged: bool = False
+    ridge_gain: float = 0.0
 
     @property
     def unique(self) -> bool:
@@ -140,6 +161,8 @@ class OptimiseResult:
             "generations": self.generations,
             "message": self.message,
             "converged": self.converged,
+            "global_converged": self.global_converged,
+            "ridge_gain": self.ridge_gain,
             "unique": self.unique,
             "flat": [{"parameter": n, "low": lo, "high": hi} for n, lo, hi in self.flat],
         }
@@ -149,8 +172,48 @@ class OptimiseResult:
 FLAT_TOLERANCE = 0.02
 #: A parameter range over this share of its search box with such crossovers: not unique. [1]
 FLAT_SHARE = 0.25
+#: The final ridge check may find a crossover at most this fraction above the answer's for the
+#: search to count as converged (grid and polish noise). [1]
+CONVERGENCE_TOLERANCE = 1e-3
 _NAMES = ("kp", "tl_s", "ti_s", "tau_s", "t1_s", "t2_s")
-_SCAN_POINTS = 9
+_SCAN_POINTS = 41
+_RIDGE_ROUNDS = 6
+#: The coarse grid over the shape box whose best points are polished too (TL, TI, tau[, T1, T2]).
+_GRID_POINTS = (21, 21, 5)
+_GRID_POINTS_FREE = (9, 5, 3, 9, 9)
+_CHUNK = 2048
+
+
+def gain_at_resonance_bound(loop: NDArray[np.complex128], m_max: float) -> NDArray[np.float64]:
+    """The least gain ``K > 0`` at which ``max |K L / (1 + K L)|`` over the grid reaches ``m_max``.
+
+    At one frequency ``K L`` runs along a ray from the origin as ``K`` grows; ``|T| = m_max`` is a
+    circle (centre ``-m^2/(m^2 - 1)``, radius ``m/(m^2 - 1)``) the ray enters at
+    ``K = 1 / (-Re L + sqrt(Re L^2 - |L|^2 (m^2 - 1)/m^2))`` where ``Re L < 0`` and the root is
+    real, and never meets otherwise. The least such ``K`` over the grid is the answer. The circle
+    encloses ``-1``, so no closed-loop pole crosses the imaginary axis below that gain: the loop's
+    stability there is the one at vanishing gain.
+
+    Parameters
+    ----------
+    loop
+        ``L(j omega)`` at unit gain, rows per candidate (shape ``(S, n)``).
+    m_max
+        The resonance bound (> 1). [-]
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(S,)``; ``inf`` where no gain reaches the bound. [-]
+    """
+    if not m_max > 1.0:
+        raise ValueError(f"the resonance bound must exceed 1, got {m_max}")
+    c = loop.real
+    disc = c * c - (loop.real**2 + loop.imag**2) * (m_max * m_max - 1.0) / (m_max * m_max)
+    hit = (c < 0.0) & (disc >= 0.0)
+    with np.errstate(divide="ignore"):
+        k = np.where(hit, 1.0 / np.where(hit, -c + np.sqrt(np.where(hit, disc, 0.0)), 1.0), np.inf)
+    return np.asarray(k.min(axis=-1), dtype=float)
 
 
 class _Evaluator:
@@ -167,35 +230,48 @@ class _Evaluator:
             pcd_df(self.w, pcd.t1_s, pcd.t2_s, pcd.k) if pcd is not None and not free_pcd else None
         )
 
-    def loop(self, x: NDArray[np.float64]) -> NDArray[np.complex128]:
-        """``L`` for parameter columns ``x`` (shape ``(D, S)``): rows per candidate."""
-        kp = 10.0 ** x[0][:, None]
-        out = pilot_response_fast(kp, x[1][:, None], x[2][:, None], x[3][:, None], self.w)
+    def shape_loop(self, xs: NDArray[np.float64]) -> NDArray[np.complex128]:
+        """``L`` at unit pilot gain for shape columns ``xs`` (``TL, TI, tau[, T1, T2]``, ``(D-1, S)``)."""
+        out = pilot_response_fast(1.0, xs[0][:, None], xs[1][:, None], xs[2][:, None], self.w)
         out = out * self.vehicle
         if self.free_pcd:
             k = self.pcd.k if self.pcd is not None else 1.0
-            t1 = x[4][:, None]
-            t2 = x[5][:, None]
-            phi = np.arctan(self.w * t1) - np.arctan(self.w * t2)
-            a = np.abs(phi)
-            out = (
-                out
-                * k
-                * (
-                    1.0
-                    - (2 * a - np.sin(2 * a)) / math.pi
-                    + 1j * np.sign(phi) * 2 / math.pi * np.sin(phi) ** 2
-                )
-            )
+            phi = np.arctan(self.w * xs[3][:, None]) - np.arctan(self.w * xs[4][:, None])
+            out = out * pcd_df_from_phase(phi, k)
         elif self.pcd_fixed is not None:
             out = out * self.pcd_fixed
         return np.asarray(out, dtype=complex)
+
+    def loop(self, x: NDArray[np.float64]) -> NDArray[np.complex128]:
+        """``L`` for parameter columns ``x`` (``log10 Kp`` first, shape ``(D, S)``): rows per candidate."""
+        return np.asarray((10.0 ** x[0][:, None]) * self.shape_loop(x[1:]), dtype=complex)
 
     def metrics(
         self, x: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
         """``(omega_c, M, Z)`` per candidate; ``omega_c`` is 0 where there is no crossover."""
-        L = self.loop(x)
+        return self._metrics(self.loop(x))
+
+    def trimmed(
+        self, xs: NDArray[np.float64], log_kp: tuple[float, float], m_max: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+        """Shape columns with ``Kp`` at the resonance bound: ``(log10 Kp, omega_c, M, Z)``.
+
+        ``Kp`` is :func:`gain_at_resonance_bound` on this grid, capped at the box's top; where it
+        falls below the box's bottom the returned ``log10 Kp`` is below ``log_kp[0]`` (infeasible).
+        The crossover grows with the gain (the band where ``|L| >= 1`` widens), so for a given shape
+        this is the best gain below the first at which ``M`` reaches the bound.
+        """
+        l0 = self.shape_loop(xs)
+        with np.errstate(divide="ignore"):
+            lk = np.log10(gain_at_resonance_bound(l0, m_max))
+        lk = np.minimum(lk, log_kp[1])
+        wc, m, z = self._metrics((10.0 ** np.maximum(lk, log_kp[0] - 1.0))[:, None] * l0)
+        return lk, wc, m, z
+
+    def _metrics(
+        self, L: NDArray[np.complex128]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
         s = L.shape[0]
         m = np.log(np.abs(L))
         cross = (m[:, :-1] >= 0.0) & (m[:, 1:] < 0.0)
@@ -216,45 +292,82 @@ class _Evaluator:
         return wc, peak, z
 
 
-def _ridge_scan(
-    ev: _Evaluator, x_best: NDArray[np.float64], vb: list[tuple[float, float]], m_hi: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Each parameter but ``Kp`` over its range, ``Kp`` re-trimmed to the largest meeting the bound.
+class _Problem:
+    """Eq. (5) with ``Kp`` eliminated: the shape parameters, ``Kp`` at the resonance bound."""
 
-    For every parameter ``d >= 1`` and ``_SCAN_POINTS`` values across its search range (the
-    others held at ``x_best``), the largest ``log10 Kp`` giving a stable loop with ``M <= m_hi``
-    is found by bisection (all columns at once on the fast path), and its crossover taken.
+    def __init__(self, ev: _Evaluator, vb: list[tuple[float, float]], resonance: tuple[float, float]):
+        self.ev = ev
+        self.log_kp = vb[0]
+        self.vb = vb[1:]
+        self.m_lo, self.m_hi = resonance
 
-    Returns
-    -------
-    (candidates, wc, values)
-        Parameter columns ``(D, N)``, their crossovers ``(N,)`` (0 where none is feasible) and the
-        scanned values ``(D - 1, _SCAN_POINTS)``.
-    """
-    dims = x_best.size
-    values = np.array([np.linspace(vb[d][0], vb[d][1], _SCAN_POINTS) for d in range(1, dims)])
-    cols = np.repeat(x_best[:, None], (dims - 1) * _SCAN_POINTS, axis=1)
-    for d in range(1, dims):
-        cols[d, (d - 1) * _SCAN_POINTS : d * _SCAN_POINTS] = values[d - 1]
+    def evaluate(
+        self, xs: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(objective, log10 Kp, omega_c, feasible)`` per shape column (objective: minimise)."""
+        lk, wc, m, z = self.ev.trimmed(xs, self.log_kp, self.m_hi)
+        short = np.maximum(self.log_kp[0] - lk, 0.0)
+        low_m = np.maximum(self.m_lo - m, 0.0)
+        feasible = (short == 0.0) & (z == 0) & (wc > 0.0) & (low_m <= 1e-9)
+        penalty = 50.0 + 50.0 * (z != 0) + 100.0 * low_m + np.minimum(short, 10.0)
+        return np.where(feasible, -wc, penalty), lk, np.where(feasible, wc, 0.0), feasible
 
-    def ok(log_kp: NDArray[np.float64]) -> NDArray[np.bool_]:
-        c = cols.copy()
-        c[0] = log_kp
-        wc, m, z = ev.metrics(c)
-        return np.asarray((z == 0) & (m <= m_hi) & (wc > 0), dtype=bool)
+    def objective(self, xs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The vectorised objective differential evolution calls (columns of shapes)."""
+        xx = xs if xs.ndim == 2 else xs[:, None]
+        f = np.concatenate(
+            [self.evaluate(xx[:, i : i + _CHUNK])[0] for i in range(0, xx.shape[1], _CHUNK)]
+        )
+        return np.asarray(f if xs.ndim == 2 else f[:1], dtype=float)
 
-    lo = np.full(cols.shape[1], vb[0][0])
-    hi = np.full(cols.shape[1], vb[0][1])
-    good_lo, good_hi = ok(lo), ok(hi)
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        g = ok(mid)
-        lo = np.where(g, mid, lo)
-        hi = np.where(g, hi, mid)
-    cols[0] = np.where(good_hi, vb[0][1], lo)
-    wc, m, z = ev.metrics(cols)
-    feasible = (good_lo | good_hi) & (z == 0) & (m <= m_hi * (1 + 1e-9))
-    return cols, np.where(feasible, wc, 0.0), values
+    def scalar(self, xs: NDArray[np.float64]) -> float:
+        return float(self.evaluate(np.asarray(xs, dtype=float)[:, None])[0][0])
+
+    def crossover(self, xs: NDArray[np.float64]) -> float:
+        """Crossover at the resonance bound (0 where infeasible). [rad/s]"""
+        return float(self.evaluate(np.asarray(xs, dtype=float)[:, None])[2][0])
+
+    def full(self, xs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``[log10 Kp, *shape]`` with ``Kp`` at the bound."""
+        lk = self.evaluate(np.asarray(xs, dtype=float)[:, None])[1][0]
+        return np.concatenate([[max(float(lk), self.log_kp[0])], xs])
+
+    def grid(self, points: tuple[int, ...]) -> NDArray[np.float64]:
+        """Shape columns on a regular grid over the box, ``points[d]`` values along dimension ``d``."""
+        axes = [np.linspace(lo, hi, n) for (lo, hi), n in zip(self.vb, points, strict=True)]
+        return np.vstack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")])
+
+    def polish(self, x0: NDArray[np.float64]) -> NDArray[np.float64]:
+        """A local derivative-free ascent (Powell, bounded) from ``x0``; the better of the two."""
+        res = minimize(
+            self.scalar,
+            np.asarray(x0, dtype=float),
+            method="Powell",
+            bounds=self.vb,
+            options={"xtol": 1e-5, "ftol": 1e-9, "maxfev": 600},
+        )
+        lower = np.array([b[0] for b in self.vb])
+        upper = np.array([b[1] for b in self.vb])
+        xr = np.clip(np.asarray(res.x, dtype=float), lower, upper)
+        return xr if self.crossover(xr) > self.crossover(x0) else np.asarray(x0, dtype=float)
+
+    def ridge(
+        self, xs: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Each shape parameter across its range (the others at ``xs``), ``Kp`` at the bound.
+
+        Returns
+        -------
+        (candidates, wc, values)
+            Shape columns ``(D - 1, N)``, their crossovers ``(N,)`` (0 where infeasible) and the
+            scanned values ``(D - 1, _SCAN_POINTS)``.
+        """
+        dims = xs.size
+        values = np.array([np.linspace(lo, hi, _SCAN_POINTS) for lo, hi in self.vb])
+        cols = np.repeat(np.asarray(xs, dtype=float)[:, None], dims * _SCAN_POINTS, axis=1)
+        for d in range(dims):
+            cols[d, d * _SCAN_POINTS : (d + 1) * _SCAN_POINTS] = values[d]
+        return cols, self.evaluate(cols)[2], values
 
 
 def _flat_ranges(
@@ -263,13 +376,12 @@ def _flat_ranges(
     vb: list[tuple[float, float]],
     wc_best: float,
 ) -> tuple[tuple[str, float, float], ...]:
+    """Shape parameters whose scan stays within ``FLAT_TOLERANCE`` of the answer over a wide range."""
     out = []
-    for d in range(1, len(vb)):
-        sel = values[d - 1][
-            wc[(d - 1) * _SCAN_POINTS : d * _SCAN_POINTS] >= (1 - FLAT_TOLERANCE) * wc_best
-        ]
-        if sel.size and (sel.max() - sel.min()) > FLAT_SHARE * (vb[d][1] - vb[d][0]):
-            out.append((_NAMES[d], float(sel.min()), float(sel.max())))
+    for d, (lo, hi) in enumerate(vb):
+        sel = values[d][wc[d * _SCAN_POINTS : (d + 1) * _SCAN_POINTS] >= (1 - FLAT_TOLERANCE) * wc_best]
+        if sel.size and (sel.max() - sel.min()) > FLAT_SHARE * (hi - lo):
+            out.append((_NAMES[d + 1], float(sel.min()), float(sel.max())))
     return tuple(out)
 
 
@@ -310,10 +422,10 @@ def optimise_pilot(
     seed
         Seed of the differential evolution; the answer is deterministic for a seed.
     bounds
-        The search box and the resonance band.
+        The search box and the resonance band (its top above 1).
     maxiter, popsize, grid_points
-        Differential-evolution generations (default 300, or 120 with ``free_pcd``: there the
-        multistart polish does better with the time), population factor, the fast path's grid.
+        Differential-evolution generations (default 200), population factor, the fast path's grid
+        (the polish and the ridge check use one three times as fine).
     polish_starts
         Distinct population members polished locally.
 
@@ -332,115 +444,73 @@ def optimise_pilot(
         )
     pcd0 = config.pcd if with_pcd else None
     m_lo, m_hi = bounds.resonance
-    ev = _Evaluator(config, pcd0, free_pcd, grid_points)
     vb = _vector_bounds(bounds, free_pcd)
-
-    def penalised(x: NDArray[np.float64]) -> NDArray[np.float64]:
-        xx = x if x.ndim == 2 else x[:, None]
-        wc, m, z = ev.metrics(xx)
-        f = -wc + 100.0 * (np.maximum(m - m_hi, 0.0) + np.maximum(m_lo - m, 0.0))
-        f = f + 50.0 * (z != 0) + 50.0 * (wc <= 0.0)
-        return np.asarray(f if x.ndim == 2 else f[:1], dtype=float)
-
+    coarse = _Problem(_Evaluator(config, pcd0, free_pcd, grid_points), vb, bounds.resonance)
     de = differential_evolution(
-        penalised,
-        vb,
+        coarse.objective,
+        coarse.vb,
         seed=seed,
-        maxiter=(120 if free_pcd else 300) if maxiter is None else maxiter,
+        maxiter=200 if maxiter is None else maxiter,
         popsize=popsize,
         tol=1e-4,
         polish=False,
         vectorized=True,
         updating="deferred",
         init="sobol",
-        strategy="best1bin" if free_pcd else "rand1bin",
     )
-    x_best = np.asarray(de.x, dtype=float)
-    wc0, m0, z0 = ev.metrics(x_best[:, None])
-    if not (wc0[0] > 0 and z0[0] == 0 and m_lo <= m0[0] <= m_hi):
+    fine = _Problem(_Evaluator(config, pcd0, free_pcd, 3 * grid_points), vb, bounds.resonance)
+    lower = np.array([b[0] for b in fine.vb])
+    upper = np.array([b[1] for b in fine.vb])
+    # polish the best few distinct points of a coarse grid over the shape box and of the final
+    # population (the grid and differential evolution pick the basins, the local search their tops)
+    grid = coarse.grid(_GRID_POINTS_FREE if free_pcd else _GRID_POINTS)
+    gf = coarse.objective(grid)
+    pool = np.hstack([grid[:, np.argsort(gf)[: 4 * polish_starts]], np.asarray(de.population).T])
+    pool_f = np.concatenate([np.sort(gf)[: 4 * polish_starts], np.asarray(de.population_energies)])
+    starts: list[NDArray[np.float64]] = [np.asarray(de.x, dtype=float)]
+    for i in np.argsort(pool_f, kind="stable"):
+        if len(starts) >= 1 + polish_starts:
+            break
+        cand = pool[:, i]
+        if pool_f[i] < 0 and all(np.max(np.abs(cand - s) / (upper - lower)) > 0.05 for s in starts):
+            starts.append(cand)
+    x_best = starts[0]
+    best_wc = fine.crossover(x_best)
+    for x0 in starts:
+        if fine.crossover(x0) <= 0.0 and x0 is not starts[0]:
+            continue
+        xr = fine.polish(x0)
+        wr = fine.crossover(xr)
+        if wr > best_wc:
+            best_wc, x_best = wr, xr
+    if best_wc <= 0.0:
+        _, m0, z0 = coarse.ev.metrics(coarse.full(x_best)[:, None])
         raise AnalysisError(
             f"{config.path or 'the configuration'}: no pilot within the bounds gives a stable loop "
             f"with {m_lo} <= M <= {m_hi} (best found: M = {m0[0]:.3g}, "
             f"{int(z0[0])} unstable closed-loop poles)."
         )
-
-    fine = _Evaluator(config, pcd0, free_pcd, 3 * grid_points)
-
-    memo: dict[bytes, tuple[float, float, int]] = {}
-
-    def one(x: NDArray[np.float64]) -> tuple[float, float, int]:
-        # SLSQP asks for the objective and each constraint at the same point: compute once
-        key = np.asarray(x, dtype=float).tobytes()
-        if key not in memo:
-            if len(memo) > 4096:
-                memo.clear()
-            wc, m, z = fine.metrics(np.asarray(x, dtype=float)[:, None])
-            memo[key] = (float(wc[0]), float(m[0]), int(z[0]))
-        return memo[key]
-
-    def feasible_wc(x: NDArray[np.float64]) -> float:
-        wc, m, z = one(x)
-        return wc if (z == 0 and m_lo - 1e-6 <= m <= m_hi + 1e-6) else -math.inf
-
-    # Polish from the best few distinct members of the final population (the landscape has
-    # several basins; SLSQP finds the top of each, differential evolution picks the basin).
-    lower = np.array([b[0] for b in vb])
-    upper = np.array([b[1] for b in vb])
-    order = np.argsort(de.population_energies)
-    starts: list[NDArray[np.float64]] = []
-    for i in order:
-        cand = lower + np.asarray(de.population[i]) * (upper - lower)
-        if all(np.max(np.abs(cand - s) / (upper - lower)) > 0.05 for s in starts):
-            starts.append(cand)
-        if len(starts) == polish_starts:
+    message = f"{de.message} Polished (Powell, Kp at the M bound) from {len(starts)} starts."
+    # the ridge: each shape parameter across its range, Kp at the bound; a better point there (a
+    # basin the population missed) is polished and taken, until the scan through the answer finds
+    # nothing better; that last scan also tells a distinct optimum from a flat one
+    moved = 0
+    for _ in range(_RIDGE_ROUNDS):
+        cols, wcs, values = fine.ridge(x_best)
+        k = int(np.argmax(wcs))
+        if not wcs[k] > best_wc * (1 + 1e-4):
             break
-    if not starts or np.max(np.abs(starts[0] - x_best)) > 0:
-        starts.insert(0, x_best)
-    best_wc = feasible_wc(x_best)
-    message = str(de.message)
-    for x0 in starts:
-        res = minimize(
-            lambda x: -one(x)[0],
-            x0,
-            method="SLSQP",
-            bounds=vb,
-            constraints=[
-                {"type": "ineq", "fun": lambda x: m_hi - one(x)[1]},
-                {"type": "ineq", "fun": lambda x: one(x)[1] - m_lo},
-            ],
-            options={"maxiter": 60, "ftol": 1e-10},
-        )
-        xr = np.clip(np.asarray(res.x, dtype=float), lower, upper)
-        wr = feasible_wc(xr)
-        if wr > best_wc:
-            best_wc, x_best = wr, xr
-    message += f" Polished with SLSQP from {len(starts)} starts."
-    # the ridge: each parameter across its range with Kp re-trimmed to the bound; a better point
-    # there (another basin the population missed) is polished too, then the ridge is re-scanned
-    # to tell a distinct optimum from a flat one
-    cols, wcs, values = _ridge_scan(fine, x_best, vb, m_hi)
-    k = int(np.argmax(wcs))
-    if wcs[k] > best_wc * (1 + 1e-3):
-        res = minimize(
-            lambda x: -one(x)[0],
-            cols[:, k],
-            method="SLSQP",
-            bounds=vb,
-            constraints=[
-                {"type": "ineq", "fun": lambda x: m_hi - one(x)[1]},
-                {"type": "ineq", "fun": lambda x: one(x)[1] - m_lo},
-            ],
-            options={"maxiter": 60, "ftol": 1e-10},
-        )
-        for cand in (np.clip(np.asarray(res.x, dtype=float), lower, upper), cols[:, k]):
-            wr = feasible_wc(cand)
-            if wr > best_wc:
-                best_wc, x_best = wr, cand
-        message += " A better point on the ridge scan was polished."
-        cols, wcs, values = _ridge_scan(fine, x_best, vb, m_hi)
-    flat = _flat_ranges(wcs, values, vb, best_wc)
+        xr = fine.polish(cols[:, k])
+        best_wc, x_best = fine.crossover(xr), xr
+        moved += 1
+    else:
+        cols, wcs, values = fine.ridge(x_best)
+    ridge_gain = max(float(wcs.max()) / best_wc - 1.0, 0.0)
+    if moved:
+        message += f" The ridge scan moved the answer {moved} time(s)."
+    flat = _flat_ranges(wcs, values, fine.vb, best_wc)
 
-    pilot, pcd = _decode(x_best, config, pcd0, free_pcd)
+    pilot, pcd = _decode(fine.full(x_best), config, pcd0, free_pcd)
     loop = analyse_loop(config, use_pcd=pcd is not None, pilot=pilot, pcd=pcd)
     if loop.resonance_peak > m_hi:
         pilot, loop = _trim_gain(config, pilot, pcd, m_hi)
@@ -454,9 +524,61 @@ def optimise_pilot(
         seed=seed,
         generations=int(de.nit),
         message=message,
-        converged=bool(de.success),
+        converged=bool(de.success) and ridge_gain <= CONVERGENCE_TOLERANCE,
         flat=flat,
+        global_converged=bool(de.success),
+        ridge_gain=ridge_gain,
     )
+
+
+def optimise_pcd(
+    vehicle: VehicleConfig,
+    actuator: ActuatorConfig,
+    *,
+    k: float = 1.0,
+    seed: int = 0,
+    bounds: OptimiseBounds = OptimiseBounds(),
+) -> OptimiseResult:
+    """Eq. (5) with the PCD's ``T1, T2`` free, for a vehicle and actuator (an identified one).
+
+    The pilot ``Kp, TL, TI, tau_p`` and the PCD's ``T1, T2`` that maximise the crossover of the
+    quasi-linear loop under the resonance band (:func:`optimise_pilot` with ``free_pcd``). The
+    actuator's rate limit does not enter: the loop is the quasi-linear one (linear actuator, the
+    PCD as its describing function); it is kept in the actuator for a replay of the answer.
+
+    Parameters
+    ----------
+    vehicle
+        Stick to pitch rate, with its delay.
+    actuator
+        The actuator (its time constant is in the loop). [s]
+    k
+        The PCD's amplitude-channel gain, held fixed. [-]
+    seed
+        Seed of the global search (the answer is deterministic for a seed).
+    bounds
+        The search box and the resonance band.
+
+    Returns
+    -------
+    OptimiseResult
+        ``.pcd`` the optimised PCD, ``.pilot`` the pilot it was optimised with; see its
+        ``converged`` and ``flat`` for how far the answer can be trusted.
+
+    Raises
+    ------
+    AnalysisError
+        Where no pilot and PCD within the bounds meet the constraints.
+    """
+    if not k > 0.0:
+        raise ValueError(f"the PCD's gain k must be positive, got {k}")
+    config = ModelConfig(
+        vehicle=vehicle,
+        actuator=actuator,
+        pilot=PilotConfig(kp=1.0, tl_s=0.5, ti_s=0.5, tau_s=0.2),  # not used by the search
+        pcd=PCDConfig(t1_s=1.0, t2_s=1.0, k=k),  # only its k is used
+    )
+    return optimise_pilot(config, free_pcd=True, seed=seed, bounds=bounds)
 
 
 def _decode(
