@@ -8,7 +8,8 @@
 2. The compiled (numba) describing function of the rate-limited actuator against the vectorised
    numpy reference on the harmonic-balance search grid (32 x 28 pairs), and on single points (as
    Newton polishing calls it).
-3. Whole runs: ``optimise_pilot`` on the paper's UAV (four parameters, and with ``free_pcd``) and
+3. Whole runs: ``optimise_pilot`` on the paper's UAV (four parameters, and with ``free_pcd``),
+   ``optimise_pcd`` (the same with T1, T2 free, as the what-if's ``pcd_optimised`` calls it) and
    ``predict_limit_cycles`` on the generic transport; wall times only.
 """
 
@@ -25,7 +26,7 @@ from pio_inspect.config import PilotConfig, load_model_config
 from pio_inspect.freq.describing import actuator_df
 from pio_inspect.freq.harmonic import predict_limit_cycles
 from pio_inspect.freq.loop import analyse_loop
-from pio_inspect.optimise import _Evaluator, optimise_pilot
+from pio_inspect.optimise import _Evaluator, optimise_pcd, optimise_pilot
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -88,6 +89,12 @@ def main() -> None:
         t0 = time.perf_counter()
         r = optimise_pilot(paper, **kw)  # type: ignore[arg-type]
         print(f"{label}: {time.perf_counter() - t0:.2f} s, omega_c {r.loop.crossover_rad_s:.3f} rad/s")
+    t0 = time.perf_counter()
+    r = optimise_pcd(paper.vehicle, paper.actuator)
+    print(
+        f"optimise_pcd (paper vehicle): {time.perf_counter() - t0:.2f} s, "
+        f"omega_c {r.loop.crossover_rad_s:.3f} rad/s, converged {r.converged}"
+    )
     t0 = time.perf_counter()
     cycles = predict_limit_cycles(transport, use_pcd=False)
     print(f"predict_limit_cycles (transport): {time.perf_counter() - t0:.2f} s, {len(cycles)} cycle(s)")

@@ -48,6 +48,8 @@ __all__ = [
     "CONVERGENCE_TOLERANCE",
     "FLAT_SHARE",
     "FLAT_TOLERANCE",
+    "FRAGILE_DROP",
+    "FRAGILE_GAIN_STEP",
     "OptimiseBounds",
     "OptimiseResult",
     "gain_at_resonance_bound",
@@ -114,6 +116,8 @@ class OptimiseResult:
         ``Kp`` at the resonance bound, the crossover stays within ``FLAT_TOLERANCE`` of the
         answer's from ``low`` to ``high`` (a range over ``FLAT_SHARE`` of the search box). Empty:
         no such range on the ridge check's lines. [s]
+    crossover_at_lower_gain_rad_s
+        The crossover with ``Kp`` ``FRAGILE_GAIN_STEP`` lower (exact evaluation), or None. [rad/s]
     global_converged
         Differential evolution met its tolerance (False: it stopped at its generation limit).
     ridge_gain
@@ -133,6 +137,18 @@ class OptimiseResult:
     flat: tuple[tuple[str, float, float], ...] = ()
     global_converged: bool = False
     ridge_gain: float = 0.0
+    crossover_at_lower_gain_rad_s: float | None = None
+
+    @property
+    def fragile(self) -> bool:
+        """A slightly lower gain loses much of the crossover: a plateau of ``|L|`` near 1.
+
+        True where ``Kp`` lower by ``FRAGILE_GAIN_STEP`` gives a crossover more than
+        ``FRAGILE_DROP`` below the answer's (or none).
+        """
+        wc = self.loop.crossover_rad_s
+        low = self.crossover_at_lower_gain_rad_s
+        return wc is not None and (low is None or low < (1.0 - FRAGILE_DROP) * wc)
 
     @property
     def unique(self) -> bool:
@@ -164,6 +180,8 @@ class OptimiseResult:
             "global_converged": self.global_converged,
             "ridge_gain": self.ridge_gain,
             "unique": self.unique,
+            "fragile": self.fragile,
+            "crossover_at_lower_gain_rad_s": self.crossover_at_lower_gain_rad_s,
             "flat": [{"parameter": n, "low": lo, "high": hi} for n, lo, hi in self.flat],
         }
 
@@ -175,6 +193,13 @@ FLAT_SHARE = 0.25
 #: The final ridge check may find a crossover at most this fraction above the answer's for the
 #: search to count as converged (grid and polish noise). [1]
 CONVERGENCE_TOLERANCE = 1e-3
+#: The fragility check lowers ``Kp`` by this fraction ... [1]
+FRAGILE_GAIN_STEP = 0.01
+#: ... and calls the answer fragile where the crossover then falls by more than this fraction. [1]
+FRAGILE_DROP = 0.1
+#: ``Kp`` sits this fraction below the gain at which ``M`` reaches its bound (see
+#: ``_Evaluator.trimmed``). [1]
+GAIN_MARGIN = 1e-3
 _NAMES = ("kp", "tl_s", "ti_s", "tau_s", "t1_s", "t2_s")
 _SCAN_POINTS = 41
 _RIDGE_ROUNDS = 6
@@ -257,14 +282,17 @@ class _Evaluator:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
         """Shape columns with ``Kp`` at the resonance bound: ``(log10 Kp, omega_c, M, Z)``.
 
-        ``Kp`` is :func:`gain_at_resonance_bound` on this grid, capped at the box's top; where it
-        falls below the box's bottom the returned ``log10 Kp`` is below ``log_kp[0]`` (infeasible).
-        The crossover grows with the gain (the band where ``|L| >= 1`` widens), so for a given shape
-        this is the best gain below the first at which ``M`` reaches the bound.
+        ``Kp`` is :func:`gain_at_resonance_bound` on this grid less ``GAIN_MARGIN``, capped at the
+        box's top; where it falls below the box's bottom the returned ``log10 Kp`` is below
+        ``log_kp[0]`` (infeasible). The crossover grows with the gain (the band where ``|L| >= 1``
+        widens), so for a given shape this is the best gain below the first at which ``M`` reaches
+        the bound. The margin keeps the answer off a cliff: where ``|L|`` has a plateau near 1 the
+        crossover jumps with the gain, and a point whose crossover holds only at the bound's exact
+        gain would lose it to the grid's error.
         """
         l0 = self.shape_loop(xs)
         with np.errstate(divide="ignore"):
-            lk = np.log10(gain_at_resonance_bound(l0, m_max))
+            lk = np.log10(gain_at_resonance_bound(l0, m_max) * (1.0 - GAIN_MARGIN))
         lk = np.minimum(lk, log_kp[1])
         wc, m, z = self._metrics((10.0 ** np.maximum(lk, log_kp[0] - 1.0))[:, None] * l0)
         return lk, wc, m, z
@@ -510,16 +538,21 @@ def optimise_pilot(
         message += f" The ridge scan moved the answer {moved} time(s)."
     flat = _flat_ranges(wcs, values, fine.vb, best_wc)
 
-    pilot, pcd = _decode(fine.full(x_best), config, pcd0, free_pcd)
+    x_full = fine.full(x_best)
+    # Kp set by the resonance bound (less GAIN_MARGIN), not by the box's top: M's bound is active
+    m_bound_active = bool(x_full[0] < vb[0][1] - 1e-12)
+    pilot, pcd = _decode(x_full, config, pcd0, free_pcd)
     loop = analyse_loop(config, use_pcd=pcd is not None, pilot=pilot, pcd=pcd)
     if loop.resonance_peak > m_hi:
         pilot, loop = _trim_gain(config, pilot, pcd, m_hi)
     feasible = loop.stable and loop.crossover_rad_s is not None and m_lo <= loop.resonance_peak <= m_hi
+    lower_gain = dataclasses.replace(pilot, kp=pilot.kp * (1.0 - FRAGILE_GAIN_STEP))
+    wc_lower = analyse_loop(config, use_pcd=pcd is not None, pilot=lower_gain, pcd=pcd).crossover_rad_s
     return OptimiseResult(
         pilot=pilot,
         pcd=pcd,
         loop=loop,
-        active_constraints=_active(pilot, pcd, loop, bounds, free_pcd),
+        active_constraints=_active(pilot, pcd, loop, bounds, free_pcd, m_bound_active),
         feasible=bool(feasible),
         seed=seed,
         generations=int(de.nit),
@@ -528,6 +561,7 @@ def optimise_pilot(
         flat=flat,
         global_converged=bool(de.success),
         ridge_gain=ridge_gain,
+        crossover_at_lower_gain_rad_s=wc_lower,
     )
 
 
@@ -619,7 +653,9 @@ def _active(
     loop: LoopAnalysis,
     bounds: OptimiseBounds,
     free_pcd: bool,
+    m_bound_active: bool = False,
 ) -> tuple[str, ...]:
+    """The constraints met with equality; ``M <= M_max`` wherever ``Kp`` was set by it."""
     out: list[str] = []
     values: list[tuple[str, float, tuple[float, float]]] = [
         ("kp", pilot.kp, bounds.kp),
@@ -636,7 +672,7 @@ def _active(
         if v >= hi - tol:
             out.append(f"{name} <= {hi:g}")
     m_lo, m_hi = bounds.resonance
-    if abs(loop.resonance_peak - m_hi) <= 2e-3:
+    if m_bound_active or abs(loop.resonance_peak - m_hi) <= 2e-3:
         out.append(f"M <= {m_hi:g}")
     if abs(loop.resonance_peak - m_lo) <= 2e-3:
         out.append(f"M >= {m_lo:g}")

@@ -156,3 +156,16 @@ def test_an_iteration_limit_is_not_called_convergence(paper: ModelConfig) -> Non
     assert r.generations <= 3
     assert not r.converged
     assert r.to_dict()["converged"] is False
+
+
+def test_a_better_point_on_the_ridge_check_is_not_called_convergence(
+    paper: ModelConfig, free: OptimiseResult
+) -> None:
+    # the text follows the fields: converged only with both the tolerance met and no better point
+    doc = {"file": "paper.toml", **free.to_dict(), "limit_cycles": {}, "whatif": None}
+    doc["config_pilot"] = {"loop": analyse_loop(paper, use_pcd=True).to_dict()}
+    assert doc["converged"] == (doc["global_converged"] and doc["ridge_gain"] <= 1e-3)
+    doc.update(converged=False, global_converged=True, ridge_gain=0.05)
+    line = next(x for x in format_optimise(doc).splitlines() if x.startswith("search"))
+    assert "NOT converged" in line
+    assert "5% higher" in line

@@ -100,14 +100,29 @@ _UNITS = {"kp": "", "tl_s": " s", "ti_s": " s", "tau_s": " s", "t1_s": " s", "t2
 def _search_lines(doc: dict[str, Any]) -> list[str]:
     """The optimiser's convergence and whether its answer is the only one."""
     gens = doc.get("generations")
+    gain = float(doc.get("ridge_gain") or 0.0)
     if doc.get("converged"):
-        search = f"search      converged ({gens} generations of differential evolution, then polished)"
+        search = (
+            f"search      converged ({gens} generations of differential evolution, then polished; "
+            "no better point on the ridge check through the answer)"
+        )
+    elif doc.get("global_converged", True):
+        search = (
+            f"search      NOT converged: the ridge check through the answer still finds a crossover "
+            f"{100 * gain:.2g}% higher; the answer is the best found, not shown to be the optimum"
+        )
     else:
         search = (
             f"search      stopped at its limit of {gens} generations before converging; the answer "
             "is the best of the polished candidates and the ridge scan"
         )
     out = [search]
+    low = doc.get("crossover_at_lower_gain_rad_s")
+    if doc.get("fragile"):
+        out.append(
+            f"fragile     with Kp 1% lower the crossover is {_f(low, '.4g')} rad/s: |L| has a plateau "
+            "near 1 below crossover, so the crossover above holds only at this gain"
+        )
     flat = doc.get("flat") or []
     if flat:
         ranges = ", ".join(
@@ -117,7 +132,7 @@ def _search_lines(doc: dict[str, Any]) -> list[str]:
         )
         out.append(
             f"not unique  the crossover stays within {100 * FLAT_TOLERANCE:.0f}% of this one for "
-            f"{ranges} (Kp re-trimmed to the M bound): the objective is flat there, so other "
+            f"{ranges} (Kp at the M bound): the objective is flat there, so other "
             "seeds or starts can give other parameters at nearly the same crossover"
         )
     return out
