@@ -367,17 +367,18 @@ class _Problem:
 
     def polish(self, x0: NDArray[np.float64]) -> NDArray[np.float64]:
         """A local derivative-free ascent (Powell, bounded) from ``x0``; the better of the two."""
+        lower = np.array([b[0] for b in self.vb])
+        upper = np.array([b[1] for b in self.vb])
+        start: NDArray[np.float64] = np.clip(np.asarray(x0, dtype=float), lower, upper)
         res = minimize(
             self.scalar,
-            np.asarray(x0, dtype=float),
+            start,
             method="Powell",
             bounds=self.vb,
             options={"xtol": 1e-5, "ftol": 1e-9, "maxfev": 600},
         )
-        lower = np.array([b[0] for b in self.vb])
-        upper = np.array([b[1] for b in self.vb])
-        xr = np.clip(np.asarray(res.x, dtype=float), lower, upper)
-        return xr if self.crossover(xr) > self.crossover(x0) else np.asarray(x0, dtype=float)
+        xr: NDArray[np.float64] = np.clip(np.asarray(res.x, dtype=float), lower, upper)
+        return xr if self.crossover(xr) > self.crossover(start) else start
 
     def ridge(
         self, xs: NDArray[np.float64]
