@@ -10,7 +10,8 @@
    Newton polishing calls it).
 3. Whole runs: ``optimise_pilot`` on the paper's UAV (four parameters, and with ``free_pcd``),
    ``optimise_pcd`` (the same with T1, T2 free, as the what-if's ``pcd_optimised`` calls it) and
-   ``predict_limit_cycles`` on the generic transport; wall times only.
+   ``predict_limit_cycles`` on the generic transport; wall times (and the optimiser's CPU time, which
+   a loaded shared machine disturbs less).
 """
 
 from __future__ import annotations
@@ -86,14 +87,18 @@ def main() -> None:
         ("optimise (4 parameters)", {"use_pcd": False}),
         ("optimise --free-pcd", {"free_pcd": True}),
     ):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = optimise_pilot(paper, **kw)  # type: ignore[arg-type]
-        print(f"{label}: {time.perf_counter() - t0:.2f} s, omega_c {r.loop.crossover_rad_s:.3f} rad/s")
-    t0 = time.perf_counter()
+        print(
+            f"{label}: {time.perf_counter() - t0:.2f} s (cpu {time.process_time() - c0:.2f} s), "
+            f"omega_c {r.loop.crossover_rad_s:.3f} rad/s"
+        )
+    t0, c0 = time.perf_counter(), time.process_time()
     r = optimise_pcd(paper.vehicle, paper.actuator)
     print(
-        f"optimise_pcd (paper vehicle): {time.perf_counter() - t0:.2f} s, "
-        f"omega_c {r.loop.crossover_rad_s:.3f} rad/s, converged {r.converged}"
+        f"optimise_pcd (paper vehicle): {time.perf_counter() - t0:.2f} s "
+        f"(cpu {time.process_time() - c0:.2f} s), omega_c {r.loop.crossover_rad_s:.3f} rad/s, "
+        f"converged {r.converged}"
     )
     t0 = time.perf_counter()
     cycles = predict_limit_cycles(transport, use_pcd=False)

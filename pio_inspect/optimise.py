@@ -205,7 +205,7 @@ _SCAN_POINTS = 41
 _RIDGE_ROUNDS = 6
 #: The coarse grid over the shape box whose best points are polished too (TL, TI, tau[, T1, T2]).
 _GRID_POINTS = (21, 21, 5)
-_GRID_POINTS_FREE = (9, 5, 3, 9, 9)
+_GRID_POINTS_FREE = (5, 3, 3, 7, 7)
 _CHUNK = 2048
 
 
@@ -481,7 +481,7 @@ def optimise_pilot(
         seed=seed,
         maxiter=200 if maxiter is None else maxiter,
         popsize=popsize,
-        tol=1e-4,
+        tol=1e-3,
         polish=False,
         vectorized=True,
         updating="deferred",
