@@ -108,9 +108,10 @@ class OptimiseResult:
     message
         What the optimiser said.
     converged
-        The search is done: differential evolution met its tolerance and the final ridge check
+        The search is done: differential evolution met its tolerance, the final ridge check
         (each shape parameter across its range through the answer, ``Kp`` at the resonance
-        bound) finds no feasible crossover more than ``CONVERGENCE_TOLERANCE`` above the answer's.
+        bound) finds no feasible crossover more than ``CONVERGENCE_TOLERANCE`` above the answer's,
+        and the exact re-evaluation's crossover agrees with the search's within 1%.
     flat
         Parameters along which the optimum is not unique: ``(name, low, high)`` where, with
         ``Kp`` at the resonance bound, the crossover stays within ``FLAT_TOLERANCE`` of the
@@ -203,6 +204,8 @@ GAIN_MARGIN = 1e-3
 _NAMES = ("kp", "tl_s", "ti_s", "tau_s", "t1_s", "t2_s")
 _SCAN_POINTS = 41
 _RIDGE_ROUNDS = 6
+#: The exact re-evaluation's crossover must agree with the search's within this fraction. [1]
+_AGREEMENT = 0.01
 #: The coarse grid over the shape box whose best points are polished too (TL, TI, tau[, T1, T2]).
 _GRID_POINTS = (21, 21, 5)
 _GRID_POINTS_FREE = (5, 3, 3, 7, 7)
@@ -456,7 +459,8 @@ def optimise_pilot(
         Differential-evolution generations (default 200), population factor, the fast path's grid
         (the polish and the ridge check use one three times as fine).
     polish_starts
-        Distinct population members polished locally.
+        Distinct points (of the coarse grid and the final population) polished locally, besides
+        the population's best.
 
     Raises
     ------
@@ -558,7 +562,10 @@ def optimise_pilot(
         seed=seed,
         generations=int(de.nit),
         message=message,
-        converged=bool(de.success) and ridge_gain <= CONVERGENCE_TOLERANCE,
+        converged=bool(de.success)
+        and ridge_gain <= CONVERGENCE_TOLERANCE
+        and loop.crossover_rad_s is not None
+        and abs(loop.crossover_rad_s / best_wc - 1.0) <= _AGREEMENT,
         flat=flat,
         global_converged=bool(de.success),
         ridge_gain=ridge_gain,

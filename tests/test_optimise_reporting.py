@@ -164,8 +164,14 @@ def test_a_better_point_on_the_ridge_check_is_not_called_convergence(
     # the text follows the fields: converged only with both the tolerance met and no better point
     doc = {"file": "paper.toml", **free.to_dict(), "limit_cycles": {}, "whatif": None}
     doc["config_pilot"] = {"loop": analyse_loop(paper, use_pcd=True).to_dict()}
-    assert doc["converged"] == (doc["global_converged"] and doc["ridge_gain"] <= 1e-3)
+    if doc["converged"]:
+        assert doc["global_converged"]
+        assert doc["ridge_gain"] <= 1e-3
     doc.update(converged=False, global_converged=True, ridge_gain=0.05)
     line = next(x for x in format_optimise(doc).splitlines() if x.startswith("search"))
     assert "NOT converged" in line
     assert "5% higher" in line
+    doc.update(ridge_gain=0.0)  # converged false on the exact re-evaluation's disagreement
+    line = next(x for x in format_optimise(doc).splitlines() if x.startswith("search"))
+    assert "NOT converged" in line
+    assert "exact re-evaluation" in line

@@ -115,10 +115,16 @@ def _search_lines(doc: dict[str, Any]) -> list[str]:
             f"search      converged ({gens} generations of differential evolution, then polished; "
             "no better point on the ridge check through the answer)"
         )
-    elif doc.get("global_converged", True):
+    elif doc.get("global_converged", True) and gain > 1e-3:
         search = (
             f"search      NOT converged: the ridge check through the answer still finds a crossover "
             f"{100 * gain:.2g}% higher; the answer is the best found, not shown to be the optimum"
+        )
+    elif doc.get("global_converged", True):
+        search = (
+            "search      NOT converged: the exact re-evaluation of the answer differs from the "
+            "search's fast grid by more than 1%; the answer is the best found, not shown to be the "
+            "optimum"
         )
     else:
         search = (
