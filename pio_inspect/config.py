@@ -19,6 +19,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .errors import ConfigError
+from .loop.pcd import PCD
 
 __all__ = [
     "ActuatorConfig",
@@ -91,21 +92,8 @@ class PilotConfig:
     tau_s: float
 
 
-@dataclass(frozen=True)
-class PCDConfig:
-    """Pseudo-linear corrector ``y = k |x| sign(W x)``, ``W = (T1 s + 1)/(T2 s + 1)``.
-
-    Attributes
-    ----------
-    t1_s, t2_s
-        Lead and lag time constants of W. [s]
-    k
-        Gain of the amplitude channel. [-]
-    """
-
-    t1_s: float
-    t2_s: float
-    k: float = 1.0
+#: The PCD of a configuration's ``[pcd]`` table is the loop's PCD compensator (one type).
+PCDConfig = PCD
 
 
 @dataclass(frozen=True)

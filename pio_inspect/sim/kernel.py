@@ -14,7 +14,10 @@ Step ``k`` (time ``k dt``), in the order of the loop:
    (when the vehicle delay is shorter than one step the command is held, first-order accurate);
 3. vehicle plus integrator (first-order hold of the surface): pitch rate and pitch;
 4. error ``target - pitch``; pilot ``Kp g(t) (TL s + 1)/(TI s + 1)``; the pilot's delay; remnant;
-5. PCD ``k |x| sign(W x)`` with ``W = (T1 s + 1)/(T2 s + 1)`` (or ``x`` itself without the PCD);
+5. the compensator (:mod:`pio_inspect.loop`), by its kind ``ip[IP_COMP]``: none (``x`` itself);
+   the PCD ``k |x| sign(W x)`` with ``W = (T1 s + 1)/(T2 s + 1)``; a command gain ``g x``; the
+   phase-compensated rate limiter (:func:`pio_inspect.loop.rate_limiter.pcrl_step`). Its floats sit
+   in the slots ``P_C0 ... P_C4`` (the compensator's ``kernel_params``), its state in the loop;
 6. verdict statistics: the error through a band-pass (second-order sections, the same recursion
    as :func:`scipy.signal.sosfilt`), its sum of squares in two windows and its zero crossings.
 
@@ -30,6 +33,11 @@ import numba
 import numpy as np
 
 from parsers.record import FloatArray
+
+from ..loop.rate_limiter import pcrl_step
+
+#: The rate limiter's step, compiled (called from the compiled loop; plain Python calls it too).
+_pcrl_step: Any = numba.njit(cache=True, inline="always")(pcrl_step)
 
 __all__ = [
     "IP_LEN",
@@ -51,11 +59,11 @@ __all__ = [
     P_LL_G0,
     P_LL_G1,
     P_TAU_FRAC,
-    P_PCD_K,
-    P_W_R,
-    P_W_PHI,
-    P_W_G0,
-    P_W_G1,
+    P_C0,
+    P_C1,
+    P_C2,
+    P_C3,
+    P_C4,
     P_VD_FRAC,
     P_ACT_PHI,
     P_ACT_G0,
@@ -65,8 +73,11 @@ __all__ = [
     P_DQ,
 ) = range(19)
 P_LEN = 19
-# Integer parameters ip[...]
-IP_TAU_N, IP_VD_N, IP_USE_PCD, IP_NX = range(4)
+#: The PCD's slots (``PCD.kernel_params``): gain, then W's first-order-hold coefficients.
+P_PCD_K, P_W_R, P_W_PHI, P_W_G0, P_W_G1 = P_C0, P_C1, P_C2, P_C3, P_C4
+# Integer parameters ip[...]; IP_COMP is the compensator's kind (pio_inspect.loop.KIND_*)
+IP_TAU_N, IP_VD_N, IP_COMP, IP_NX = range(4)
+IP_USE_PCD = IP_COMP
 IP_LEN = 4
 # Statistics s[...]: sums of squares of the band-passed error in windows A and B, zero crossings
 # in B with the first and last crossing index, rate-saturated samples (all, in B), divergence.
@@ -125,11 +136,11 @@ def run_loop(
     ll_g0 = p[P_LL_G0]
     ll_g1 = p[P_LL_G1]
     tau_f = p[P_TAU_FRAC]
-    pcd_k = p[P_PCD_K]
-    w_r = p[P_W_R]
-    w_phi = p[P_W_PHI]
-    w_g0 = p[P_W_G0]
-    w_g1 = p[P_W_G1]
+    pcd_k = p[P_C0]
+    w_r = p[P_C1]
+    w_phi = p[P_C2]
+    w_g0 = p[P_C3]
+    w_g1 = p[P_C4]
     vd_f = p[P_VD_FRAC]
     a_phi = p[P_ACT_PHI]
     a_g0 = p[P_ACT_G0]
@@ -139,7 +150,7 @@ def run_loop(
     dq = p[P_DQ]
     tau_n = ip[IP_TAU_N]
     vd_n = ip[IP_VD_N]
-    use_pcd = ip[IP_USE_PCD]
+    comp = ip[IP_COMP]
     nx = ip[IP_NX]
     lp = tau_n + 2
     lv = vd_n + 2
@@ -151,6 +162,7 @@ def run_loop(
     s_ll = 0.0  # pilot lead-lag low-pass state
     e_prev = 0.0
     s_w = 0.0  # PCD W low-pass state
+    y_c = 0.0  # rate limiter's output
     x_prev = 0.0
     ss_a = 0.0
     ss_b = 0.0
@@ -234,8 +246,8 @@ def run_loop(
         if i1 >= lp:
             i1 -= lp
         x = (1.0 - tau_f) * pbuf[i0] + tau_f * pbuf[i1] + remnant[k]
-        # 5. PCD: amplitude channel |x|, phase channel sign(W x)
-        if use_pcd != 0:
+        # 5. compensator. PCD (kind 1): amplitude channel |x|, phase channel sign(W x)
+        if comp == 1:
             if k > 0:
                 s_w = w_phi * s_w + w_g0 * x_prev + w_g1 * x
             wx = w_r * x + (1.0 - w_r) * s_w
@@ -245,6 +257,11 @@ def run_loop(
                 c = -pcd_k * abs(x)
             else:
                 c = 0.0
+        elif comp == 2:  # command gain g x (g in slot C0)
+            c = pcd_k * x
+        elif comp == 3:  # phase-compensated rate limiter (R dt in slot C0)
+            y_c = _pcrl_step(y_c, x, x_prev, pcd_k)
+            c = y_c
         else:
             c = x
         x_prev = x

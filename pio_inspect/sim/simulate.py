@@ -14,6 +14,7 @@ from parsers.record import FloatArray
 
 from ..config import ModelConfig
 from ..errors import ConfigError
+from ..loop.compensator import KERNEL_SLOTS, KIND_PCD, Compensator
 from . import kernel as _k
 from .discrete import VehicleFOH, lead_lag, low_pass, vehicle_foh
 from .tasks import GainSchedule, Remnant, gain_series, remnant_series, target_series, time_grid
@@ -63,7 +64,7 @@ class SimulationResult:
     pilot_out_rad
         Pilot output after its delay, remnant included. [rad of stick]
     pcd_out_rad
-        PCD output (equal to ``pilot_out_rad`` without the PCD). [rad]
+        The compensator's output (equal to ``pilot_out_rad`` without one). [rad]
     actuator_cmd_rad
         Actuator command, after the vehicle delay. [rad]
     surface_rad
@@ -80,6 +81,8 @@ class SimulationResult:
         Whether the PCD was in the loop.
     kp_factor
         The pilot-gain multiplier on the grid. [-]
+    compensator
+        The compensator in the loop (the PCD included), or None.
     """
 
     time_s: FloatArray
@@ -97,6 +100,7 @@ class SimulationResult:
     dt_s: float
     use_pcd: bool
     kp_factor: FloatArray
+    compensator: Compensator | None = None
 
     def to_pandas(self) -> pd.DataFrame:
         """The histories as a DataFrame, one column per signal (names carry the unit)."""
@@ -142,6 +146,7 @@ class LoopInputs:
     i_b: int
     use_pcd: bool
     verdict_options: VerdictOptions
+    compensator: Compensator | None = None
 
 
 def _check_dt(dt_s: float) -> None:
@@ -187,10 +192,23 @@ def _resolve_pcd(config: ModelConfig, use_pcd: bool | None) -> bool:
     return bool(use_pcd)
 
 
+def _compensator(
+    config: ModelConfig, use_pcd: bool | None, compensator: Compensator | None
+) -> Compensator | None:
+    """The compensator in the loop: ``compensator`` where given, else the PCD per ``use_pcd``."""
+    if compensator is not None:
+        return compensator
+    return config.pcd if _resolve_pcd(config, use_pcd) else None
+
+
 def pack_parameters(
-    config: ModelConfig, use_pcd: bool, dt_s: float
+    config: ModelConfig, use_pcd: bool | Compensator | None, dt_s: float
 ) -> tuple[FloatArray, np.ndarray[Any, np.dtype[np.int64]], VehicleFOH]:
-    """The kernel's parameter arrays (``kernel.P_*``, ``kernel.IP_*``) and the vehicle."""
+    """The kernel's parameter arrays (``kernel.P_*``, ``kernel.IP_*``) and the vehicle.
+
+    ``use_pcd`` is a compensator to put in the loop, True for the configuration's PCD, or
+    False/None for none.
+    """
     pilot = config.pilot
     try:
         ll = lead_lag(pilot.tl_s, pilot.ti_s, dt_s)
@@ -210,10 +228,18 @@ def pack_parameters(
     p[_k.P_KP] = pilot.kp
     p[_k.P_LL_R], p[_k.P_LL_PHI], p[_k.P_LL_G0], p[_k.P_LL_G1] = ll.r, ll.phi, ll.g0, ll.g1
     p[_k.P_TAU_FRAC] = tau_f
-    if use_pcd and config.pcd is not None:
-        w = lead_lag(config.pcd.t1_s, config.pcd.t2_s, dt_s)
-        p[_k.P_PCD_K] = config.pcd.k
-        p[_k.P_W_R], p[_k.P_W_PHI], p[_k.P_W_G0], p[_k.P_W_G1] = w.r, w.phi, w.g0, w.g1
+    comp: Compensator | None
+    if use_pcd is True:
+        comp = config.pcd
+    elif use_pcd is False or use_pcd is None:
+        comp = None
+    else:
+        comp = use_pcd
+    if comp is not None:
+        slots = comp.kernel_params(dt_s)
+        if len(slots) > KERNEL_SLOTS:
+            raise ValueError(f"{comp.name} packs {len(slots)} floats; the kernel has {KERNEL_SLOTS}")
+        p[_k.P_C0 : _k.P_C0 + len(slots)] = slots
     p[_k.P_VD_FRAC] = vd_f
     p[_k.P_ACT_PHI], p[_k.P_ACT_G0], p[_k.P_ACT_G1] = a_phi, a_g0, a_g1
     p[_k.P_RATE] = math.inf if act.rate_limit_rad_s is None else act.rate_limit_rad_s
@@ -223,7 +249,7 @@ def pack_parameters(
     ip = np.zeros(_k.IP_LEN, dtype=np.int64)
     ip[_k.IP_TAU_N] = tau_n
     ip[_k.IP_VD_N] = vd_n
-    ip[_k.IP_USE_PCD] = 1 if use_pcd else 0
+    ip[_k.IP_COMP] = 0 if comp is None else comp.kernel_kind
     ip[_k.IP_NX] = veh.nx
     return p, ip, veh
 
@@ -261,16 +287,18 @@ def prepare(
     remnant: Remnant | None = None,
     gain_schedule: GainSchedule | None = None,
     verdict_options: VerdictOptions | None = None,
+    compensator: Compensator | None = None,
 ) -> LoopInputs:
     """Validate the options and sample the inputs for one run (see :func:`simulate`)."""
     _check_dt(dt_s)
-    pcd_on = _resolve_pcd(config, use_pcd)
+    comp = _compensator(config, use_pcd, compensator)
+    pcd_on = comp is not None and comp.kernel_kind == KIND_PCD
     n = _samples(config, dt_s, duration_s, target_rad)
     t = time_grid(n, dt_s)
     target = (
         target_series(config.input, t) if target_rad is None else _series(target_rad, n, "target_rad")
     )
-    p, ip, veh = pack_parameters(config, pcd_on, dt_s)
+    p, ip, veh = pack_parameters(config, comp, dt_s)
     opts = task_verdict_options(config, target_rad, verdict_options)
     sos = band_pass_sos(dt_s, opts)
     i_a, i_b = verdict_windows(n, opts)
@@ -289,6 +317,7 @@ def prepare(
         i_b=i_b,
         use_pcd=pcd_on,
         verdict_options=opts,
+        compensator=comp,
     )
 
 
@@ -365,6 +394,7 @@ def wrap_result(
         dt_s=inputs.dt_s,
         use_pcd=inputs.use_pcd,
         kp_factor=inputs.kpfac,
+        compensator=inputs.compensator,
     )
 
 
@@ -378,8 +408,9 @@ def simulate(
     remnant: Remnant | None = None,
     gain_schedule: GainSchedule | None = None,
     verdict_options: VerdictOptions | None = None,
+    compensator: Compensator | None = None,
 ) -> SimulationResult:
-    """Simulate the closed loop of method.md section 2 at a fixed step.
+    """Simulate the closed loop (docs/simulation.md) at a fixed step.
 
     Parameters
     ----------
@@ -399,6 +430,8 @@ def simulate(
         Kp multiplier over time, or None for a constant Kp.
     verdict_options
         How the ``pio`` verdict is decided (defaults: :class:`VerdictOptions`).
+    compensator
+        A compensator (:mod:`pio_inspect.loop`) in place of the PCD; None: ``use_pcd`` decides.
 
     Returns
     -------
@@ -420,6 +453,7 @@ def simulate(
         remnant=remnant,
         gain_schedule=gain_schedule,
         verdict_options=verdict_options,
+        compensator=compensator,
     )
     return run_prepared(inputs)
 

@@ -1,0 +1,39 @@
+"""One model of the loop's correctors: the :class:`Compensator` protocol and its implementations.
+
+- :class:`PCD` (:mod:`.pcd`): the paper's pseudo-linear corrector;
+- :class:`CommandGain` (:mod:`.command_gain`): a stick-gain reduction;
+- :class:`PhaseCompensatedRateLimiter` (:mod:`.rate_limiter`): the Gripen-style rate limiter.
+
+See :mod:`.compensator` for what a compensator provides and how a new one is added.
+"""
+
+from __future__ import annotations
+
+from .command_gain import CommandGain, gain_for_resonance_bound
+from .compensator import (
+    KERNEL_SLOTS,
+    KIND_GAIN,
+    KIND_NONE,
+    KIND_PCD,
+    KIND_RATE_LIMITER,
+    Compensator,
+    CompensatorError,
+)
+from .pcd import PCD
+from .rate_limiter import PhaseCompensatedRateLimiter, pcrl_df, plain_rate_limiter_df
+
+__all__ = [
+    "KERNEL_SLOTS",
+    "KIND_GAIN",
+    "KIND_NONE",
+    "KIND_PCD",
+    "KIND_RATE_LIMITER",
+    "PCD",
+    "CommandGain",
+    "Compensator",
+    "CompensatorError",
+    "PhaseCompensatedRateLimiter",
+    "gain_for_resonance_bound",
+    "pcrl_df",
+    "plain_rate_limiter_df",
+]

@@ -1,0 +1,110 @@
+"""A stick-gain reduction ``y = g x``: the cheapest fix a test pilot tries first.
+
+:func:`gain_for_resonance_bound` finds the largest ``g <= 1`` that brings the loop's resonance peak
+``M = max |L/(1+L)|`` (the quasi-linear loop of :mod:`pio_inspect.freq.loop`) to the bound of the
+paper's eq. (5), ``M <= 1.25``, with the closed loop stable.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .compensator import KIND_GAIN, check_positive
+
+if TYPE_CHECKING:
+    from ..config import ModelConfig
+
+__all__ = ["CommandGain", "gain_for_resonance_bound"]
+
+#: The resonance bound of eq. (5). [-]
+RESONANCE_BOUND = 1.25
+
+
+@dataclass(frozen=True)
+class CommandGain:
+    """``y = g x`` in the command path.
+
+    Attributes
+    ----------
+    gain
+        ``g``. [-]
+    resonance_peak
+        The loop's M with this gain, where it was computed (None otherwise). [-]
+
+    Raises
+    ------
+    CompensatorError
+        For a gain that is not finite and above zero.
+    """
+
+    gain: float
+    resonance_peak: float | None = None
+
+    def __post_init__(self) -> None:
+        check_positive("command_gain", "gain", self.gain)
+
+    @property
+    def name(self) -> str:
+        return "command_gain"
+
+    @property
+    def label(self) -> str:
+        return f"stick gain x{self.gain:.3g}"
+
+    @property
+    def kernel_kind(self) -> int:
+        return KIND_GAIN
+
+    def params(self) -> dict[str, float | None]:
+        return {"gain": self.gain, "resonance_peak": self.resonance_peak}
+
+    def kernel_params(self, dt_s: float) -> tuple[float, ...]:
+        return (self.gain,)
+
+    def describing_function(
+        self, omega_rad_s: ArrayLike, amplitude_rad: ArrayLike | None = None
+    ) -> NDArray[np.complex128]:
+        w = np.asarray(omega_rad_s, dtype=float)
+        if amplitude_rad is not None:
+            w = np.broadcast_arrays(w, np.asarray(amplitude_rad, dtype=float))[0]
+        return np.full(w.shape, complex(self.gain))
+
+
+def gain_for_resonance_bound(config: ModelConfig, bound: float = RESONANCE_BOUND) -> CommandGain:
+    """The largest stick gain ``g <= 1`` with the loop stable and ``M <= bound``.
+
+    The loop is ``config``'s without its PCD (linear actuator). ``g = 1`` where the loop already
+    meets the bound; bisection on ``log g`` down to ``1e-3`` otherwise.
+
+    Raises
+    ------
+    ValueError
+        Where no gain down to ``1e-3`` meets the bound.
+    """
+    from ..freq.loop import analyse_loop
+
+    def peak(g: float) -> tuple[bool, float]:
+        pilot = dataclasses.replace(config.pilot, kp=config.pilot.kp * g)
+        a = analyse_loop(config, use_pcd=False, pilot=pilot)
+        return a.stable and a.resonance_peak <= bound, a.resonance_peak
+
+    ok, m = peak(1.0)
+    if ok:
+        return CommandGain(1.0, m)
+    lo, hi = math.log(1e-3), 0.0
+    if not peak(math.exp(lo))[0]:
+        raise ValueError(f"no stick gain down to 1e-3 brings the loop's resonance peak to {bound:g}")
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if peak(math.exp(mid))[0]:
+            lo = mid
+        else:
+            hi = mid
+    g = math.exp(lo)
+    return CommandGain(g, peak(g)[1])

@@ -1,0 +1,132 @@
+"""The Compensator protocol and its implementations (pio_inspect.loop)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pio_inspect.config import PCDConfig, load_model_config
+from pio_inspect.freq.describing import actuator_df, pcd_df, rate_limiter_df_triangle
+from pio_inspect.freq.loop import analyse_loop
+from pio_inspect.loop import (
+    PCD,
+    CommandGain,
+    Compensator,
+    CompensatorError,
+    PhaseCompensatedRateLimiter,
+    gain_for_resonance_bound,
+    pcrl_df,
+    plain_rate_limiter_df,
+)
+from pio_inspect.loop.rate_limiter import COMPENSATION_ONSET, TRIANGLE_ONSET, pcrl_series
+from pio_inspect.sim import simulate
+
+
+@pytest.fixture(scope="module")
+def paper():  # type: ignore[no-untyped-def]
+    return load_model_config("docs/examples/paper_uav.toml")
+
+
+def test_every_compensator_meets_the_protocol() -> None:
+    for c in (PCD(0.8, 0.35), CommandGain(0.5), PhaseCompensatedRateLimiter(0.1)):
+        assert isinstance(c, Compensator)
+        assert c.name and c.label and isinstance(c.params(), dict)
+        assert len(c.kernel_params(0.001)) <= 5
+
+
+def test_the_config_pcd_is_the_compensator() -> None:
+    assert PCDConfig is PCD
+
+
+@pytest.mark.parametrize(
+    ("build", "parameter"),
+    [
+        (lambda: PCD(0.0, 0.35), "t1_s"),
+        (lambda: PCD(0.8, -1.0), "t2_s"),
+        (lambda: PCD(0.8, 0.35, 0.0), "k"),
+        (lambda: PCD(0.8, math.nan), "t2_s"),
+        (lambda: CommandGain(0.0), "gain"),
+        (lambda: PhaseCompensatedRateLimiter(-2.0), "rate_limit_per_s"),
+    ],
+)
+def test_invalid_parameters_name_the_parameter(build, parameter: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(CompensatorError) as err:
+        build()
+    assert err.value.parameter == parameter
+    assert parameter in str(err.value)
+
+
+def test_pcd_describing_function_is_the_papers(paper) -> None:  # type: ignore[no-untyped-def]
+    w = np.geomspace(0.1, 20, 50)
+    assert np.array_equal(PCD(0.8, 0.35).describing_function(w), pcd_df(w, 0.8, 0.35))
+
+
+def test_pcd_through_the_protocol_runs_the_same_numbers(paper) -> None:  # type: ignore[no-untyped-def]
+    a = simulate(paper, use_pcd=True, duration_s=20.0)
+    b = simulate(paper, compensator=PCD(0.8, 0.35, 1.0), duration_s=20.0)
+    assert np.array_equal(a.pitch_rad, b.pitch_rad)
+
+
+def test_command_gain_is_a_gain_in_the_loop(paper) -> None:  # type: ignore[no-untyped-def]
+    # halving the stick gain is the pilot with half the Kp (the gain sits after the pilot's delay)
+    import dataclasses
+
+    half = dataclasses.replace(paper, pilot=dataclasses.replace(paper.pilot, kp=0.3))
+    a = simulate(paper, compensator=CommandGain(0.5), duration_s=20.0)
+    b = simulate(half, use_pcd=False, duration_s=20.0)
+    np.testing.assert_allclose(a.pitch_rad, b.pitch_rad, rtol=0, atol=1e-12)
+
+
+def test_command_gain_brings_the_loop_to_the_resonance_bound(paper) -> None:  # type: ignore[no-untyped-def]
+    g = gain_for_resonance_bound(paper)
+    assert 0 < g.gain < 1  # the paper's pilot at Kp 0.6 sits above the bound without its PCD
+    import dataclasses
+
+    pilot = dataclasses.replace(paper.pilot, kp=paper.pilot.kp * g.gain)
+    loop = analyse_loop(paper, use_pcd=False, pilot=pilot)
+    assert loop.stable and loop.resonance_peak == pytest.approx(1.25, abs=2e-3)
+
+
+def test_plain_rate_limiter_df_agrees_with_the_actuator_df_of_a_fast_actuator() -> None:
+    # an independent path: the RK4 periodic steady state of x' = clip((u - x)/T, -R, R), T -> 0
+    for r in (1.2, 1.5, 1.8, 2.5, 5.0):
+        a = plain_rate_limiter_df(r, 1.0, 1.0)
+        b = actuator_df(r, 1.0, 1e-4, 1.0)
+        assert abs(a - b) < 2e-3, r
+    t = rate_limiter_df_triangle(3.0, 1.0, 1.0)
+    assert abs(plain_rate_limiter_df(3.0, 1.0, 1.0) - t) < 1e-12
+
+
+@pytest.mark.parametrize("r", [0.8, 1.2, 1.45, 1.55, 1.7, 2.4, 4.0, 10.0])
+def test_pcrl_describing_function_matches_its_simulation(r: float) -> None:
+    amp, w, rate, dt = 1.0, 2.0, 2.0 / r, 1e-4
+    t = np.arange(0.0, 120.0, dt)
+    x = amp * np.clip(t / 80.0, 0.0, 1.0) * np.sin(w * t)
+    y = pcrl_series(x, dt, rate)
+    n = round(2 * math.pi / w / dt)
+    th = w * t[-n:]
+    sim = (2 / n * np.sum(y[-n:] * np.sin(th)) + 2j / n * np.sum(y[-n:] * np.cos(th))) / amp
+    assert abs(sim - pcrl_df(amp, w, rate)) < 2e-3
+
+
+def test_pcrl_removes_the_plain_limiters_lag_in_the_triangle_regime() -> None:
+    for r in (TRIANGLE_ONSET, 3.0, 8.0):
+        n = pcrl_df(r, 1.0, 1.0)
+        plain = plain_rate_limiter_df(r, 1.0, 1.0)
+        assert abs(n) == pytest.approx(abs(plain), rel=1e-9)  # same gain 4/(pi r)
+        assert np.angle(n) == 0.0 and np.angle(plain) < -0.5
+    assert 1.0 < COMPENSATION_ONSET < math.pi / 2
+
+
+def test_pcrl_keeps_the_physical_actuator_off_its_limit(paper) -> None:  # type: ignore[no-untyped-def]
+    import dataclasses
+
+    big = dataclasses.replace(paper, input=dataclasses.replace(paper.input, amplitude_rad=math.radians(10)))
+    plain = simulate(big, use_pcd=False, duration_s=40.0)
+    comp = PhaseCompensatedRateLimiter.for_actuator(paper.actuator.rate_limit_rad_s)
+    run = simulate(big, compensator=comp, duration_s=40.0)
+    assert plain.verdict.rate_saturated_fraction > 0.05
+    assert run.verdict.rate_saturated_fraction == 0.0
+    assert float(np.nanmax(np.abs(run.surface_rate_rad_s))) <= paper.actuator.rate_limit_rad_s
