@@ -32,7 +32,9 @@ def paper():  # type: ignore[no-untyped-def]
 def test_every_compensator_meets_the_protocol() -> None:
     for c in (PCD(0.8, 0.35), CommandGain(0.5), PhaseCompensatedRateLimiter(0.1)):
         assert isinstance(c, Compensator)
-        assert c.name and c.label and isinstance(c.params(), dict)
+        assert c.name
+        assert c.label
+        assert isinstance(c.params(), dict)
         assert len(c.kernel_params(0.001)) <= 5
 
 
@@ -86,7 +88,8 @@ def test_command_gain_brings_the_loop_to_the_resonance_bound(paper) -> None:  # 
 
     pilot = dataclasses.replace(paper.pilot, kp=paper.pilot.kp * g.gain)
     loop = analyse_loop(paper, use_pcd=False, pilot=pilot)
-    assert loop.stable and loop.resonance_peak == pytest.approx(1.25, abs=2e-3)
+    assert loop.stable
+    assert loop.resonance_peak == pytest.approx(1.25, abs=2e-3)
 
 
 def test_plain_rate_limiter_df_agrees_with_the_actuator_df_of_a_fast_actuator() -> None:
@@ -116,14 +119,17 @@ def test_pcrl_removes_the_plain_limiters_lag_in_the_triangle_regime() -> None:
         n = pcrl_df(r, 1.0, 1.0)
         plain = plain_rate_limiter_df(r, 1.0, 1.0)
         assert abs(n) == pytest.approx(abs(plain), rel=1e-9)  # same gain 4/(pi r)
-        assert np.angle(n) == 0.0 and np.angle(plain) < -0.5
+        assert np.angle(n) == 0.0
+        assert np.angle(plain) < -0.5
     assert 1.0 < COMPENSATION_ONSET < math.pi / 2
 
 
 def test_pcrl_keeps_the_physical_actuator_off_its_limit(paper) -> None:  # type: ignore[no-untyped-def]
     import dataclasses
 
-    big = dataclasses.replace(paper, input=dataclasses.replace(paper.input, amplitude_rad=math.radians(10)))
+    big = dataclasses.replace(
+        paper, input=dataclasses.replace(paper.input, amplitude_rad=math.radians(10))
+    )
     plain = simulate(big, use_pcd=False, duration_s=40.0)
     comp = PhaseCompensatedRateLimiter.for_actuator(paper.actuator.rate_limit_rad_s)
     run = simulate(big, compensator=comp, duration_s=40.0)

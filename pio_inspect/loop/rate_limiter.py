@@ -54,10 +54,10 @@ from scipy.optimize import brentq
 from .compensator import KIND_RATE_LIMITER, CompensatorError
 
 __all__ = [
+    "COMPENSATION_ONSET",
     "LIMIT_SHARE",
     "TRIANGLE_ONSET",
     "PhaseCompensatedRateLimiter",
-    "COMPENSATION_ONSET",
     "pcrl_df",
     "pcrl_series",
     "pcrl_step",
@@ -160,7 +160,9 @@ def _simulated_harmonic(r: float, periods: int = 40, steps: int = 4000) -> compl
     grow = np.clip(th / (0.5 * periods * 2 * math.pi), 0.0, 1.0)
     y = pcrl_series(grow * np.sin(th), dt, 1.0 / r)
     seg, ph = y[-steps:], th[-steps:]
-    return complex(2.0 / steps * float(np.sum(seg * np.sin(ph))), 2.0 / steps * float(np.sum(seg * np.cos(ph))))
+    return complex(
+        2.0 / steps * float(np.sum(seg * np.sin(ph))), 2.0 / steps * float(np.sum(seg * np.cos(ph)))
+    )
 
 
 def plain_rate_limiter_df(
