@@ -35,7 +35,8 @@ from .identify.pilot import (
 from .identify.saturation import SaturationReport, autopilot_evidence, saturation_report
 from .identify.vehicle import SurfacePath, VehicleModelFit, fit_actuator, fit_surface_path, fit_vehicle
 from .plausibility import check_plausible
-from .replay import WhatIfPrediction, detect_and_replay
+from .whatif.correctors import CORRECTOR_NAMES
+from .whatif.replay import WhatIfPrediction, detect_and_replay
 
 __all__ = ["AXIS_SIGNALS", "AnalyseOptions", "AnalysisResult", "AxisSignals", "analyse_record"]
 
@@ -93,6 +94,9 @@ class AnalyseOptions:
         the paper's (T1 = 0.8 s, T2 = 0.35 s).
     whatif
         Run the what-if replay.
+    compensators
+        The correctors the what-if replays (``--compensators``; default all four,
+        :data:`pio_inspect.whatif.correctors.CORRECTOR_NAMES`).
     """
 
     axis: Axis = "pitch"
@@ -106,6 +110,7 @@ class AnalyseOptions:
     detect: DetectConfig = field(default_factory=DetectConfig)
     pcd: PCDConfig | Literal["optimise"] | None = None
     whatif: bool = True
+    compensators: tuple[str, ...] = CORRECTOR_NAMES
 
 
 @dataclass(frozen=True)
@@ -631,6 +636,7 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         saturation=sat,
         pcd=opts.pcd,
         replay=opts.whatif,
+        correctors=opts.compensators,
     )
     notes.extend(_note(n) for n in stage_notes)
     return AnalysisResult(

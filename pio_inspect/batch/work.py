@@ -213,7 +213,7 @@ def _write_json(path: Path, doc: dict[str, Any]) -> None:
 
 def _analyse_split(record: Any, options: AnalyseOptions, timings: dict[str, float]) -> Any:
     """The analysis with identification, detection and what-if timed apart (benchmark only)."""
-    from ..replay import detect_and_replay
+    from ..whatif.replay import detect_and_replay
 
     t = time.perf_counter()
     base = analyse_record(record, replace(options, whatif=False))
@@ -227,6 +227,7 @@ def _analyse_split(record: Any, options: AnalyseOptions, timings: dict[str, floa
         "vehicle": base.vehicle_model,
         "saturation": base.rate_saturation,
         "pcd": options.pcd,
+        "correctors": options.compensators,
     }
     t = time.perf_counter()
     detect_and_replay(record, replay=False, **replay_args)

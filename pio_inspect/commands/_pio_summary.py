@@ -8,10 +8,18 @@ from typing import Any, Literal
 
 from ..analysis import AnalysisResult
 from ..config import PCDConfig
-from ..replay import PCD_PIO_SHARE
+from ..whatif.replay import PCD_PIO_SHARE
 from . import _output
 
-__all__ = ["add_pio_arguments", "detection_lines", "parse_pcd", "pio_exit_status"]
+__all__ = [
+    "add_pio_arguments",
+    "corrector_lines",
+    "detection_lines",
+    "parse_compensators",
+    "parse_pcd",
+    "pio_exit_status",
+    "whatif_lines",
+]
 
 
 def add_pio_arguments(p: Any) -> None:
@@ -21,6 +29,12 @@ def add_pio_arguments(p: Any) -> None:
         metavar="T1,T2[,K]|optimise",
         help="corrector of the what-if: time constants in s (and gain), or 'optimise' for the "
         "optimiser's (slow); default the paper's 0.8,0.35",
+    )
+    p.add_argument(
+        "--compensators",
+        metavar="LIST",
+        help="correctors the what-if replays, comma-separated: pcd, pcd_optimised, "
+        "phase_compensated_rate_limiter, command_gain, or all (default all)",
     )
     p.add_argument(
         "--no-whatif", action="store_true", help="skip the what-if replay with and without the PCD"
@@ -54,6 +68,28 @@ def parse_pcd(text: str | None) -> PCDConfig | Literal["optimise"] | None:
     if not all(math.isfinite(v) and v > 0 for v in values):
         raise _output.UsageError(f"--pcd values must be finite and greater than zero, got {text!r}.")
     return PCDConfig(t1_s=values[0], t2_s=values[1], k=values[2] if len(values) == 3 else 1.0)
+
+
+def parse_compensators(text: str | None) -> tuple[str, ...]:
+    """``--compensators``: names of the correctors to replay (default all four).
+
+    Raises
+    ------
+    UsageError
+        For an unknown name (the message lists the known ones).
+    """
+    names = ("pcd", "pcd_optimised", "phase_compensated_rate_limiter", "command_gain")
+    if text is None:
+        return names
+    items = [s.strip() for s in text.split(",") if s.strip()]
+    if items == ["all"]:
+        return names
+    bad = [s for s in items if s not in names]
+    if bad or not items:
+        raise _output.UsageError(
+            f"--compensators takes a comma-separated list of {', '.join(names)} (or all), got {text!r}."
+        )
+    return tuple(dict.fromkeys(items))
 
 
 def pio_exit_status(args: argparse.Namespace, result: AnalysisResult, status: int) -> int:
@@ -122,11 +158,56 @@ def detection_lines(result: AnalysisResult) -> list[str]:
         lines.append(f"          set aside {r.start_s:.1f}-{r.end_s:.1f} s: {safe(r.reason, 300)}")
     if det.supported and det.reason:
         lines.append(f"          note: {_output.terminal_safe(det.reason, 300)}")
+    lines.extend(whatif_lines(result))
+    return lines
+
+
+def _num(v: float | None, spec: str) -> str:
+    if v is None or math.isnan(v):
+        return "n/a"
+    if math.isinf(v):
+        return "diverged" if v > 0 else "-inf"
+    return format(v, spec)
+
+
+def corrector_lines(whatif: Any) -> list[str]:
+    """The table of correctors (one line each) and the recommendation, from a what-if result."""
+    safe = _output.terminal_safe
+    runs = whatif.runs
+    if not runs:
+        return []
+    lines = [
+        "          correctors: replayed amplitude and frequency; suppression = amplitude with / "
+        "without; tracking = tracking error with / without (outside the episode)"
+    ]
+    width = max(len(r.name) for r in runs)
+    for r in runs:
+        state = "diverged" if r.diverged else ("PIO" if r.pio else "no PIO")
+        lines.append(
+            f"            {r.name:<{width}}  {state:<8} {_num(r.amplitude_deg, '.2g'):>8} deg "
+            f"{_num(r.frequency_rad_s, '.2f'):>5} rad/s  suppression {_num(r.suppression_ratio, '.2f'):>5}  "
+            f"tracking {_num(r.tracking_error_ratio, '.2f'):>5}  {safe(r.compensator.label, 120)}"
+            f"{'; ' + safe(r.note, 160) if r.note else ''}"
+        )
+    best = whatif.best
+    lines.append(f"          recommended: {best if best else 'none'} ({safe(whatif.best_reason, 400)})")
+    return lines
+
+
+def whatif_lines(result: AnalysisResult) -> list[str]:
+    """The what-if's lines: the replay, the PCD's legacy lines, the correctors, the notes."""
+    lines: list[str] = []
     w = result.whatif
+    if w is None:
+        return lines
+    if not w.run or w.result is None:
+        lines.append(f"what-if   not run: {_output.terminal_safe(w.reason, 400)}")
+        return lines
     if w is not None:
         p = w.pcd
+        span = w.pilot_window_s or (math.nan, math.nan)
         lines.append(
-            f"what-if   replayed pilot ({w.pilot_window_s[0]:.0f}-{w.pilot_window_s[1]:.0f} s) and "
+            f"what-if   replayed pilot ({span[0]:.0f}-{span[1]:.0f} s) and "
             f"vehicle on the {w.task}; PCD T1 {p.t1_s:g} s, T2 {p.t2_s:g} s, k {p.k:g} ({w.pcd_source})"
         )
         ep = w.episode is not None
@@ -147,6 +228,7 @@ def detection_lines(result: AnalysisResult) -> list[str]:
             lines.append(
                 f"          suppression ratio {ratio:.2f} (with / without){'; ' + verdict if verdict else ''}"
             )
+        lines.extend(corrector_lines(w.result))
         for n in w.notes:
             lines.append(f"          note: {_output.terminal_safe(n, 300)}")
     return lines

@@ -14,7 +14,13 @@ from parsers import LogRecord
 from ..analysis import AnalyseOptions, AnalysisResult, analyse_record
 from ..errors import PioInspectError
 from . import _output
-from ._pio_summary import add_pio_arguments, detection_lines, parse_pcd, pio_exit_status
+from ._pio_summary import (
+    add_pio_arguments,
+    detection_lines,
+    parse_compensators,
+    parse_pcd,
+    pio_exit_status,
+)
 from .info import read_for_command
 
 __all__ = ["check_window", "format_analysis", "options_from_args", "register", "run"]
@@ -91,6 +97,7 @@ def options_from_args(args: argparse.Namespace) -> AnalyseOptions:
         sliding_window_s=args.window,
         pcd=parse_pcd(getattr(args, "pcd", None)),
         whatif=not getattr(args, "no_whatif", False),
+        compensators=parse_compensators(getattr(args, "compensators", None)),
     )
 
 

@@ -15,7 +15,7 @@ from ..errors import PioInspectError
 from ..freq.harmonic import predict_limit_cycles
 from ..freq.loop import analyse_loop
 from ..optimise import FLAT_TOLERANCE, OptimiseResult, optimise_pilot
-from ..sim import whatif
+from ..whatif import whatif
 from . import _output
 
 __all__ = ["build_document", "format_optimise", "register", "run"]

@@ -12,7 +12,8 @@ import numpy as np
 
 from ..config import load_model_config
 from ..errors import PioInspectError
-from ..sim import SimulationResult, WhatIfResult, whatif
+from ..sim import SimulationResult
+from ..whatif import WhatIfResult, whatif
 from . import _output
 
 __all__ = ["format_whatif", "register", "run", "write_csv"]

@@ -10,7 +10,7 @@ from parsers import LogRecord
 
 from .. import __version__
 from ..errors import PioInspectError
-from ..sim.whatif import WhatIfResult
+from ..whatif.result import WhatIfResult
 from .from_result import report_input_from_result
 from .render import render_report
 
@@ -22,7 +22,7 @@ def write_analysis_report(record: LogRecord, result: Any, path: str | os.PathLik
 
     The report reads the result's ``to_dict()`` document (interfaces.md names) and, where the
     result carries them, the simulator's what-if runs (``result.whatif.result``, a
-    :class:`~pio_inspect.sim.whatif.WhatIfResult`) for the replay plot.
+    :class:`~pio_inspect.whatif.result.WhatIfResult`) for the replay plot.
 
     Raises
     ------

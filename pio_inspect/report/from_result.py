@@ -15,7 +15,7 @@ from typing import Any, Literal
 
 from parsers import LogRecord
 
-from ..sim.whatif import WhatIfResult
+from ..whatif.result import WhatIfResult
 from .model import (
     EpisodeRow,
     PilotModelSummary,
