@@ -170,15 +170,16 @@ def _num(v: float | None, spec: str) -> str:
     return format(v, spec)
 
 
-def corrector_lines(whatif: Any) -> list[str]:
-    """The table of correctors (one line each) and the recommendation, from a what-if result."""
+def corrector_lines(whatif: Any, where: str = "outside the episode") -> list[str]:
+    """The table of correctors (one line each) and the recommendation, from a what-if result;
+    ``where`` says over which span the tracking error is taken."""
     safe = _output.terminal_safe
     runs = whatif.runs
     if not runs:
         return []
     lines = [
         "          correctors: replayed amplitude and frequency; suppression = amplitude with / "
-        "without; tracking = tracking error with / without (outside the episode)"
+        f"without; tracking = tracking error with / without ({where})"
     ]
     width = max(len(r.name) for r in runs)
     for r in runs:

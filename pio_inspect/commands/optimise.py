@@ -17,6 +17,7 @@ from ..freq.loop import analyse_loop
 from ..optimise import FLAT_TOLERANCE, OptimiseResult, optimise_pilot
 from ..whatif import whatif
 from . import _output
+from .whatif import add_compensator_argument, compensator_names, correctors_for
 
 __all__ = ["build_document", "format_optimise", "register", "run"]
 
@@ -38,13 +39,19 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the global search (default 0)")
     p.add_argument("--no-replay", action="store_true", help="skip the simulator replay of the optimum")
+    add_compensator_argument(p)
     p.set_defaults(handler=run)
 
 
 def build_document(
-    config: ModelConfig, result: OptimiseResult, *, replay: bool = True
+    config: ModelConfig,
+    result: OptimiseResult,
+    *,
+    replay: bool = True,
+    compensators: tuple[str, ...] | None = None,
 ) -> dict[str, Any]:
-    """The ``optimise --json`` document."""
+    """The ``optimise --json`` document; ``compensators`` adds those correctors to the replay of
+    the optimum (``--compensator``)."""
     doc: dict[str, Any] = {"file": config.path}
     doc.update(result.to_dict())
     doc["loop"] = result.loop.to_dict()
@@ -67,7 +74,8 @@ def build_document(
     doc["whatif"] = None
     if replay:
         try:
-            doc["whatif"] = whatif(best).to_dict()
+            built, notes = correctors_for(best, compensators)
+            doc["whatif"] = whatif(best, compensators=built, notes=notes).to_dict()
         except ValueError as exc:
             raise PioInspectError(f"{config.path}: cannot replay the optimum: {exc}.") from exc
     return doc
@@ -78,11 +86,12 @@ def run(args: argparse.Namespace) -> int:
         raise _output.UsageError("--free-pcd and --no-pcd exclude each other; give one.")
     if args.seed < 0:
         raise _output.UsageError(f"--seed must not be negative, got {args.seed}.")
+    names = compensator_names(getattr(args, "compensator", None))
     config = load_model_config(args.config)
     result = optimise_pilot(
         config, free_pcd=args.free_pcd, use_pcd=False if args.no_pcd else None, seed=args.seed
     )
-    doc = build_document(config, result, replay=not args.no_replay)
+    doc = build_document(config, result, replay=not args.no_replay, compensators=names)
     if args.json:
         _output.write_json(doc, args.json)
     if args.json != "-":
@@ -173,4 +182,15 @@ def format_optimise(doc: dict[str, Any]) -> str:
                 f"amplitude {v['amplitude_deg']:.3g} deg, "
                 f"rate-saturated {100 * v['rate_saturated_fraction']:.0f}%"
             )
+        for c in w.get("compensators") or []:
+            if c["name"] == "pcd":
+                continue
+            ratio = c["suppression_ratio"]
+            lines.append(
+                f"replay with {c['name']}: {'PIO' if c['pio'] else 'no PIO'}, amplitude "
+                f"{c['amplitude_deg']:.3g} deg, suppression "
+                f"{'n/a' if ratio is None else format(ratio, '.2f')} ({c['label']})"
+            )
+        if w.get("compensators") and any(c["name"] != "pcd" for c in w["compensators"]):
+            lines.append(f"recommended {w.get('best') or 'none'} ({w.get('best_reason')})")
     return "\n".join(lines) + "\n"

@@ -1,4 +1,4 @@
-"""``pio-inspect whatif CONFIG.toml``: the loop with and without the PCD, side by side."""
+"""``pio-inspect whatif CONFIG.toml``: the loop without and with its correctors, side by side."""
 
 from __future__ import annotations
 
@@ -6,15 +6,14 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from ..config import load_model_config
-from ..errors import PioInspectError
-from ..sim import SimulationResult
-from ..whatif import WhatIfResult, whatif
 from . import _output
+
+if TYPE_CHECKING:
+    from ..config import ModelConfig
+    from ..sim import SimulationResult
+    from ..whatif import WhatIfResult
 
 __all__ = ["format_whatif", "register", "run", "write_csv"]
 
@@ -24,9 +23,10 @@ _DEG = 180.0 / math.pi
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "whatif",
-        help="simulate a pilot-vehicle model with and without the PCD and compare",
+        help="simulate a pilot-vehicle model without and with the PCD (or other correctors) and compare",
         description="Simulate the closed loop of CONFIG.toml (vehicle, actuator, pilot, task) "
-        "without the PCD and, when the config has a [pcd] table, with it; print the comparison.",
+        "without a corrector and, when the config has a [pcd] table, with it (and with each "
+        "--compensator); print the comparison.",
     )
     p.add_argument("config", metavar="CONFIG.toml", help="model configuration (see docs/simulation.md)")
     p.add_argument("--json", metavar="PATH|-", help="write the JSON document (- for stdout)")
@@ -44,7 +44,54 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--duration", metavar="S", type=float, help="run length (default: [input] duration_s)"
     )
+    add_compensator_argument(p)
     p.set_defaults(handler=run)
+
+
+def add_compensator_argument(p: Any) -> None:
+    """``--compensator NAME`` (repeatable, or comma-separated) of ``whatif`` and ``optimise``."""
+    p.add_argument(
+        "--compensator",
+        metavar="NAME",
+        action="append",
+        help="also replay this corrector: pcd, pcd_optimised, phase_compensated_rate_limiter, "
+        "command_gain, or all (repeat or separate with commas; default the config's [pcd] only)",
+    )
+
+
+def compensator_names(values: list[str] | None) -> tuple[str, ...] | None:
+    """The ``--compensator`` names, checked (None when the option was not given).
+
+    Raises
+    ------
+    UsageError
+        For an unknown name (the message lists the known ones).
+    """
+    if not values:
+        return None
+    from ._pio_summary import parse_compensators
+
+    try:
+        return parse_compensators(",".join(values))
+    except _output.UsageError as exc:
+        raise _output.UsageError(str(exc).replace("--compensators", "--compensator")) from exc
+
+
+def correctors_for(config: ModelConfig, names: tuple[str, ...] | None) -> tuple[Any, tuple[str, ...]]:
+    """The correctors to replay for a configuration: its PCD, plus ``names`` (with notes).
+
+    Raises
+    ------
+    PioInspectError
+        Where a corrector cannot be set up for the loop (the message says which and why).
+    """
+    from ..whatif import build_correctors
+
+    if names is None:
+        return None, ()
+    if config.pcd is not None and "pcd" not in names:
+        names = ("pcd", *names)
+    return build_correctors(names, config, pcd=config.pcd, pcd_note="the config's [pcd]")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,9 +101,15 @@ def run(args: argparse.Namespace) -> int:
         raise _output.UsageError(f"--duration must be in (0, 36000] s, got {args.duration}.")
     if not (math.isfinite(args.csv_step) and args.csv_step > 0):
         raise _output.UsageError(f"--csv-step must be > 0, got {args.csv_step}.")
+    names = compensator_names(getattr(args, "compensator", None))
+    from ..config import load_model_config
+    from ..errors import PioInspectError
+    from ..whatif import whatif
+
     config = load_model_config(args.config)
+    built, notes = correctors_for(config, names)
     try:
-        result = whatif(config, dt_s=args.dt, duration_s=args.duration)
+        result = whatif(config, compensators=built, notes=notes, dt_s=args.dt, duration_s=args.duration)
     except ValueError as exc:
         raise PioInspectError(f"{args.config}: cannot simulate: {exc}.") from exc
     if args.csv:
@@ -83,10 +136,12 @@ def _fmt(x: float, spec: str) -> str:
 
 def format_whatif(result: WhatIfResult, config_path: str) -> str:
     """The human-readable comparison."""
+    import numpy as np
+
     safe = _output.terminal_safe
     runs: list[tuple[str, SimulationResult]] = [("without PCD", result.without_pcd)]
-    if result.with_pcd is not None:
-        runs.append(("with PCD", result.with_pcd))
+    for r in result.runs:
+        runs.append(("with PCD" if r.name == "pcd" else r.name[:13], r.run))
     t_end = float(result.without_pcd.time_s[-1])
     lines = [
         f"config    {safe(config_path, 300)}",
@@ -121,14 +176,23 @@ def format_whatif(result: WhatIfResult, config_path: str) -> str:
             lines.append("verdict: no PIO without the PCD, but a PIO with it.")
         else:
             lines.append("verdict: no PIO either way.")
-    if w.diverged or (result.with_pcd is not None and result.with_pcd.verdict.diverged):
-        lines.append("note: a run diverged (|error| > 1000 rad) and was stopped.")
+    if len(result.runs) > 1 or (result.runs and result.runs[0].name != "pcd"):
+        from ._pio_summary import corrector_lines
+
+        rows = corrector_lines(result, "over the whole run")
+        lines.extend(line.removeprefix(" " * 10) for line in rows)
+    for n in result.notes:
+        lines.append(f"note: {safe(n, 300)}")
+    if w.diverged or any(r.diverged for r in result.runs):
+        lines.append("note: a run diverged (|error| > 1000 rad) and was stopped; it is reported.")
     lines.append("(definitions: docs/simulation.md)")
     return "\n".join(lines) + "\n"
 
 
 def write_csv(result: WhatIfResult, path: str, step_s: float) -> None:
     """Write the histories every ``step_s`` (interfaces.md columns first)."""
+    import numpy as np
+
     base = result.without_pcd
     stride = max(1, round(step_s / base.dt_s))
     idx = np.arange(0, base.time_s.size, stride)
@@ -139,6 +203,9 @@ def write_csv(result: WhatIfResult, path: str, step_s: float) -> None:
     }
     if result.with_pcd is not None:
         cols["pitch_deg_with_pcd"] = result.with_pcd.pitch_rad[idx] * _DEG
+    for r in result.runs:
+        if r.name != "pcd":
+            cols[f"pitch_deg_with_{r.name}"] = r.run.pitch_rad[idx] * _DEG
     runs = [("without_pcd", base)]
     if result.with_pcd is not None:
         runs.append(("with_pcd", result.with_pcd))

@@ -16,7 +16,7 @@ from markupsafe import Markup
 from parsers import LogRecord, Signal
 
 from .derive import bandwidth_chart, bode_curves, default_omega, nyquist_curves, pilot_fit
-from .model import PilotWindow, ReportInput, Section
+from .model import PilotWindow, ReportInput, Section, WhatIfSummary
 from .safety import display_text
 from .svg import Band, ChartFrame, Series, line_chart
 
@@ -61,6 +61,8 @@ class Finding:
     rows: tuple[tuple[str, str], ...] = ()
     missing: str = ""
     tone: str = "neutral"
+    table: tuple[tuple[str, ...], ...] = ()
+    after: str = ""
 
 
 @dataclass(frozen=True)
@@ -157,7 +159,18 @@ def _prediction(inp: ReportInput) -> str:
             "What-if: with the phase-compensating corrector (PCD) the replayed loop does not "
             f"oscillate; the amplitude falls to {ratio} of that without it."
         )
-    return f"What-if: the PCD alone would not prevent it; the amplitude would be {ratio} of that without it."
+    line = f"What-if: the PCD alone would not prevent it; the amplitude would be {ratio} of that without it."
+    best = next((c for c in w.correctors if c.name == w.best), None)
+    if best is not None:
+        what = "prevents it" if not best.pio else "reduces it most"
+        line += (
+            f" Of the correctors replayed, {display_text(best.name, 40)} ({display_text(best.label, 80)}) "
+            f"{what}: amplitude {_pct(best.suppression_ratio)} of that without it, at "
+            f"{_pct(best.tracking_error_ratio)} of the tracking error."
+        )
+    elif w.correctors:
+        line += " None of the other correctors replayed is recommended (see the what-if card)."
+    return line
 
 
 def _findings(inp: ReportInput) -> tuple[Finding, ...]:
@@ -258,16 +271,48 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
             verdict = f"amplitude ratio {_num(w.suppression_ratio, '.2f')}"
             tone = "neutral"
         task = f" (task: {display_text(w.task, 120)})" if w.task else ""
+        table, after = _corrector_table(w)
         out.append(
             Finding(
                 "whatif",
-                "What-if: the PCD",
+                "What-if: the PCD and the other correctors" if table else "What-if: the PCD",
                 f"Replay of the identified pilot and vehicle{task} with a PCD{src} "
                 f"(T1 {w.t1_s:.2f} s, T2 {w.t2_s:.2f} s, k {w.k:.2f}): {verdict} ({amps}).",
                 tone=tone,
+                table=table,
+                after=after,
             )
         )
     return tuple(out)
+
+
+def _corrector_table(w: WhatIfSummary) -> tuple[tuple[tuple[str, ...], ...], str]:
+    """The correctors as a table (header first) and the recommendation under it."""
+    if not w.correctors:
+        return (), ""
+    rows: list[tuple[str, ...]] = [
+        ("corrector", "verdict", "amplitude", "frequency", "suppression", "tracking cost")
+    ]
+    for c in w.correctors:
+        state = "diverged" if c.diverged else ("PIO" if c.pio else "no PIO")
+        amp = "diverged" if math.isinf(c.amplitude_rad) else f"±{_num(c.amplitude_rad * DEG, '.2g')}°"
+        rows.append(
+            (
+                f"{display_text(c.name, 40)}: {display_text(c.label, 80)}",
+                state,
+                amp,
+                f"{_num(c.frequency_rad_s, '.2f')} rad/s",
+                _num(c.suppression_ratio, ".2f"),
+                _num(c.tracking_error_ratio, ".2f"),
+            )
+        )
+    best = display_text(w.best, 40) if w.best else "none"
+    after = (
+        f"Recommended: {best}. {display_text(w.best_reason, 400)} Suppression: the replayed "
+        "amplitude with the corrector over that without any; tracking cost: the tracking error "
+        "with it over that without it, outside the episode."
+    )
+    return tuple(rows), after
 
 
 def _episode_rows(inp: ReportInput) -> tuple[dict[str, str], ...] | None:
@@ -565,13 +610,22 @@ def _evidence(inp: ReportInput) -> Evidence:
         w = inp.whatif_replay
         on_log = w.log_start_s is not None and math.isfinite(w.log_start_s)
         t = w.time_s + (w.log_start_s if on_log and w.log_start_s is not None else 0.0)
+        styles = ("s5", "s0", "s1")
         svg, _ = line_chart(
             [
                 Series("target", t, w.target_rad * DEG, "s3 dash"),
-                Series("without PCD", t, w.without_pcd_rad * DEG, "s4"),
-                Series("with PCD", t, w.with_pcd_rad * DEG, "s2"),
+                Series("without a corrector", t, w.without_pcd_rad * DEG, "s4"),
+                Series("with the PCD", t, w.with_pcd_rad * DEG, "s2"),
+                *(
+                    Series(display_text(name, 40), t, y * DEG, styles[i % len(styles)])
+                    for i, (name, y) in enumerate(w.correctors)
+                ),
             ],
-            title=f"What-if replay: {inp.axis} attitude with and without the PCD [deg]",
+            title=(
+                f"What-if replay: {inp.axis} attitude without and with each corrector [deg]"
+                if w.correctors
+                else f"What-if replay: {inp.axis} attitude with and without the PCD [deg]"
+            ),
             x_label="log time [s]" if on_log else "time from the replay's start [s]",
             y_label="deg",
             chart_id="whatif",

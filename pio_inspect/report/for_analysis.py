@@ -36,7 +36,13 @@ def write_analysis_report(record: LogRecord, result: Any, path: str | os.PathLik
     )
     doc = result.to_dict()
     html = render_report(
-        report_input_from_result(record, doc, tool_version=__version__, whatif_result=runs)
+        report_input_from_result(
+            record,
+            doc,
+            tool_version=__version__,
+            whatif_result=runs,
+            whatif_prediction=prediction,
+        )
     )
     out = Path(path)
     try:

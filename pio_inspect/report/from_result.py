@@ -17,6 +17,7 @@ from parsers import LogRecord
 
 from ..whatif.result import WhatIfResult
 from .model import (
+    CorrectorRow,
     EpisodeRow,
     PilotModelSummary,
     PilotWindow,
@@ -29,7 +30,12 @@ from .model import (
     WhatIfSummary,
 )
 
-__all__ = ["replay_from_whatif", "replay_log_start_s", "report_input_from_result"]
+__all__ = [
+    "replay_from_whatif",
+    "replay_log_start_s",
+    "report_input_from_result",
+    "whatif_summary",
+]
 
 _RAD = math.pi / 180.0
 
@@ -255,12 +261,62 @@ def replay_from_whatif(result: WhatIfResult, log_start_s: float | None = None) -
     a, b = result.without_pcd, result.with_pcd
     if b is None or a.time_s.shape != b.time_s.shape:
         return None
+    others = tuple(
+        (r.name, r.run.pitch_rad)
+        for r in result.runs
+        if r.name != "pcd" and r.run.pitch_rad.shape == a.time_s.shape
+    )
     return WhatIfReplay(
         time_s=a.time_s,
         target_rad=a.target_rad,
         without_pcd_rad=a.pitch_rad,
         with_pcd_rad=b.pitch_rad,
         log_start_s=log_start_s,
+        correctors=others,
+    )
+
+
+def _ratio(v: float | None) -> float:
+    return math.nan if v is None else float(v)
+
+
+def whatif_summary(prediction: Any) -> WhatIfSummary | None:
+    """The what-if card's content from the typed what-if of ``analyse``
+    (:class:`pio_inspect.whatif.replay.WhatIfPrediction`); None where it did not run."""
+    res = getattr(prediction, "result", None)
+    if prediction is None or not getattr(prediction, "run", False) or not isinstance(res, WhatIfResult):
+        return None
+    without, with_ = res.without_pcd.verdict, res.with_pcd
+    rows = tuple(
+        CorrectorRow(
+            name=r.name,
+            label=r.compensator.label,
+            pio=r.pio,
+            diverged=r.diverged,
+            amplitude_rad=r.amplitude_deg * _RAD,
+            frequency_rad_s=r.frequency_rad_s,
+            suppression_ratio=_ratio(r.suppression_ratio),
+            tracking_error_ratio=_ratio(r.tracking_error_ratio),
+            note=r.note,
+        )
+        for r in res.runs
+    )
+    pcd = prediction.pcd
+    return WhatIfSummary(
+        t1_s=pcd.t1_s,
+        t2_s=pcd.t2_s,
+        k=pcd.k,
+        pio_without=bool(without.pio),
+        pio_with=None if with_ is None else bool(with_.verdict.pio),
+        amplitude_without_rad=without.amplitude_deg * _RAD,
+        amplitude_with_rad=math.nan if with_ is None else with_.verdict.amplitude_deg * _RAD,
+        suppression_ratio=_ratio(res.suppression_ratio),
+        pcd_source=str(prediction.pcd_source),
+        task=str(prediction.task),
+        notes=tuple(str(n) for n in prediction.notes),
+        correctors=rows,
+        best=res.best or "",
+        best_reason=res.best_reason,
     )
 
 
@@ -308,6 +364,7 @@ def report_input_from_result(
     *,
     tool_version: str = "",
     whatif_result: WhatIfResult | None = None,
+    whatif_prediction: Any = None,
 ) -> ReportInput:
     """A :class:`ReportInput` from a record and its ``analyse --json`` document.
 
@@ -321,6 +378,9 @@ def report_input_from_result(
         Shown in the footer.
     whatif_result
         The simulator's what-if runs, for the replay plot (None: not available).
+    whatif_prediction
+        The typed what-if (:class:`pio_inspect.whatif.replay.WhatIfPrediction`): where given,
+        the what-if card is built from it rather than from the document.
     """
     axis_v = doc.get("axis", "pitch")
     axis: Literal["pitch", "roll"] = "roll" if axis_v == "roll" else "pitch"
@@ -343,8 +403,14 @@ def report_input_from_result(
         missing["episodes"] = str(why) if why else _reason(doc, "detection", "detection")
     elif episodes is None:
         missing["episodes"] = _reason(doc, "episodes", "episode detection")
-    whatif = _whatif(doc.get("whatif"))
-    if whatif is None:
+    if whatif_prediction is not None:
+        whatif = whatif_summary(whatif_prediction)
+        if whatif is None:
+            why = str(getattr(whatif_prediction, "reason", "") or "the what-if did not run")
+            missing["whatif"] = f"what-if: not run, {why}"
+    else:
+        whatif = _whatif(doc.get("whatif"))
+    if whatif is None and "whatif" not in missing:
         missing["whatif"] = _reason(doc, "whatif", "what-if prediction")
     if pilot is None or vehicle is None:
         missing["bode"] = "needs the identified pilot and vehicle models"
@@ -358,7 +424,9 @@ def report_input_from_result(
         t = whatif_result.without_pcd.time_s
         length = float(t[-1] - t[0]) if t.size else float("nan")
         replay = replay_from_whatif(whatif_result, replay_log_start_s(doc.get("whatif"), length))
-    if replay is None:
+    if replay is None and "whatif" in missing and whatif_prediction is not None:
+        missing["whatif_replay"] = missing["whatif"]
+    elif replay is None:
         missing["whatif_replay"] = (
             "the what-if has no run with the PCD"
             if whatif_result is not None

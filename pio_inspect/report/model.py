@@ -22,6 +22,7 @@ from parsers.record import FloatArray
 
 __all__ = [
     "BandwidthChart",
+    "CorrectorRow",
     "Curve",
     "EpisodeRow",
     "FrequencyCurve",
@@ -252,6 +253,10 @@ class WhatIfSummary:
         The replayed tracking task (``"log target"``, ``"step 1 deg"``) or "".
     notes
         The replay's caveats.
+    correctors
+        One row per corrector replayed.
+    best, best_reason
+        The corrector recommended ("" for none) and why.
     """
 
     t1_s: float
@@ -265,6 +270,38 @@ class WhatIfSummary:
     pcd_source: str = ""
     task: str = ""
     notes: tuple[str, ...] = ()
+    correctors: tuple[CorrectorRow, ...] = ()
+    best: str = ""
+    best_reason: str = ""
+
+
+@dataclass(frozen=True)
+class CorrectorRow:
+    """One corrector of the what-if.
+
+    Attributes
+    ----------
+    name, label
+        Its what-if name (``"command_gain"``) and its parameters in words.
+    pio, diverged
+        The replay's verdict with it, and whether the run diverged.
+    amplitude_rad, frequency_rad_s
+        The replayed oscillation with it. [rad], [rad/s]
+    suppression_ratio, tracking_error_ratio
+        Amplitude and tracking error with it over those without it (NaN where undefined). [1]
+    note
+        How it was set up.
+    """
+
+    name: str
+    label: str
+    pio: bool
+    diverged: bool
+    amplitude_rad: float
+    frequency_rad_s: float
+    suppression_ratio: float
+    tracking_error_ratio: float
+    note: str = ""
 
 
 @dataclass(frozen=True)
@@ -334,6 +371,9 @@ class WhatIfReplay:
         The tracking target. [rad]
     without_pcd_rad, with_pcd_rad
         Pitch (or roll) attitude of each replay. [rad]
+    correctors
+        ``(name, attitude [rad])`` of every corrector's replay but the PCD's (the PCD is
+        ``with_pcd_rad``).
     log_start_s
         The log time of the replay's ``time_s = 0`` (the chart then plots on the log's time
         axis), or None where the replay is not a stretch of the log (a step input). [s]
@@ -344,6 +384,7 @@ class WhatIfReplay:
     without_pcd_rad: FloatArray
     with_pcd_rad: FloatArray
     log_start_s: float | None = None
+    correctors: tuple[tuple[str, FloatArray], ...] = ()
 
 
 @dataclass(frozen=True)

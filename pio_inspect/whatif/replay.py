@@ -711,7 +711,8 @@ def _replay_episode(
     )
     kind = "regulation reference" if flown.regulation else "log target"
     task = f"{kind} {t[0]:.0f}-{t[-1]:.0f} s with the log's remnant"
-    best, why = choose_best(runs)
+    # the episode was observed: the replay flies it (its reproduction is checked by the caller)
+    best, why = choose_best(runs, bool(without.verdict.pio) or math.isfinite(a0))
     result = WhatIfResult(
         without_pcd=without,
         runs=runs,

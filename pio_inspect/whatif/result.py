@@ -9,7 +9,8 @@ the episode: the price of the cure).
 ``best`` (:func:`choose_best`): among the runs that did not diverge and whose tracking error ratio
 is at most :data:`TRACKING_COST_LIMIT` (1.25: a quarter more tracking error at most), the one with
 the lowest suppression ratio, provided it is below 1 (it reduces the oscillation at all); ties
-(within 2%) go to the lower tracking cost. None where no corrector qualifies, with the reason.
+(within 2%) go to the lower tracking cost. None where no corrector qualifies, or where the loop
+without a corrector has no PIO, with the reason.
 """
 
 from __future__ import annotations
@@ -140,10 +141,13 @@ class CompensatorRun:
         }
 
 
-def choose_best(runs: tuple[CompensatorRun, ...]) -> tuple[str | None, str]:
-    """The corrector to recommend and why (module docstring)."""
+def choose_best(runs: tuple[CompensatorRun, ...], baseline_pio: bool = True) -> tuple[str | None, str]:
+    """The corrector to recommend and why (module docstring); none where the loop without a
+    corrector has no PIO (``baseline_pio`` False): there is nothing to correct."""
     if not runs:
         return None, "no corrector was replayed."
+    if not baseline_pio:
+        return None, "the loop without a corrector has no PIO: there is nothing to correct."
     ok = [
         r
         for r in runs
@@ -230,6 +234,8 @@ class WhatIfResult:
         ``compensators`` and ``best``."""
         w = self.with_pcd
         return {
+            "run": True,
+            "reason": None,
             "without_pcd": self.without_pcd.verdict.to_dict(),
             "with_pcd": None if w is None else w.verdict.to_dict(),
             "suppression_ratio": self.suppression_ratio,

@@ -65,7 +65,7 @@ def whatif(
                 entry=item.name if isinstance(item, Corrector) else "",
             )
         )
-    best, why = choose_best(tuple(runs))
+    best, why = choose_best(tuple(runs), bool(without.verdict.pio))
     return WhatIfResult(
         without_pcd=without,
         runs=tuple(runs),
