@@ -6,8 +6,11 @@ rate limit and PIO gain varied, the pilot holding the PIO gain to the end). For 
 observed episode (the detector's), the replay of the identified loop and the replay of the true
 loop through the same path, as ratios to the observed amplitude and frequency, the pilot's
 describing function measured in the episode against the true pilot's, and whether the PCD would
-have prevented it according to each. ``--write-docs`` replaces the table between the markers in
-docs/identification.md.
+have prevented it according to each. A second table gives each corrector of the what-if
+(``pcd``, ``pcd_optimised``, ``phase_compensated_rate_limiter``, ``command_gain``): its suppression
+ratio and verdict in the identified replay beside the true loop's, and the corrector each
+recommends. ``--write-docs`` replaces the tables between the markers in docs/identification.md and
+docs/correctors.md.
 """
 
 from __future__ import annotations
@@ -31,6 +34,19 @@ from pio_inspect.identify import PilotParams, pilot_response  # noqa: E402
 CONFIGS = ((6.0, 0.6), (4.0, 0.6), (9.0, 0.6), (6.0, 0.5))
 TOL = (0.35, 0.15)
 START, END = "<!-- replay-table:start -->", "<!-- replay-table:end -->"
+C_START, C_END = "<!-- corrector-replay-table:start -->", "<!-- corrector-replay-table:end -->"
+NAMES = ("pcd", "pcd_optimised", "phase_compensated_rate_limiter", "command_gain")
+
+
+def _cell(w: object, name: str) -> str:
+    res = getattr(w, "result", None)
+    if res is None:
+        return "not run"
+    r = res.run_of(name)
+    if r is None:
+        return "-"
+    ratio = "n/a" if r.suppression_ratio is None else f"{r.suppression_ratio:.2f}"
+    return f"{ratio} ({'diverged' if r.diverged else 'PIO' if r.pio else 'no PIO'})"
 
 
 def _ok(amp: float, freq: float) -> bool:
@@ -47,7 +63,13 @@ def main(argv: list[str] | None = None) -> int:
         "| truth amp. / freq. ratio | pilot gain err % | pilot phase err deg | prevented (id / truth) |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    n_truth = n_both = n_agree = 0
+    crow = [
+        "| rate limit deg/s | Kp | seed | "
+        + " | ".join(f"{n} (identified / truth)" for n in NAMES)
+        + " | best (identified / truth) |",
+        "| --- | --- | --- | " + " | ".join("---" for _ in NAMES) + " | --- |",
+    ]
+    n_truth = n_both = n_agree = n_best = n_best_both = 0
     t0 = time.perf_counter()
     for rl, kp in CONFIGS:
         for seed in args.seeds:
@@ -57,6 +79,19 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append(f"| {rl:g} | {kp:g} | {seed} | no episode replayed | | | | | | |")
                 continue
             tr = truth_replay(s)
+            if w.run and tr.result is not None:
+                ib = w.result.best if w.result is not None else None
+                tb = tr.result.best
+                n_best_both += 1
+                n_best += ib == tb
+            else:
+                ib = None if w.result is None else w.result.best
+                tb = None if tr.result is None else tr.result.best
+            crow.append(
+                f"| {rl:g} | {kp:g} | {seed} | "
+                + " | ".join(f"{_cell(w, n)} / {_cell(tr, n)}" for n in NAMES)
+                + f" | {ib if w.run else 'not run'} / {tb} |"
+            )
             e, te = w.episode, tr.episode
             assert te is not None
             t_ok = _ok(te.amplitude_ratio, te.frequency_ratio)
@@ -86,14 +121,25 @@ def main(argv: list[str] | None = None) -> int:
         f"Where the truth replay reproduces the episode ({n_truth} sessions): the identified replay "
         f"does in {n_both}, the PCD verdicts agree in {n_agree}."
     )
+    ctable = "\n".join(crow)
+    csummary = (
+        f"Where both replays ran ({n_best_both} sessions), the recommended corrector agrees in {n_best}."
+    )
     print(table)
     print(summary)
+    print()
+    print(ctable)
+    print(csummary)
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     if args.write_docs:
         doc = ROOT / "docs" / "identification.md"
         text = doc.read_text(encoding="utf-8")
         a, b = text.index(START) + len(START), text.index(END)
         doc.write_text(text[:a] + "\n" + table + "\n\n" + summary + "\n" + text[b:], encoding="utf-8")
+        doc = ROOT / "docs" / "correctors.md"
+        text = doc.read_text(encoding="utf-8")
+        a, b = text.index(C_START) + len(C_START), text.index(C_END)
+        doc.write_text(text[:a] + "\n" + ctable + "\n\n" + csummary + "\n" + text[b:], encoding="utf-8")
     return 0
 
 

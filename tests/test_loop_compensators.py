@@ -136,3 +136,50 @@ def test_pcrl_keeps_the_physical_actuator_off_its_limit(paper) -> None:  # type:
     assert plain.verdict.rate_saturated_fraction > 0.05
     assert run.verdict.rate_saturated_fraction == 0.0
     assert float(np.nanmax(np.abs(run.surface_rate_rad_s))) <= paper.actuator.rate_limit_rad_s
+
+
+def test_pcrl_limit_cycle_matches_the_simulated_one(paper) -> None:  # type: ignore[no-untyped-def]
+    # the paper's loop without its PCD is linearly unstable at its phase crossover; the limiter
+    # bounds the oscillation where its describing function balances the loop
+    import dataclasses
+
+    from pio_inspect.loop.rate_limiter import pcrl_limit_cycle
+
+    comp = PhaseCompensatedRateLimiter.for_actuator(paper.actuator.rate_limit_rad_s)
+    cycle = pcrl_limit_cycle(paper, comp)
+    assert cycle is not None
+    big = dataclasses.replace(
+        paper, input=dataclasses.replace(paper.input, amplitude_rad=math.radians(5))
+    )
+    run = simulate(big, compensator=comp, duration_s=60.0)
+    tail = run.pitch_rad[run.time_s >= 40.0]
+    amp = 0.5 * float(np.ptp(tail - tail.mean()))
+    assert amp == pytest.approx(cycle.pitch_amplitude_rad, rel=0.25)
+    assert run.verdict.frequency_rad_s == pytest.approx(cycle.frequency_rad_s, rel=0.05)
+
+
+def test_kernel_agrees_with_a_second_simulation_path(paper) -> None:  # type: ignore[no-untyped-def]
+    # benchmarks/eval_correctors.py's second path: python-control's zero-order-hold blocks at
+    # 0.5 ms, whole-step delays (the kernel: first-order hold at 1 ms, interpolated delays)
+    import dataclasses
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from eval_correctors import measure, second_path
+
+    cfg = dataclasses.replace(
+        paper, input=dataclasses.replace(paper.input, amplitude_rad=math.radians(3), duration_s=60.0)
+    )
+    for comp in (
+        PCD(0.8, 0.35),
+        CommandGain(0.5),
+        PhaseCompensatedRateLimiter.for_actuator(paper.actuator.rate_limit_rad_s),
+    ):
+        run = simulate(cfg, compensator=comp)
+        t2 = np.arange(round(60.0 / 0.0005) + 1) * 0.0005
+        a1, f1 = measure(run.time_s, run.pitch_rad)
+        a2, f2 = measure(t2, second_path(cfg, comp))
+        assert a1 == pytest.approx(a2, rel=0.1, abs=0.02), comp.label
+        if a1 > 0.1:
+            assert f1 == pytest.approx(f2, rel=0.03), comp.label

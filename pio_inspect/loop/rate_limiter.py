@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -53,12 +54,17 @@ from scipy.optimize import brentq
 
 from .compensator import KIND_RATE_LIMITER, CompensatorError
 
+if TYPE_CHECKING:
+    from ..config import ModelConfig
+
 __all__ = [
     "COMPENSATION_ONSET",
     "LIMIT_SHARE",
     "TRIANGLE_ONSET",
+    "PCRLCycle",
     "PhaseCompensatedRateLimiter",
     "pcrl_df",
+    "pcrl_limit_cycle",
     "pcrl_series",
     "pcrl_step",
     "plain_rate_limiter_df",
@@ -197,6 +203,61 @@ def pcrl_df(amplitude: ArrayLike, omega_rad_s: ArrayLike, rate_limit: float) -> 
         elif v > 1.0:
             out[idx] = _mixed_harmonic(float(v))
     return out
+
+
+@dataclass(frozen=True)
+class PCRLCycle:
+    """The limit cycle of a loop with the phase-compensated rate limiter (:func:`pcrl_limit_cycle`).
+
+    Attributes
+    ----------
+    frequency_rad_s
+        The linear loop's phase crossover. [rad/s]
+    input_amplitude
+        Amplitude of the limiter's input (the pilot's output), in the loop's command units.
+    pitch_amplitude_rad
+        Amplitude of the attitude error (the attitude's oscillation). [rad]
+    """
+
+    frequency_rad_s: float
+    input_amplitude: float
+    pitch_amplitude_rad: float
+
+
+def pcrl_limit_cycle(config: ModelConfig, limiter: PhaseCompensatedRateLimiter) -> PCRLCycle | None:
+    """Harmonic balance of ``config``'s loop (without its PCD, linear actuator) with ``limiter``.
+
+    The limiter's describing function is real and at most 1 (in its triangle regime
+    ``4/(pi r)``), so a cycle needs the linear open loop ``L`` to cross the negative real axis
+    outside -1: at the phase crossover ``w180`` with ``|L(j w180)| > 1`` (a loop that is linearly
+    unstable there). The limiter's input amplitude then solves ``N = 1/|L(j w180)|``:
+    ``r = 4 |L| / pi``, ``A = r R / w180``; the attitude error's amplitude is ``A / |Wp(j w180)|``.
+    None where there is no such crossover or no limit. (The rate limiter keeps the physical
+    actuator off its own limit, so the actuator stays linear.)
+    """
+    from ..freq.loop import open_loop_function, pilot_response
+
+    rate = limiter.rate_limit_per_s
+    if rate is None:
+        return None
+    fn = open_loop_function(config, use_pcd=False)
+    w = np.geomspace(0.1, 50.0, 6000)
+    ph = np.unwrap(np.angle(fn(w)))
+    ph = ph - 2 * math.pi * round((ph[0] + 0.5 * math.pi) / (2 * math.pi))  # the integrator's -90
+    idx = np.nonzero((ph[:-1] >= -math.pi) & (ph[1:] < -math.pi))[0]
+    if idx.size == 0:
+        return None
+    i = int(idx[0])
+    w180 = float(
+        brentq(lambda x: float(np.interp(x, w[i : i + 2], ph[i : i + 2])) + math.pi, w[i], w[i + 1])
+    )
+    gain = float(abs(fn(np.array([w180]))[0]))
+    if gain <= 1.0:
+        return None
+    r = 4.0 * gain / math.pi
+    amp = r * rate / w180
+    wp = float(abs(pilot_response(config.pilot, np.array([w180]))[0]))
+    return PCRLCycle(w180, amp, amp / wp)
 
 
 @dataclass(frozen=True)
