@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..errors import PioInspectError
 from . import _output
 
 if TYPE_CHECKING:
@@ -101,9 +102,9 @@ def run(args: argparse.Namespace) -> int:
         raise _output.UsageError(f"--duration must be in (0, 36000] s, got {args.duration}.")
     if not (math.isfinite(args.csv_step) and args.csv_step > 0):
         raise _output.UsageError(f"--csv-step must be > 0, got {args.csv_step}.")
+    _output.check_output_paths(json=args.json, csv=args.csv)
     names = compensator_names(getattr(args, "compensator", None))
     from ..config import load_model_config
-    from ..errors import PioInspectError
     from ..whatif import whatif
 
     config = load_model_config(args.config)
@@ -190,7 +191,7 @@ def format_whatif(result: WhatIfResult, config_path: str) -> str:
 
 
 def write_csv(result: WhatIfResult, path: str, step_s: float) -> None:
-    """Write the histories every ``step_s`` (interfaces.md columns first)."""
+    """Write the histories every ``step_s`` (the columns of docs/json.md first)."""
     import numpy as np
 
     base = result.without_pcd
