@@ -180,8 +180,8 @@ def format_whatif(result: WhatIfResult, config_path: str) -> str:
     if len(result.runs) > 1 or (result.runs and result.runs[0].name != "pcd"):
         from ._pio_summary import corrector_lines
 
-        rows = corrector_lines(result, "over the whole run")
-        lines.extend(line.removeprefix(" " * 10) for line in rows)
+        table = corrector_lines(result, "over the whole run")
+        lines.extend(line.removeprefix(" " * 10) for line in table)
     for n in result.notes:
         lines.append(f"note: {safe(n, 300)}")
     if w.diverged or any(r.diverged for r in result.runs):
@@ -204,9 +204,9 @@ def write_csv(result: WhatIfResult, path: str, step_s: float) -> None:
     }
     if result.with_pcd is not None:
         cols["pitch_deg_with_pcd"] = result.with_pcd.pitch_rad[idx] * _DEG
-    for r in result.runs:
-        if r.name != "pcd":
-            cols[f"pitch_deg_with_{r.name}"] = r.run.pitch_rad[idx] * _DEG
+    for entry in result.runs:
+        if entry.name != "pcd":
+            cols[f"pitch_deg_with_{entry.name}"] = entry.run.pitch_rad[idx] * _DEG
     runs = [("without_pcd", base)]
     if result.with_pcd is not None:
         runs.append(("with_pcd", result.with_pcd))

@@ -79,32 +79,46 @@ class CommandGain:
 def gain_for_resonance_bound(config: ModelConfig, bound: float = RESONANCE_BOUND) -> CommandGain:
     """The largest stick gain ``g <= 1`` with the loop stable and ``M <= bound``.
 
-    The loop is ``config``'s without its PCD (linear actuator). ``g = 1`` where the loop already
-    meets the bound; bisection on ``log g`` down to ``1e-3`` otherwise.
+    The loop is ``config``'s without its PCD (linear actuator). The open loop scales with the
+    gain, ``L_g = g L``, so ``L`` is evaluated once on a dense grid (delays exact) and the
+    stability (Nyquist: the winding of ``1 + g L``) and the peak ``max |g L / (1 + g L)|`` of
+    each candidate come from it; bisection on ``log g`` down to ``1e-3``; the answer's ``M`` is
+    then evaluated exactly (:func:`pio_inspect.freq.loop.analyse_loop`). ``g = 1`` where the loop
+    already meets the bound.
 
     Raises
     ------
     ValueError
         Where no gain down to ``1e-3`` meets the bound.
     """
-    from ..freq.loop import analyse_loop
+    from ..freq.loop import analyse_loop, integrator_count, open_loop_function
 
-    def peak(g: float) -> tuple[bool, float]:
+    w = np.logspace(-4.0, 3.0, 20000)
+    loop = open_loop_function(config, use_pcd=False)(w)
+    den = np.trim_zeros(np.asarray(config.vehicle.den, dtype=float), "b")
+    rhp = int(np.sum(np.roots(den).real > 1e-12)) if den.size > 1 else 0
+    k = integrator_count(config.vehicle)
+
+    def meets(g: float) -> bool:
+        f = 1.0 + g * loop
+        winding = 2.0 * float(np.sum(np.angle(f[1:] / f[:-1]))) - k * math.pi
+        unstable = rhp - round(winding / (2.0 * math.pi))
+        return unstable == 0 and float(np.max(np.abs(g * loop / f))) <= bound
+
+    def exact(g: float) -> float:
         pilot = dataclasses.replace(config.pilot, kp=config.pilot.kp * g)
-        a = analyse_loop(config, use_pcd=False, pilot=pilot)
-        return a.stable and a.resonance_peak <= bound, a.resonance_peak
+        return analyse_loop(config, use_pcd=False, pilot=pilot).resonance_peak
 
-    ok, m = peak(1.0)
-    if ok:
-        return CommandGain(1.0, m)
+    if meets(1.0):
+        return CommandGain(1.0, exact(1.0))
     lo, hi = math.log(1e-3), 0.0
-    if not peak(math.exp(lo))[0]:
+    if not meets(math.exp(lo)):
         raise ValueError(f"no stick gain down to 1e-3 brings the loop's resonance peak to {bound:g}")
-    for _ in range(30):
+    for _ in range(40):
         mid = 0.5 * (lo + hi)
-        if peak(math.exp(mid))[0]:
+        if meets(math.exp(mid)):
             lo = mid
         else:
             hi = mid
     g = math.exp(lo)
-    return CommandGain(g, peak(g)[1])
+    return CommandGain(g, exact(g))

@@ -610,7 +610,7 @@ def _evidence(inp: ReportInput) -> Evidence:
         w = inp.whatif_replay
         on_log = w.log_start_s is not None and math.isfinite(w.log_start_s)
         t = w.time_s + (w.log_start_s if on_log and w.log_start_s is not None else 0.0)
-        styles = ("s5", "s0", "s1")
+        styles = ["s5", "s0", "s1"]
         svg, _ = line_chart(
             [
                 Series("target", t, w.target_rad * DEG, "s3 dash"),

@@ -265,7 +265,7 @@ class WhatIfPrediction:
         return replace(self, run=False, reason=reason, result=None)
 
     def to_dict(self) -> dict[str, object]:
-        """The ``whatif`` object of ``analyse --json`` (interfaces.md), with provenance."""
+        """The ``whatif`` object of ``analyse --json`` (docs/json.md), with provenance."""
         doc: dict[str, object] = {
             "run": self.run,
             "reason": self.reason or None,
