@@ -180,7 +180,7 @@ def test_the_whatif_refuses_a_weak_pilot_fit() -> None:
         (2.9, 2.8, True),
         (13.0, 2.8, True),
         (6.0, 3.9, True),
-        (6.0, 2.0, True),
+        (6.0, 1.8, True),
         (4.0, 3.5, False),
     ],
 )
