@@ -20,6 +20,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .loop.pcd import PCD
+from .loop.pilot import Pilot
 
 __all__ = [
     "ActuatorConfig",
@@ -76,24 +77,8 @@ class ActuatorConfig:
     position_limit_rad: float | None = None
 
 
-@dataclass(frozen=True)
-class PilotConfig:
-    """McRuer pilot ``Kp (TL s + 1)/(TI s + 1) exp(-tau s)`` (the paper's eq. 3, docs/method.md).
-
-    Attributes
-    ----------
-    kp
-        Gain. [rad of stick / rad of error]
-    tl_s, ti_s
-        Lead and lag time constants. [s]
-    tau_s
-        The pilot's effective delay. [s]
-    """
-
-    kp: float
-    tl_s: float
-    ti_s: float
-    tau_s: float
+#: The configuration's ``[pilot]`` is the loop's one pilot type (McRuer's model).
+PilotConfig = Pilot
 
 
 #: The PCD of a configuration's ``[pcd]`` table is the loop's PCD compensator (one type).

@@ -32,6 +32,11 @@ def test_analyse_writes_a_report_for_the_sample_log(
     doc = json.loads((tmp_path / "a.json").read_text(encoding="utf-8"))
     assert doc["pilot_model"] is not None
     assert f'<td class="n">{doc["pilot_model"]["kp"]:.3g}</td>' in html
+    # the what-if card: a table of the correctors (from the typed result), the recommendation
+    table = html.split('id="whatif-table"', 1)[1].split("</table>", 1)[0]
+    for c in doc["whatif"]["compensators"]:
+        assert f"{c['name']}: " in table
+    assert f"Recommended: {doc['whatif']['best'] or 'none'}." in html
     captured = capsys.readouterr()
     assert "Kp" in captured.out
     assert f"pio-inspect: report written to {out}" in captured.err

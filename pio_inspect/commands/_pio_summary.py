@@ -68,9 +68,14 @@ def parse_pcd(text: str | None) -> PCDConfig | Literal["optimise"] | None:
         values = [float(s) for s in parts]
     except ValueError as exc:
         raise _output.UsageError(f"--pcd takes numbers: T1,T2[,K], got {text!r}.") from exc
-    if not all(math.isfinite(v) and v > 0 for v in values):
-        raise _output.UsageError(f"--pcd values must be finite and greater than zero, got {text!r}.")
-    return PCDConfig(t1_s=values[0], t2_s=values[1], k=values[2] if len(values) == 3 else 1.0)
+    from ..loop.compensator import CompensatorError
+
+    try:
+        return PCDConfig(t1_s=values[0], t2_s=values[1], k=values[2] if len(values) == 3 else 1.0)
+    except CompensatorError as exc:  # names the parameter: "pcd: t1_s must be greater than zero"
+        raise _output.UsageError(
+            f"--pcd values must be finite and greater than zero ({str(exc).rstrip('.')}), got {text!r}."
+        ) from exc
 
 
 def parse_compensators(text: str | None) -> tuple[str, ...]:

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq, minimize_scalar
 
 from ..config import ActuatorConfig, ModelConfig, PCDConfig, PilotConfig, VehicleConfig
+from ..loop.pilot import pilot_frequency_response
 from .describing import PCDVariant, pcd_df
 
 __all__ = [
@@ -102,10 +103,9 @@ def vehicle_attitude_function(
 
 
 def pilot_response(pilot: PilotConfig, omega: ArrayLike) -> NDArray[np.complex128]:
-    """The McRuer pilot ``Kp (TL s + 1)/(TI s + 1) exp(-tau s)`` on ``s = j omega`` (python-control)."""
-    w = np.asarray(omega, dtype=float)
-    wp = control.tf([pilot.kp * pilot.tl_s, pilot.kp], [pilot.ti_s, 1.0])
-    return np.asarray(_eval_tf(wp, w) * np.exp(-1j * w * pilot.tau_s), dtype=complex)
+    """The McRuer pilot ``Kp (TL s + 1)/(TI s + 1) exp(-tau s)`` on ``s = j omega``
+    (:meth:`pio_inspect.loop.pilot.Pilot.response`)."""
+    return pilot.response(omega)
 
 
 def pilot_response_fast(
@@ -113,11 +113,9 @@ def pilot_response_fast(
 ) -> NDArray[np.complex128]:
     """The pilot's response, broadcasting parameters (shape ``(S, 1)``) against ``omega`` (``(n,)``).
 
-    The optimiser's hand-written fast path; :func:`pilot_response` is the reference.
+    The optimiser's vectorised path: :func:`pio_inspect.loop.pilot.pilot_frequency_response`.
     """
-    jw = 1j * np.asarray(omega, dtype=float)
-    kp_, tl, ti, tau = (np.asarray(v, dtype=float) for v in (kp, tl_s, ti_s, tau_s))
-    return np.asarray(kp_ * (tl * jw + 1.0) / (ti * jw + 1.0) * np.exp(-jw * tau), dtype=complex)
+    return pilot_frequency_response(kp, tl_s, ti_s, tau_s, omega)
 
 
 def integrator_count(vehicle: VehicleConfig) -> int:

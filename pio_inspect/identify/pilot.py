@@ -26,6 +26,7 @@ from scipy import optimize, signal
 
 from parsers.record import FloatArray
 
+from ..loop.pilot import Pilot
 from .lti import delay, lstsq, residual_inflation, vaf
 
 __all__ = [
@@ -56,30 +57,14 @@ TAU_BOUNDS_S = (0.0, 0.6)
 LEAD_LAG_PRIOR_S = 0.5
 
 
-@dataclass(frozen=True)
-class PilotParams:
-    """McRuer pilot parameters.
-
-    Attributes
-    ----------
-    kp
-        Gain. [stick unit / rad of error]
-    tl_s, ti_s
-        Lead and lag time constants. [s]
-    tau_s
-        Effective delay. [s]
-    """
-
-    kp: float
-    tl_s: float
-    ti_s: float
-    tau_s: float
+#: McRuer pilot parameters: the loop's one pilot type (:class:`pio_inspect.loop.pilot.Pilot`).
+PilotParams = Pilot
 
 
 def pilot_response(p: PilotParams, omega_rad_s: FloatArray) -> np.ndarray:
-    """Frequency response of the pilot model at ``omega_rad_s``. [complex, stick unit / rad]"""
-    s = 1j * np.asarray(omega_rad_s, dtype=float)
-    return np.asarray(p.kp * (p.tl_s * s + 1) / (p.ti_s * s + 1) * np.exp(-p.tau_s * s))
+    """Frequency response of the pilot model at ``omega_rad_s`` (:meth:`Pilot.response`).
+    [complex, stick unit / rad]"""
+    return p.response(omega_rad_s)
 
 
 def simulate_pilot(p: PilotParams, error: FloatArray, dt_s: float, offset: float = 0.0) -> FloatArray:

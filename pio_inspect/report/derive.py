@@ -58,10 +58,11 @@ def _tf_response(
 
 
 def pilot_response(pilot: PilotModelSummary, omega: FloatArray) -> ComplexArray:
-    """``Kp (TL s + 1) / (TI s + 1) exp(-tau s)`` at ``s = j omega``."""
-    lin = _tf_response([pilot.kp * pilot.tl_s, pilot.kp], [pilot.ti_s, 1.0], omega)
-    out: ComplexArray = lin * np.exp(-1j * omega * pilot.tau_s)
-    return out
+    """``Kp (TL s + 1) / (TI s + 1) exp(-tau s)`` at ``s = j omega``
+    (:func:`pio_inspect.loop.pilot.pilot_frequency_response`)."""
+    from ..loop.pilot import pilot_frequency_response
+
+    return pilot_frequency_response(pilot.kp, pilot.tl_s, pilot.ti_s, pilot.tau_s, omega)
 
 
 def vehicle_attitude_response(
