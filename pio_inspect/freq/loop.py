@@ -34,6 +34,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from ..config import ActuatorConfig, ModelConfig, PCDConfig, PilotConfig, VehicleConfig
 from ..loop.pilot import pilot_frequency_response
+from ..loop.response import rational_response
 from .describing import PCDVariant, pcd_df
 
 __all__ = [
@@ -78,10 +79,6 @@ def vehicle_attitude_tf(vehicle: VehicleConfig, actuator: ActuatorConfig) -> con
     return vehicle_rate_tf(vehicle, actuator) * control.tf([1.0], [1.0, 0.0])
 
 
-def _eval_tf(sys: control.TransferFunction, omega: NDArray[np.float64]) -> NDArray[np.complex128]:
-    return np.asarray(sys(1j * np.asarray(omega, dtype=float), warn_infinite=False), dtype=complex)
-
-
 def vehicle_attitude_function(
     vehicle: VehicleConfig, actuator: ActuatorConfig | None, *, include_actuator: bool = True
 ) -> FrequencyFunction:
@@ -90,14 +87,13 @@ def vehicle_attitude_function(
     With ``include_actuator=False`` (or no actuator) the actuator is left out, for loops where it is
     replaced by a describing function.
     """
-    g = control.tf(list(vehicle.num), list(vehicle.den)) * control.tf([1.0], [1.0, 0.0])
+    den = [*vehicle.den, 0.0]  # the attitude integrator
     if include_actuator and actuator is not None:
-        g = g * control.tf([1.0], [actuator.time_constant_s, 1.0])
-    tau = vehicle.delay_s
+        den = list(np.polymul(den, [actuator.time_constant_s, 1.0]))
+    num, tau = list(vehicle.num), vehicle.delay_s
 
     def fn(omega: NDArray[np.float64]) -> NDArray[np.complex128]:
-        w = np.asarray(omega, dtype=float)
-        return np.asarray(_eval_tf(g, w) * np.exp(-1j * w * tau), dtype=complex)
+        return rational_response(num, den, tau, omega)
 
     return fn
 

@@ -62,9 +62,11 @@ def lsim_tf(num: Sequence[float], den: Sequence[float], x: FloatArray, dt_s: flo
 def freqresp(
     num: Sequence[float], den: Sequence[float], delay_s: float, omega_rad_s: FloatArray
 ) -> ComplexArray:
-    """Frequency response of ``num/den * exp(-delay s)`` at ``omega_rad_s``. [complex]"""
-    s = 1j * np.asarray(omega_rad_s, dtype=float)
-    return np.asarray(np.polyval(num, s) / np.polyval(den, s) * np.exp(-delay_s * s), dtype=complex)
+    """Frequency response of ``num/den * exp(-delay s)`` at ``omega_rad_s``
+    (:func:`pio_inspect.loop.response.rational_response`). [complex]"""
+    from ..loop.response import rational_response
+
+    return rational_response(num, den, delay_s, omega_rad_s)
 
 
 def lstsq(a: FloatArray, b: FloatArray) -> FloatArray:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 
-import control
 import numpy as np
 import numpy.typing as npt
 from scipy import signal
@@ -49,14 +48,6 @@ def default_omega() -> FloatArray:
     return np.logspace(-1, np.log10(30.0), 600)
 
 
-def _tf_response(
-    num: tuple[float, ...] | list[float], den: tuple[float, ...] | list[float], omega: FloatArray
-) -> ComplexArray:
-    sys = control.tf(list(num), list(den))
-    resp = control.frequency_response(sys, omega)
-    return np.asarray(resp.complex, dtype=np.complex128).reshape(-1)
-
-
 def pilot_response(pilot: PilotModelSummary, omega: FloatArray) -> ComplexArray:
     """``Kp (TL s + 1) / (TI s + 1) exp(-tau s)`` at ``s = j omega``
     (:func:`pio_inspect.loop.pilot.pilot_frequency_response`)."""
@@ -69,11 +60,12 @@ def vehicle_attitude_response(
     vehicle: VehicleModelSummary, omega: FloatArray, *, include_actuator: bool = True
 ) -> ComplexArray:
     """Stick to attitude: the rate model (with its actuator and delay) integrated, at ``j omega``."""
-    rate = _tf_response(vehicle.num, vehicle.den, omega) * np.exp(-1j * omega * vehicle.delay_s)
+    from ..loop.response import rational_response
+
+    den = [*vehicle.den, 0.0]  # the attitude integrator
     if include_actuator and vehicle.actuator_time_constant_s is not None:
-        rate = rate * _tf_response([1.0], [vehicle.actuator_time_constant_s, 1.0], omega)
-    out: ComplexArray = rate / (1j * omega)
-    return out
+        den = list(np.polymul(den, [vehicle.actuator_time_constant_s, 1.0]))
+    return rational_response(vehicle.num, den, vehicle.delay_s, omega)
 
 
 def bode_curves(
