@@ -8,7 +8,13 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from . import _output
-from ._pio_summary import add_pio_arguments, detection_lines, parse_pcd, pio_exit_status
+from ._pio_summary import (
+    add_pio_arguments,
+    detection_lines,
+    parse_compensators,
+    parse_pcd,
+    pio_exit_status,
+)
 from .info import read_for_command
 
 if TYPE_CHECKING:
@@ -90,6 +96,7 @@ def options_from_args(args: argparse.Namespace) -> AnalyseOptions:
         sliding_window_s=args.window,
         pcd=parse_pcd(getattr(args, "pcd", None)),
         whatif=not getattr(args, "no_whatif", False),
+        compensators=parse_compensators(getattr(args, "compensators", None)),
     )
 
 
