@@ -13,6 +13,8 @@ if [ "$quick" = 1 ]; then
   run benchmarks/bench_mcap.py --minutes 10 --skip-mcap-ros2
   run benchmarks/bench_freq.py
   run benchmarks/bench_batch.py --logs 4 --duration 30
+  run benchmarks/bench_startup.py --hours 0.25 --repeat 1
+  run benchmarks/bench_correctors.py --repeat 1
 else
   run benchmarks/bench_sim.py
   run benchmarks/bench_tlog.py
@@ -21,4 +23,6 @@ else
   run benchmarks/bench_mcap.py
   run benchmarks/bench_freq.py
   run benchmarks/bench_batch.py
+  run benchmarks/bench_startup.py
+  run benchmarks/bench_correctors.py
 fi

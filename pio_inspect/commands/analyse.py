@@ -8,7 +8,13 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from . import _output
-from ._pio_summary import add_pio_arguments, detection_lines, parse_pcd, pio_exit_status
+from ._pio_summary import (
+    add_pio_arguments,
+    detection_lines,
+    parse_compensators,
+    parse_pcd,
+    pio_exit_status,
+)
 from .info import read_for_command
 
 if TYPE_CHECKING:
@@ -90,6 +96,7 @@ def options_from_args(args: argparse.Namespace) -> AnalyseOptions:
         sliding_window_s=args.window,
         pcd=parse_pcd(getattr(args, "pcd", None)),
         whatif=not getattr(args, "no_whatif", False),
+        compensators=parse_compensators(getattr(args, "compensators", None)),
     )
 
 
@@ -99,6 +106,12 @@ def run(args: argparse.Namespace) -> int:
     from ..api import analyse, write_report
 
     record = read_for_command(args)
+    if getattr(args, "map", None):
+        from dataclasses import replace
+
+        from parsers import load_channel_map
+
+        options = replace(options, angles_given=load_channel_map(args.map).angles_given)
     result = analyse(record, options)
     if args.json:
         _output.write_json(result.to_dict(), args.json)
@@ -144,7 +157,9 @@ def format_analysis(result: AnalysisResult) -> str:
         lines.append("pilot     no fit (see the notes below)")
     else:
         q, s = p.params, p.std
-        unit = result.kp_unit.replace("1/rad", "/rad")
+        from ..report.model import kp_unit_text
+
+        unit = kp_unit_text(result.kp_unit)
         lines.append(
             f"pilot     Kp {q.kp:.3g} ± {s.kp:.2g}{' ' + unit if unit else ''}  TL {q.tl_s:.2f} s  "
             f"TI {q.ti_s:.2f} s  tau {q.tau_s:.3f} ± {s.tau_s:.3f} s  VAF {100 * p.vaf:.0f}%"

@@ -33,6 +33,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq, minimize_scalar
 
 from ..config import ActuatorConfig, ModelConfig, PCDConfig, PilotConfig, VehicleConfig
+from ..loop.pilot import pilot_frequency_response
+from ..loop.response import rational_response
 from .describing import PCDVariant, pcd_df
 
 __all__ = [
@@ -77,10 +79,6 @@ def vehicle_attitude_tf(vehicle: VehicleConfig, actuator: ActuatorConfig) -> con
     return vehicle_rate_tf(vehicle, actuator) * control.tf([1.0], [1.0, 0.0])
 
 
-def _eval_tf(sys: control.TransferFunction, omega: NDArray[np.float64]) -> NDArray[np.complex128]:
-    return np.asarray(sys(1j * np.asarray(omega, dtype=float), warn_infinite=False), dtype=complex)
-
-
 def vehicle_attitude_function(
     vehicle: VehicleConfig, actuator: ActuatorConfig | None, *, include_actuator: bool = True
 ) -> FrequencyFunction:
@@ -89,23 +87,21 @@ def vehicle_attitude_function(
     With ``include_actuator=False`` (or no actuator) the actuator is left out, for loops where it is
     replaced by a describing function.
     """
-    g = control.tf(list(vehicle.num), list(vehicle.den)) * control.tf([1.0], [1.0, 0.0])
+    den = [*vehicle.den, 0.0]  # the attitude integrator
     if include_actuator and actuator is not None:
-        g = g * control.tf([1.0], [actuator.time_constant_s, 1.0])
-    tau = vehicle.delay_s
+        den = list(np.polymul(den, [actuator.time_constant_s, 1.0]))
+    num, tau = list(vehicle.num), vehicle.delay_s
 
     def fn(omega: NDArray[np.float64]) -> NDArray[np.complex128]:
-        w = np.asarray(omega, dtype=float)
-        return np.asarray(_eval_tf(g, w) * np.exp(-1j * w * tau), dtype=complex)
+        return rational_response(num, den, tau, omega)
 
     return fn
 
 
 def pilot_response(pilot: PilotConfig, omega: ArrayLike) -> NDArray[np.complex128]:
-    """The McRuer pilot ``Kp (TL s + 1)/(TI s + 1) exp(-tau s)`` on ``s = j omega`` (python-control)."""
-    w = np.asarray(omega, dtype=float)
-    wp = control.tf([pilot.kp * pilot.tl_s, pilot.kp], [pilot.ti_s, 1.0])
-    return np.asarray(_eval_tf(wp, w) * np.exp(-1j * w * pilot.tau_s), dtype=complex)
+    """The McRuer pilot ``Kp (TL s + 1)/(TI s + 1) exp(-tau s)`` on ``s = j omega``
+    (:meth:`pio_inspect.loop.pilot.Pilot.response`)."""
+    return pilot.response(omega)
 
 
 def pilot_response_fast(
@@ -113,11 +109,9 @@ def pilot_response_fast(
 ) -> NDArray[np.complex128]:
     """The pilot's response, broadcasting parameters (shape ``(S, 1)``) against ``omega`` (``(n,)``).
 
-    The optimiser's hand-written fast path; :func:`pilot_response` is the reference.
+    The optimiser's vectorised path: :func:`pio_inspect.loop.pilot.pilot_frequency_response`.
     """
-    jw = 1j * np.asarray(omega, dtype=float)
-    kp_, tl, ti, tau = (np.asarray(v, dtype=float) for v in (kp, tl_s, ti_s, tau_s))
-    return np.asarray(kp_ * (tl * jw + 1.0) / (ti * jw + 1.0) * np.exp(-jw * tau), dtype=complex)
+    return pilot_frequency_response(kp, tl_s, ti_s, tau_s, omega)
 
 
 def integrator_count(vehicle: VehicleConfig) -> int:

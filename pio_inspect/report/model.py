@@ -22,6 +22,7 @@ from parsers.record import FloatArray
 
 __all__ = [
     "BandwidthChart",
+    "CorrectorRow",
     "Curve",
     "EpisodeRow",
     "FrequencyCurve",
@@ -114,6 +115,12 @@ class SetAsideInterval:
     reason: str
 
 
+def kp_unit_text(unit: str) -> str:
+    """The pilot gain's unit as the text and the report write it: ``"1/rad"`` -> ``"/rad"``
+    (normalised stick per rad of error), ``"rad/rad"`` kept, anything else ""."""
+    return {"1/rad": "/rad", "rad/rad": "rad/rad"}.get(unit, "")
+
+
 @dataclass(frozen=True)
 class PilotModelSummary:
     """The identified McRuer pilot model ``Kp (TL s + 1) / (TI s + 1) exp(-tau s)``.
@@ -134,6 +141,11 @@ class PilotModelSummary:
         The fit window (start, end). [s]
     confidence_label
         The identification's own word for its confidence, when it gives one ("" otherwise).
+    kp_unit
+        Unit of ``kp``: ``"1/rad"`` (normalised stick per rad of error), ``"rad/rad"``, or ""
+        when not known.
+    kp_deg_per_deg
+        ``kp`` in the paper's units (deg of stick per deg of error), NaN when not known. [deg/deg]
     """
 
     kp: float
@@ -145,6 +157,13 @@ class PilotModelSummary:
     phase_margin_rad: float = float("nan")
     window_s: tuple[float, float] | None = None
     confidence_label: str = ""
+    kp_unit: str = ""
+    kp_deg_per_deg: float = float("nan")
+
+    @property
+    def kp_unit_text(self) -> str:
+        """``kp``'s unit as ``analyse``'s text writes it (:func:`kp_unit_text`)."""
+        return kp_unit_text(self.kp_unit)
 
     @property
     def confidence(self) -> str:
@@ -252,6 +271,10 @@ class WhatIfSummary:
         The replayed tracking task (``"log target"``, ``"step 1 deg"``) or "".
     notes
         The replay's caveats.
+    correctors
+        One row per corrector replayed.
+    best, best_reason
+        The corrector recommended ("" for none) and why.
     """
 
     t1_s: float
@@ -265,6 +288,38 @@ class WhatIfSummary:
     pcd_source: str = ""
     task: str = ""
     notes: tuple[str, ...] = ()
+    correctors: tuple[CorrectorRow, ...] = ()
+    best: str = ""
+    best_reason: str = ""
+
+
+@dataclass(frozen=True)
+class CorrectorRow:
+    """One corrector of the what-if.
+
+    Attributes
+    ----------
+    name, label
+        Its what-if name (``"command_gain"``) and its parameters in words.
+    pio, diverged
+        The replay's verdict with it, and whether the run diverged.
+    amplitude_rad, frequency_rad_s
+        The replayed oscillation with it. [rad], [rad/s]
+    suppression_ratio, tracking_error_ratio
+        Amplitude and tracking error with it over those without it (NaN where undefined). [1]
+    note
+        How it was set up.
+    """
+
+    name: str
+    label: str
+    pio: bool
+    diverged: bool
+    amplitude_rad: float
+    frequency_rad_s: float
+    suppression_ratio: float
+    tracking_error_ratio: float
+    note: str = ""
 
 
 @dataclass(frozen=True)
@@ -334,6 +389,9 @@ class WhatIfReplay:
         The tracking target. [rad]
     without_pcd_rad, with_pcd_rad
         Pitch (or roll) attitude of each replay. [rad]
+    correctors
+        ``(name, attitude [rad])`` of every corrector's replay but the PCD's (the PCD is
+        ``with_pcd_rad``).
     log_start_s
         The log time of the replay's ``time_s = 0`` (the chart then plots on the log's time
         axis), or None where the replay is not a stretch of the log (a step input). [s]
@@ -344,6 +402,7 @@ class WhatIfReplay:
     without_pcd_rad: FloatArray
     with_pcd_rad: FloatArray
     log_start_s: float | None = None
+    correctors: tuple[tuple[str, FloatArray], ...] = ()
 
 
 @dataclass(frozen=True)
