@@ -157,7 +157,7 @@ def run_whatif(case: Case) -> dict[str, Any]:
     ep = wi.episode
     row["whatif"] = {
         "prevented": wi.prevented,
-        "suppression": wi.result.suppression_ratio,
+        "suppression": math.nan if wi.result is None else wi.result.suppression_ratio,
         "episode": None if ep is None else ep.to_dict(),
         "split_at_surface": wi.split_at_surface,
         "pilot": None if wi.pilot is None else (wi.pilot.kp, wi.pilot.tau_s),
