@@ -284,3 +284,54 @@ def test_hq_text_shows_the_three_criteria_with_their_provenance(
     assert "CAP" in out
     assert out.count("UNVERIFIED") >= 4
     assert "attitude PIO predicted" in out
+
+
+def test_the_report_path_judges_an_identified_vehicle_as_hq_judges_its_config() -> None:
+    from pio_inspect.report.derive import pio_criteria
+    from pio_inspect.report.model import VehicleModelSummary
+
+    paper = load_model_config(PAPER)
+    summary = VehicleModelSummary(
+        num=paper.vehicle.num,
+        den=paper.vehicle.den,
+        delay_s=paper.vehicle.delay_s,
+        actuator_time_constant_s=paper.actuator.time_constant_s,
+    )
+    a = pio_criteria(summary)
+    b = vehicle_pio_criteria(paper.vehicle, paper.actuator)
+    assert a.neal_smith.compensation_deg == pytest.approx(b.neal_smith.compensation_deg, abs=1e-6)
+    assert a.neal_smith.resonance_peak_db == pytest.approx(b.neal_smith.resonance_peak_db, abs=1e-6)
+    assert a.smith_geddes.phase_deg == pytest.approx(b.smith_geddes.phase_deg, abs=1e-6)
+    assert a.cap.applicable is False  # an identified model carries no airspeed
+
+
+@pytest.mark.slow
+def test_the_report_shows_the_criteria_of_the_identified_vehicle(tmp_path: Path) -> None:
+    out = tmp_path / "r.html"
+    sample = REPO / "sample_logs" / "pio_flight.csv"
+    assert (
+        main(
+            [
+                "analyse",
+                str(sample),
+                "--no-whatif",
+                "--report",
+                str(out),
+                "--json",
+                str(tmp_path / "a.json"),
+            ]
+        )
+        == 0
+    )
+    html = out.read_text(encoding="utf-8")
+    card = html.split("PIO-prediction criteria (identified vehicle)", 1)[1].split("</section>", 1)[0]
+    assert "UNVERIFIED" in card
+    assert "Neal-Smith" in card
+    assert "Smith-Geddes" in card
+    from pio_inspect.report.derive import pio_criteria
+    from pio_inspect.report.model import VehicleModelSummary
+
+    vm = json.loads((tmp_path / "a.json").read_text(encoding="utf-8"))["vehicle_model"]
+    summary = VehicleModelSummary(num=tuple(vm["num"]), den=tuple(vm["den"]), delay_s=vm["delay_s"])
+    c = pio_criteria(summary)
+    assert f"phase {c.smith_geddes.phase_deg:.0f}°" in card

@@ -12,16 +12,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import ActuatorConfig, VehicleConfig
-from ..freq.loop import integrator_count, vehicle_attitude_function
+from ..freq.loop import FrequencyFunction, integrator_count, vehicle_attitude_function
 from .bandwidth import low_frequency_sign
 from .cap import CapResult, cap_criterion
 from .levels import LevelsTable
 from .neal_smith import NealSmithResult, neal_smith_criterion
 from .pio_levels import CapCategory
-from .short_period import short_period
+from .short_period import ShortPeriod, short_period
 from .smith_geddes import SmithGeddesResult, smith_geddes_criterion
 
-__all__ = ["PioCriteria", "vehicle_pio_criteria"]
+__all__ = ["PioCriteria", "response_pio_criteria", "vehicle_pio_criteria"]
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,41 @@ class PioCriteria:
         }
 
 
+def response_pio_criteria(
+    theta: FrequencyFunction,
+    *,
+    integrators: int,
+    period: ShortPeriod | str,
+    airspeed_m_s: float | None,
+    vehicle: VehicleConfig,
+    category: CapCategory = "A",
+    levels_table: LevelsTable | None = None,
+) -> PioCriteria:
+    """The criteria of a stick-to-pitch-attitude response ``theta`` (low-frequency gain positive).
+
+    ``period`` is the vehicle's short-period form (or why it has none), ``vehicle`` its rate model
+    (for CAP) and ``integrators`` the poles of ``theta`` at the origin.
+    """
+    if isinstance(period, str):
+        nz_fn, nz_reason = None, f"no normal acceleration: {period}"
+    elif airspeed_m_s is None:
+        nz_fn, nz_reason = None, "no normal acceleration: no airspeed is given ([vehicle] airspeed_m_s)"
+    else:
+        sp, v = period, airspeed_m_s
+
+        def nz(w: NDArray[np.float64]) -> NDArray[np.complex128]:
+            return np.asarray(theta(w) * sp.nz_per_theta(w, v), dtype=complex)
+
+        nz_fn, nz_reason = nz, ""
+    return PioCriteria(
+        neal_smith=neal_smith_criterion(theta, integrators=integrators, levels_table=levels_table),
+        smith_geddes=smith_geddes_criterion(
+            theta, nz_fn=nz_fn, nz_reason=nz_reason, levels_table=levels_table
+        ),
+        cap=cap_criterion(vehicle, airspeed_m_s, category=category, levels_table=levels_table),
+    )
+
+
 def vehicle_pio_criteria(
     vehicle: VehicleConfig,
     actuator: ActuatorConfig | None,
@@ -58,25 +93,12 @@ def vehicle_pio_criteria(
     def theta(w: NDArray[np.float64]) -> NDArray[np.complex128]:
         return np.asarray(sign * raw(w), dtype=complex)
 
-    sp = short_period(vehicle)
-    airspeed = vehicle.airspeed_m_s
-    if isinstance(sp, str):
-        nz_fn, nz_reason = None, f"no normal acceleration: {sp}"
-    elif airspeed is None:
-        nz_fn, nz_reason = None, "no normal acceleration: no airspeed is given ([vehicle] airspeed_m_s)"
-    else:
-        period = sp
-
-        def nz(w: NDArray[np.float64]) -> NDArray[np.complex128]:
-            return np.asarray(theta(w) * period.nz_per_theta(w, airspeed), dtype=complex)
-
-        nz_fn, nz_reason = nz, ""
-    return PioCriteria(
-        neal_smith=neal_smith_criterion(
-            theta, integrators=integrator_count(vehicle), levels_table=levels_table
-        ),
-        smith_geddes=smith_geddes_criterion(
-            theta, nz_fn=nz_fn, nz_reason=nz_reason, levels_table=levels_table
-        ),
-        cap=cap_criterion(vehicle, airspeed, category=category, levels_table=levels_table),
+    return response_pio_criteria(
+        theta,
+        integrators=integrator_count(vehicle),
+        period=short_period(vehicle),
+        airspeed_m_s=vehicle.airspeed_m_s,
+        vehicle=vehicle,
+        category=category,
+        levels_table=levels_table,
     )

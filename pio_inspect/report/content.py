@@ -16,7 +16,14 @@ from markupsafe import Markup
 from parsers import LogRecord, Signal
 
 from ..detect.episodes import category_text
-from .derive import bandwidth_chart, bode_curves, default_omega, nyquist_curves, pilot_fit
+from .derive import (
+    bandwidth_chart,
+    bode_curves,
+    default_omega,
+    nyquist_curves,
+    pilot_fit,
+    pio_criteria,
+)
 from .model import PilotWindow, ReportInput, Section, WhatIfSummary
 from .safety import display_text
 from .svg import Band, ChartFrame, Series, line_chart
@@ -771,7 +778,7 @@ def build_content(inp: ReportInput) -> ReportContent:
         verdict=verdict,
         verdict_tone=tone,
         prediction=_prediction(inp),
-        findings=_findings(inp),
+        findings=(*_findings(inp), _criteria_finding(inp)),
         episodes=_episode_rows(inp),
         episodes_missing=inp.reason("episodes") if inp.episodes is None else "",
         episode_caveats=_episode_caveats(inp),
@@ -786,4 +793,46 @@ def build_content(inp: ReportInput) -> ReportContent:
         parameters=params,
         parameters_more=max(len(rec.parameters) - MAX_PARAMETERS, 0),
         tool_version=inp.tool_version,
+    )
+
+
+def _criteria_finding(inp: ReportInput) -> Finding:
+    """Neal-Smith, Smith-Geddes and CAP of the identified vehicle (docs/pio-criteria.md)."""
+    key, heading = "pio_criteria", "PIO-prediction criteria (identified vehicle)"
+    if inp.vehicle_model is None:
+        return Finding(key, heading, "", missing=inp.reason("bandwidth"))
+    c = pio_criteria(inp.vehicle_model)
+    ns, sg, cap = c.neal_smith, c.smith_geddes, c.cap
+
+    def level(v: int | None) -> str:
+        return "not judged" if v is None else f"Level {v}"
+
+    if ns.applicable and ns.compensation_deg is not None and ns.resonance_peak_db is not None:
+        ns_text = (
+            f"pilot compensation {ns.compensation_deg:+.0f}°, resonance peak "
+            f"{ns.resonance_peak_db:.1f} dB at {ns.bandwidth_rad_s:g} rad/s bandwidth: {level(ns.level)}"
+        )
+    else:
+        ns_text = display_text(ns.reason, 200)
+    sg_text = (
+        f"phase {sg.phase_deg:.0f}° at {sg.criterion_frequency_rad_s:.2f} rad/s: "
+        + ("attitude PIO predicted" if sg.attitude_pio else "no attitude PIO predicted")
+        + f", {level(sg.level)}"
+    )
+    cap_text = (
+        f"CAP {cap.cap:.2f}: {level(cap.level)}"
+        if cap.applicable and cap.cap is not None
+        else display_text(cap.reason, 200)
+    )
+    prone = sg.attitude_pio or ns.level == 3
+    return Finding(
+        key,
+        heading,
+        "What the vehicle model alone predicts for a pilot tracking pitch attitude tightly "
+        + ("(PIO-prone)." if prone else "(not PIO-prone by these criteria).")
+        + " The Level boundaries are from a secondary source and not yet checked against the "
+        "published figures (UNVERIFIED); the figures themselves are computed exactly "
+        "(docs/pio-criteria.md).",
+        rows=(("Neal-Smith", ns_text), ("Smith-Geddes", sg_text), ("CAP", cap_text)),
+        tone="bad" if prone else "neutral",
     )

@@ -16,9 +16,13 @@ from scipy import signal
 
 from parsers import LogRecord
 
+from ..config import VehicleConfig
 from ..freq.describing import actuator_df, pcd_df
+from ..freq.loop import integrator_count
 from ..freq.plots import lagging_phase_deg
-from ..hq.bandwidth import bandwidth_criterion
+from ..hq.bandwidth import bandwidth_criterion, low_frequency_sign
+from ..hq.prediction import PioCriteria, response_pio_criteria
+from ..hq.short_period import short_period
 from ..identify.pilot import regulation_error
 from .model import (
     BandwidthChart,
@@ -36,6 +40,7 @@ __all__ = [
     "nyquist_curves",
     "pilot_fit",
     "pilot_response",
+    "pio_criteria",
     "vehicle_attitude_response",
 ]
 
@@ -260,4 +265,25 @@ def bandwidth_chart(vehicle: VehicleModelSummary, category: str = "A") -> Bandwi
         level="" if res.level is None else str(res.level),
         boundaries=tuple(bounds),
         reason=source,
+    )
+
+
+def pio_criteria(vehicle: VehicleModelSummary) -> PioCriteria:
+    """Neal-Smith, Smith-Geddes and CAP (:mod:`pio_inspect.hq.prediction`) of the identified vehicle.
+
+    No airspeed comes with an identified model, so CAP and the Smith-Geddes phase parameter say
+    they do not apply; the judged response is the stick-to-attitude one of the bandwidth chart.
+    """
+    rate = VehicleConfig(num=tuple(vehicle.num), den=tuple(vehicle.den), delay_s=vehicle.delay_s)
+    sign = low_frequency_sign(rate.num, rate.den)
+
+    def theta(w: FloatArray) -> ComplexArray:
+        return np.asarray(sign * vehicle_attitude_response(vehicle, np.asarray(w, dtype=float)))
+
+    return response_pio_criteria(
+        theta,
+        integrators=integrator_count(rate),
+        period=short_period(rate),
+        airspeed_m_s=None,
+        vehicle=rate,
     )
