@@ -152,3 +152,25 @@ def test_free_pcd_optimum_against_a_scan_of_all_six_parameters() -> None:
     assert float(peak(loop)[0]) <= 1.25 * (1 + 1e-3)
     assert float(crossover(loop)[0]) == pytest.approx(wc, rel=3e-3)
     assert wc >= 0.99 * ref.crossover_rad_s, (wc, ref)
+
+
+@pytest.mark.slow
+def test_optimum_with_the_papers_pcd_against_a_dense_scan() -> None:
+    # the configuration's PCD held in the loop (its describing function, the reference's own numpy)
+    pcd = PAPER.pcd
+    assert pcd is not None
+    axes = [*AXES, np.array([pcd.t1_s]), np.array([pcd.t2_s])]
+    bounds = [B.tl_s, B.ti_s, B.tau_s, (pcd.t1_s, pcd.t1_s), (pcd.t2_s, pcd.t2_s)]
+    ref = dense_optimum(PAPER, axes, bounds, pcd_k=pcd.k)
+    r = optimise_pilot(PAPER)
+    assert r.pcd == pcd
+    wc = r.loop.crossover_rad_s
+    assert wc is not None
+    p = r.pilot
+    loop = p.kp * unit_gain_loops(
+        vehicle_response(PAPER), np.array([[p.tl_s, p.ti_s, p.tau_s, pcd.t1_s, pcd.t2_s]]), pcd.k
+    )
+    assert 1.1 <= float(peak(loop)[0]) <= 1.25 * (1 + 1e-3)
+    assert float(crossover(loop)[0]) == pytest.approx(wc, rel=3e-3)
+    assert wc >= 0.99 * ref.crossover_rad_s, (wc, ref)
+    assert r.converged
