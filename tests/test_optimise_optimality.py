@@ -7,13 +7,14 @@ stability. The optimiser must land within 1% of the reference's crossover, at a 
 reference itself finds feasible, and say ``converged`` only where it did.
 
 The vehicles: the paper's UAV; a lightly damped second-order with a zero above its poles (before
-the fix the ridge scan was dead there: at ``Kp = 0.001`` the crossover fell below the grid, and the
-answer was reported converged and unique 23% below the reference); a short-period-like vehicle, its
-zero ``1/T_theta2`` well below the short-period frequency (the crossover jumps across a plateau of
-``|L|``; before, 36% below); the paper's vehicle with 0.4 s of link delay; and a very lightly
-damped one with delay, whose optimum has the pilot's delay inside its range; and the docs' generic
-transport, whose optimum sits where a plateau of ``|L|`` just clears 1 (before, 1.28 rad/s in the
-TI = 1 basin; the crossover past the plateau is near 3.5 rad/s).
+the fix the ridge scan was dead there: at ``Kp = 0.001`` the crossover fell below the grid, so
+every ridge candidate was dropped; the answer was 24% below the reference); a short-period-like
+vehicle, its zero ``1/T_theta2`` well below the short-period frequency (before, 36% below); the
+paper's vehicle with 0.4 s of link delay; a very lightly damped one with delay, whose optimum has
+the pilot's delay inside its range; and the docs' generic transport, whose optimum sits where a
+plateau of ``|L|`` between its zero and its short period just clears 1 (before, 1.28 rad/s in the
+TI = 1 basin, reported converged and unique; the reference finds 3.5 rad/s past the plateau).
+The paper's UAV also with its PCD held, and with ``T1, T2`` free (``optimise_pcd``).
 """
 
 from __future__ import annotations
