@@ -19,6 +19,8 @@ from typing import Any, Literal
 import numpy as np
 
 from .errors import ConfigError
+from .loop.pcd import PCD
+from .loop.pilot import Pilot
 
 __all__ = [
     "ActuatorConfig",
@@ -75,41 +77,12 @@ class ActuatorConfig:
     position_limit_rad: float | None = None
 
 
-@dataclass(frozen=True)
-class PilotConfig:
-    """McRuer pilot ``Kp (TL s + 1)/(TI s + 1) exp(-tau s)`` (the paper's eq. 3, docs/method.md).
-
-    Attributes
-    ----------
-    kp
-        Gain. [rad of stick / rad of error]
-    tl_s, ti_s
-        Lead and lag time constants. [s]
-    tau_s
-        The pilot's effective delay. [s]
-    """
-
-    kp: float
-    tl_s: float
-    ti_s: float
-    tau_s: float
+#: The configuration's ``[pilot]`` is the loop's one pilot type (McRuer's model).
+PilotConfig = Pilot
 
 
-@dataclass(frozen=True)
-class PCDConfig:
-    """Pseudo-linear corrector ``y = k |x| sign(W x)``, ``W = (T1 s + 1)/(T2 s + 1)``.
-
-    Attributes
-    ----------
-    t1_s, t2_s
-        Lead and lag time constants of W. [s]
-    k
-        Gain of the amplitude channel. [-]
-    """
-
-    t1_s: float
-    t2_s: float
-    k: float = 1.0
+#: The PCD of a configuration's ``[pcd]`` table is the loop's PCD compensator (one type).
+PCDConfig = PCD
 
 
 @dataclass(frozen=True)
