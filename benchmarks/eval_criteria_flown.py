@@ -48,7 +48,10 @@ AIRCRAFT = (
 RATE_LIMITS_DEG_S = (20.0, 80.0)
 PILOT = (0.49, 0.6, 0.18)
 SEED = 21
-SCHEDULE = ((0.0, 40.0, 50.0, 85.0, 90.0), (1.0, 1.0, 4.0, 4.0, 1.0))
+SCHEDULE_TIMES_S = (0.0, 40.0, 50.0, 85.0, 90.0)
+#: the high-gain factor of the table (fly's documented schedule) and a milder one, flown for truth only
+GAIN_FACTOR = 4.0
+MILD_GAIN_FACTOR = 2.0
 PIO_WINDOW_S = (40.0, 95.0)
 DOC = ROOT / "docs" / "pio-criteria.md"
 MARKER = "eval-criteria-flown"
@@ -70,8 +73,8 @@ def pairs() -> list[Pair]:
     return [Pair(ac, kt, kp, rl) for ac, kt, kp in AIRCRAFT for rl in RATE_LIMITS_DEG_S]
 
 
-def spec(pair: Pair, high_gain: bool) -> Any:
-    """The ``SessionSpec`` of the calm (``high_gain=False``) or the high-gain session of ``pair``."""
+def spec(pair: Pair, gain_factor: float | None) -> Any:
+    """The ``SessionSpec`` of the calm (``gain_factor=None``) or a high-gain session of ``pair``."""
     from pio_inspect.config import ActuatorConfig, InputConfig, PilotConfig
     from pio_inspect.fly import FlightCondition, SessionSpec
     from pio_inspect.sim.tasks import GainSchedule, Remnant
@@ -89,7 +92,9 @@ def spec(pair: Pair, high_gain: bool) -> Any:
         ),
         actuator=ActuatorConfig(time_constant_s=0.05, rate_limit_rad_s=pair.rate_limit_deg_s * D),
         remnant=Remnant(std_rad=0.3 * D, seed=SEED),
-        gain_schedule=GainSchedule(*SCHEDULE) if high_gain else None,
+        gain_schedule=None
+        if gain_factor is None
+        else GainSchedule(SCHEDULE_TIMES_S, (1.0, 1.0, gain_factor, gain_factor, 1.0)),
     )
 
 
@@ -165,12 +170,15 @@ def run_pair(pair: Pair) -> dict[str, Any]:
     from pio_inspect.fly import fly
     from pio_inspect.fly.record import truth
 
-    calm = _analyse(fly(spec(pair, False))).to_dict()
+    calm = _analyse(fly(spec(pair, None))).to_dict()
     row: dict[str, Any] = {"pair": pair, "vehicle_model": calm.get("vehicle_model")}
     vm = calm.get("vehicle_model")
     row["criteria"] = None if vm is None else criteria_of(vm)
-    session = fly(spec(pair, True))
+    session = fly(spec(pair, GAIN_FACTOR))
     doc = truth(session)
+    mild = truth(fly(spec(pair, MILD_GAIN_FACTOR)))
+    row["truth_mild"] = mild
+    row["flown_pio_mild"] = flown_pio(mild)
     res = _analyse(session)
     a, b = PIO_WINDOW_S
     eps = [(e.start_s, e.end_s, e.frequency_rad_s) for e in res.episodes]
@@ -196,42 +204,48 @@ def _yn(x: bool | None) -> str:
     return "-" if x is None else ("yes" if x else "no")
 
 
+def _flown(doc: dict[str, Any], pio: bool) -> str:
+    hg, stop = doc["high_gain"], doc.get("stopped")
+    osc = "-" if hg is None else f"{hg['amplitude_deg']:.1f} deg @ {_f(hg['frequency_rad_s'], '.2f')}"
+    if stop is not None:
+        osc += f"; departed at {stop['time_s']:.0f} s"
+    return f"{'PIO' if pio else 'no PIO'} ({osc})"
+
+
+def _agree(v: dict[str, bool | None], pio: bool) -> str:
+    return " / ".join("-" if x is None else ("yes" if x == pio else "NO") for x in v.values())
+
+
 def table(rows: list[dict[str, Any]]) -> str:
     """The markdown table of the rows."""
+    g, m = f"{GAIN_FACTOR:g}", f"{MILD_GAIN_FACTOR:g}"
     head = (
         "| aircraft | rate limit deg/s | bandwidth: omega_BW rad/s, tau_p s, Level | "
         "Neal-Smith: compensation deg, peak dB, Level | Smith-Geddes: omega_c rad/s, phase deg, Level | "
-        "PIO-prone (BW / NS / SG) | flown high-gain | detected | agreement (BW / NS / SG) |"
+        f"PIO-prone (BW / NS / SG) | flown, gain x{g} | detected (x{g}) | agreement x{g} (BW / NS / SG) | "
+        f"flown, gain x{m} | agreement x{m} |"
     )
-    lines = [head, "| " + " | ".join(["---"] * 9) + " |"]
+    lines = [head, "| " + " | ".join(["---"] * 11) + " |"]
     for r in rows:
         p: Pair = r["pair"]
-        hg = r["truth"]["high_gain"]
-        stop = r["truth"].get("stopped")
-        osc = (
-            "-" if hg is None else f"{hg['amplitude_deg']:.1f} deg @ {_f(hg['frequency_rad_s'], '.2f')}"
-        )
-        if stop is not None:
-            osc += f"; departed at {stop['time_s']:.0f} s"
-        flown = f"{'PIO' if r['flown_pio'] else 'no PIO'} ({osc})"
+        flown = _flown(r["truth"], r["flown_pio"])
+        mild = _flown(r["truth_mild"], r["flown_pio_mild"])
         name = f"{p.aircraft} {p.speed_kt:.0f} kt"
         c = r["criteria"]
         if c is None:
             lines.append(
                 f"| {name} | {p.rate_limit_deg_s:.0f} | no vehicle identified | - | - | - | {flown} | "
-                f"{_yn(r['detected'])} | - |"
+                f"{_yn(r['detected'])} | - | {mild} | - |"
             )
             continue
         v = prone(c)
-        agree = " / ".join(
-            "-" if v[k] is None else ("yes" if v[k] == r["flown_pio"] else "NO") for k in v
-        )
         lines.append(
             f"| {name} | {p.rate_limit_deg_s:.0f} | "
             f"{_f(c['bw_rad_s'], '.2f')}, {_f(c['tau_p_s'], '.3f')}, {c['bw_level'] or '-'} | "
             f"{_f(c['ns_compensation_deg'], '+.0f')}, {_f(c['ns_peak_db'], '.1f')}, {c['ns_level'] or '-'} | "
             f"{_f(c['sg_frequency_rad_s'], '.2f')}, {_f(c['sg_phase_deg'], '.0f')}, {c['sg_level'] or '-'} | "
-            f"{_yn(v['bw'])} / {_yn(v['ns'])} / {_yn(v['sg'])} | {flown} | {_yn(r['detected'])} | {agree} |"
+            f"{_yn(v['bw'])} / {_yn(v['ns'])} / {_yn(v['sg'])} | {flown} | {_yn(r['detected'])} | "
+            f"{_agree(v, r['flown_pio'])} | {mild} | {_agree(v, r['flown_pio_mild'])} |"
         )
     return "\n".join(lines)
 
