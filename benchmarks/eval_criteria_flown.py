@@ -264,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     text = table(rows)
     wall = time.perf_counter() - t0
     print(text)
-    print(f"\n{len(rows)} aircraft/actuator pairs, {2 * len(rows)} sessions, {wall:.0f} s")
+    print(f"\n{len(rows)} aircraft/actuator pairs, {3 * len(rows)} sessions, {wall:.0f} s")
     if args.write_docs:
         _write(text)
     return 0
