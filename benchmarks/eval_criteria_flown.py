@@ -2,7 +2,7 @@
 
     python benchmarks/eval_criteria_flown.py [--jobs 2] [--write-docs]
 
-For each aircraft below and each of two elevator rate limits, two sessions are flown in JSBSim by
+For each aircraft below and each of two elevator rate limits, three sessions are flown in JSBSim by
 ``pio_inspect.fly`` (the McRuer pilot Kp (0.49 s + 1)/(0.6 s + 1) exp(-0.18 s), remnant 0.3 deg,
 seed 21, the default sum-of-sines pitch task, 120 s):
 
@@ -15,6 +15,8 @@ seed 21, the default sum-of-sines pitch task, 120 s):
    detector) when its band-passed tracking error in the high-gain window (the truth file's
    ``high_gain``) is at least 1 deg and at least twice the calm window's, or when the session
    departed (the truth's ``stopped``). ``analyse``'s episodes overlapping 40-95 s are shown beside.
+3. *mild gain*: the same with the gain rising to twice the calm gain, labelled from its truth only
+   (no ``analyse``): a session where the criteria's PIO-prone verdict can be wrong the other way.
 
 PIO-prone verdicts: bandwidth and Neal-Smith when their Level is 2 or worse (outside Level 1);
 Smith-Geddes when it predicts an attitude PIO (phase of theta/stick below -180 deg at its criterion
