@@ -138,6 +138,8 @@ def _verdict(doc: Any, episode: bool, without: Any = None) -> str:
 
 def detection_lines(result: AnalysisResult) -> list[str]:
     """Lines for the summary: what was found, or why detection was not possible."""
+    from ..detect.episodes import category_text
+
     lines: list[str] = []
     safe = _output.terminal_safe
     det = result.detection
@@ -152,7 +154,7 @@ def detection_lines(result: AnalysisResult) -> list[str]:
     else:
         lines.append(f"PIO       {len(det.episodes)} episode(s)")
         for e in det.episodes:
-            cat = "category ?" if e.category is None else f"category {e.category}"
+            cat = f"category {category_text(e.category)}"
             sat = (
                 ""
                 if math.isnan(e.rate_saturated_fraction)

@@ -118,14 +118,35 @@ def _search_lines(doc: dict[str, Any]) -> list[str]:
     from ..optimise import FLAT_TOLERANCE
 
     gens = doc.get("generations")
+    gain = float(doc.get("ridge_gain") or 0.0)
     if doc.get("converged"):
-        search = f"search      converged ({gens} generations of differential evolution, then polished)"
+        search = (
+            f"search      converged ({gens} generations of differential evolution, then polished; "
+            "no better point on the ridge check through the answer)"
+        )
+    elif doc.get("global_converged", True) and gain > 1e-3:
+        search = (
+            f"search      NOT converged: the ridge check through the answer still finds a crossover "
+            f"{100 * gain:.2g}% higher; the answer is the best found, not shown to be the optimum"
+        )
+    elif doc.get("global_converged", True):
+        search = (
+            "search      NOT converged: the exact re-evaluation of the answer differs from the "
+            "search's fast grid by more than 1%; the answer is the best found, not shown to be the "
+            "optimum"
+        )
     else:
         search = (
             f"search      stopped at its limit of {gens} generations before converging; the answer "
             "is the best of the polished candidates and the ridge scan"
         )
     out = [search]
+    low = doc.get("crossover_at_lower_gain_rad_s")
+    if doc.get("fragile"):
+        out.append(
+            f"fragile     with Kp 1% lower the crossover is {_f(low, '.4g')} rad/s: |L| has a plateau "
+            "near 1 below crossover, so the crossover above holds only at this gain"
+        )
     flat = doc.get("flat") or []
     if flat:
         ranges = ", ".join(
@@ -135,7 +156,7 @@ def _search_lines(doc: dict[str, Any]) -> list[str]:
         )
         out.append(
             f"not unique  the crossover stays within {100 * FLAT_TOLERANCE:.0f}% of this one for "
-            f"{ranges} (Kp re-trimmed to the M bound): the objective is flat there, so other "
+            f"{ranges} (Kp at the M bound): the objective is flat there, so other "
             "seeds or starts can give other parameters at nearly the same crossover"
         )
     return out
@@ -143,6 +164,8 @@ def _search_lines(doc: dict[str, Any]) -> list[str]:
 
 def format_optimise(doc: dict[str, Any]) -> str:
     """The human-readable summary of ``optimise``."""
+    from ..sim.verdict import amplitude_text
+
     p = doc["pilot"]
     lines = [
         f"file        {_output.terminal_safe(str(doc['file']), 300)}",
@@ -178,7 +201,8 @@ def format_optimise(doc: dict[str, Any]) -> str:
         for c in cycles:
             lines.append(
                 f"limit cycle {where}: {c['frequency_rad_s']:.3g} rad/s, pitch "
-                f"{c['pitch_amplitude_deg']:.3g} deg ({'stable' if c['stable'] else 'unstable'})"
+                f"{amplitude_text(c['pitch_amplitude_deg'])} "
+                f"({'stable' if c['stable'] else 'unstable'})"
             )
     w = doc["whatif"]
     if w is not None:
@@ -188,7 +212,7 @@ def format_optimise(doc: dict[str, Any]) -> str:
                 continue
             lines.append(
                 f"replay {key.replace('_', ' ')}: {'PIO' if v['pio'] else 'no PIO'}, "
-                f"amplitude {v['amplitude_deg']:.3g} deg, "
+                f"amplitude {amplitude_text(v['amplitude_deg'])}, "
                 f"rate-saturated {100 * v['rate_saturated_fraction']:.0f}%"
             )
         for c in w.get("compensators") or []:

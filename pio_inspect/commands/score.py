@@ -96,6 +96,12 @@ def _score_one(
     if known is not None:
         return known, _output.EXIT_OK
     record = read_log(path, mapping=args.map or None, strict=args.strict)
+    if args.map:
+        from dataclasses import replace
+
+        from parsers import load_channel_map
+
+        options = replace(options, angles_given=load_channel_map(args.map).angles_given)
     result = analyse(record, options)
     session = score_session(record, result, pilot=args.pilot, content_hash=digest)
     doc = session.to_dict()
