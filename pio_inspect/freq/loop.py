@@ -33,6 +33,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq, minimize_scalar
 
 from ..config import ActuatorConfig, ModelConfig, PCDConfig, PilotConfig, VehicleConfig
+from ..loop.margins import crossover_frequency
+from ..loop.margins import phase_at as _phase_at
+from ..loop.margins import unwrapped_phase as _unwrapped_phase
 from ..loop.pilot import pilot_frequency_response
 from ..loop.response import rational_response
 from .describing import PCDVariant, pcd_df
@@ -178,37 +181,6 @@ def open_loop_response(
 ) -> NDArray[np.complex128]:
     """``L(j omega)`` of a configuration on given frequencies (see :func:`open_loop_function`)."""
     return open_loop_function(config, use_pcd=use_pcd)(np.asarray(omega, dtype=float))
-
-
-def crossover_frequency(
-    omega: NDArray[np.float64], loop: NDArray[np.complex128], fn: FrequencyFunction | None = None
-) -> float | None:
-    """Lowest frequency where ``|L|`` falls through 1 (refined with ``fn`` when given). [rad/s]"""
-    mag = np.log(np.abs(loop))
-    idx = np.nonzero((mag[:-1] >= 0.0) & (mag[1:] < 0.0))[0]
-    if idx.size == 0:
-        return None
-    i = int(idx[0])
-    lw = np.log(omega[i : i + 2])
-    if fn is None:
-        t = mag[i] / (mag[i] - mag[i + 1])
-        return float(np.exp(lw[0] + t * (lw[1] - lw[0])))
-    return float(
-        math.exp(brentq(lambda x: float(np.log(np.abs(fn(np.array([math.exp(x)]))[0]))), lw[0], lw[1]))
-    )
-
-
-def _unwrapped_phase(loop: NDArray[np.complex128]) -> NDArray[np.float64]:
-    return np.asarray(np.unwrap(np.angle(loop)), dtype=float)
-
-
-def _phase_at(
-    omega: NDArray[np.float64], phase: NDArray[np.float64], w: float, fn: FrequencyFunction
-) -> float:
-    """Unwrapped phase at ``w``, continued from the grid point just below it. [rad]"""
-    i = max(int(np.searchsorted(omega, w)) - 1, 0)
-    z = fn(np.array([w]))[0]
-    return float(phase[i] + np.angle(z * np.exp(-1j * phase[i])))
 
 
 def resonance_peak(

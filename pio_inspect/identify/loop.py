@@ -8,10 +8,7 @@ phase unwrapped continuously from low frequency. Delays are kept exact (no Pade 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from scipy import optimize
 
 from .pilot import PilotParams, pilot_response
 from .vehicle import VehicleModelFit
@@ -31,21 +28,11 @@ def loop_margins(
     *,
     band_rad_s: tuple[float, float] = (0.01, 100.0),
 ) -> tuple[float | None, float | None]:
-    """Crossover frequency [rad/s] and phase margin [deg], or (None, None) without a crossover in the band."""
-    w = np.geomspace(*band_rad_s, 4000)
-    lw = open_loop(pilot, vehicle, w)
-    mag = np.log(np.abs(lw))
-    down = np.flatnonzero((mag[:-1] > 0) & (mag[1:] <= 0))
-    if down.size == 0:
-        return None, None
-    i = int(down[0])
+    """Crossover frequency [rad/s] and phase margin [deg], or (None, None) without a crossover in
+    the band (:func:`pio_inspect.loop.margins.crossover_and_margin` on 4000 points)."""
+    from ..loop.margins import crossover_and_margin
 
-    def f(x: float) -> float:
-        return float(np.log(np.abs(open_loop(pilot, vehicle, np.array([x]))[0])))
+    def fn(w: np.ndarray) -> np.ndarray:
+        return open_loop(pilot, vehicle, w)
 
-    wc = float(optimize.brentq(f, w[i], w[i + 1], xtol=1e-10))
-    phase = np.unwrap(np.angle(lw))
-    # unwrapped phase at wc: continue from the grid point below it
-    ph_c = float(np.angle(open_loop(pilot, vehicle, np.array([wc]))[0]))
-    ph_c += 2 * math.pi * round((phase[i] - ph_c) / (2 * math.pi))
-    return wc, 180.0 + math.degrees(ph_c)
+    return crossover_and_margin(fn, np.geomspace(*band_rad_s, 4000))
