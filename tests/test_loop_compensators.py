@@ -183,3 +183,17 @@ def test_kernel_agrees_with_a_second_simulation_path(paper) -> None:  # type: ig
         assert a1 == pytest.approx(a2, rel=0.1, abs=0.02), comp.label
         if a1 > 0.1:
             assert f1 == pytest.approx(f2, rel=0.03), comp.label
+
+
+def test_the_frequency_domain_loop_takes_a_compensators_describing_function(paper) -> None:  # type: ignore[no-untyped-def]
+    import dataclasses
+
+    from pio_inspect.freq.loop import open_loop_function
+
+    w = np.geomspace(0.1, 10.0, 50)
+    with_pcd = open_loop_function(paper, use_pcd=True)(w)
+    via = open_loop_function(paper, use_pcd=False, compensator=PCD(0.8, 0.35))(w)
+    np.testing.assert_allclose(via, with_pcd, rtol=1e-14)
+    half = open_loop_function(paper, use_pcd=False, compensator=CommandGain(0.5))(w)
+    slow = dataclasses.replace(paper.pilot, kp=0.5 * paper.pilot.kp)
+    np.testing.assert_allclose(half, open_loop_function(paper, use_pcd=False, pilot=slow)(w), rtol=1e-14)

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq, minimize_scalar
 
 from ..config import ActuatorConfig, ModelConfig, PCDConfig, PilotConfig, VehicleConfig
+from ..loop.compensator import Compensator
 from ..loop.margins import crossover_frequency
 from ..loop.margins import phase_at as _phase_at
 from ..loop.margins import unwrapped_phase as _unwrapped_phase
@@ -138,6 +139,7 @@ def open_loop_function(
     pcd: PCDConfig | None = None,
     pilot: PilotConfig | None = None,
     actuator_gain: Callable[[NDArray[np.float64]], NDArray[np.complex128]] | None = None,
+    compensator: Compensator | None = None,
 ) -> FrequencyFunction:
     """The open loop ``L(j omega)`` of a configuration, as a function of frequency.
 
@@ -154,6 +156,10 @@ def open_loop_function(
     actuator_gain
         Replace the linear actuator by this frequency function (a describing function at a fixed
         amplitude, for instance).
+    compensator
+        A compensator (:mod:`pio_inspect.loop`) in the command path, through its describing
+        function (amplitude independent ones: the PCD, a command gain); in addition to the PCD
+        where ``use_pcd`` asks for it.
     """
     p = pilot if pilot is not None else config.pilot
     c = pcd if pcd is not None else config.pcd
@@ -171,6 +177,8 @@ def open_loop_function(
             out = out * pcd_df(w, c.t1_s, c.t2_s, c.k, pcd_variant)
         if actuator_gain is not None:
             out = out * actuator_gain(w)
+        if compensator is not None:
+            out = out * compensator.describing_function(w)
         return np.asarray(out, dtype=complex)
 
     return fn
