@@ -6,8 +6,8 @@ Times :func:`pio_inspect.analysis.analyse_record` on the shipped sample
 (sample_logs/pio_flight.csv) with the what-if's correctors set to ``pcd`` alone and to all four
 (the default: ``pcd``, ``pcd_optimised``, ``phase_compensated_rate_limiter``, ``command_gain``),
 alternating, after one warm-up of each (numba's cache loaded, the log read once). Prints the best
-and the median of each, their difference (the budget: at most 10 s) and the optimiser's share (the
-``pcd_optimised`` search alone, timed on the same loop).
+and the median of each (CPU and wall time), their difference (the budget: at most 10 s) and the
+optimiser's share (the ``pcd_optimised`` search alone, timed on the same loop).
 """
 
 from __future__ import annotations
@@ -41,14 +41,25 @@ def main(argv: list[str] | None = None) -> int:
         "all four": AnalyseOptions(compensators=CORRECTOR_NAMES),
     }
     times: dict[str, list[float]] = {k: [] for k in options}
+    cpu: dict[str, list[float]] = {k: [] for k in options}
     for o in options.values():  # warm-up
         analyse_record(record, o)
     result = None
     for _ in range(args.repeat):
         for k, o in options.items():
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             result = analyse_record(record, o)
             times[k].append(time.perf_counter() - t)
+            cpu[k].append(time.process_time() - c)
+    for k, ts in cpu.items():
+        print(
+            f"analyse, --compensators {k:<9}: CPU best {min(ts):6.2f} s, median {statistics.median(ts):6.2f} s"
+        )
+    print(
+        "added by the other three, CPU: median "
+        f"{statistics.median(cpu['all four']) - statistics.median(cpu['pcd']):.2f} s "
+        "(wall times below; on a shared machine the CPU time is the steadier measure)"
+    )
     for k, ts in times.items():
         print(
             f"analyse, --compensators {k:<9}: best {min(ts):6.2f} s, median {statistics.median(ts):6.2f} s"
