@@ -347,6 +347,8 @@ def assemble(
         start_time_unix_s=start_unix,
         segments=segments,
         message_counts=dict(counts),
+        time_origin_s=t0_ns * 1e-9,
+        time_origin_clock="log time (the recorder's clock)",
     )
 
 

@@ -15,6 +15,7 @@ from ._tlog_scan import MessageTable, TlogScan
 from .errors import CorruptLogError, MappingError
 from .mapping import (
     ArduPilotChannels,
+    motor_channels,
     PwmRange,
     SignalMap,
     ardupilot_channels,
@@ -35,7 +36,11 @@ DEFAULT_MESSAGES: tuple[str, ...] = (
     "HEARTBEAT",
     "PARAM_VALUE",
     "STATUSTEXT",
+    "ATTITUDE_TARGET",
+    "EXTENDED_SYS_STATE",
 )
+#: MAV_LANDED_STATE_ON_GROUND; 0 is UNDEFINED (no information).
+_LANDED_ON_GROUND = 1
 #: ATTITUDE field -> canonical signal (rad, rad/s).
 ATTITUDE_SIGNALS: dict[str, tuple[str, str]] = {
     "pitch": ("pitch", "rad"),
@@ -246,6 +251,65 @@ def _default_signals(b: _Builder) -> None:
             "1",
             f"SERVO_OUTPUT_RAW.{fld}",
         )
+
+
+def _autopilot_signals(b: _Builder, motors: dict[int, int]) -> None:
+    """Desired attitude (ATTITUDE_TARGET), motor outputs (SERVO_OUTPUT_RAW), landed state."""
+    if b.has("ATTITUDE_TARGET") and "q" in b.tables["ATTITUDE_TARGET"].fields:
+        from .px4_ulog import quaternion_to_pitch_roll
+
+        tab = b.tables["ATTITUDE_TARGET"]
+        q = tab.fields["q"].astype(np.float64).reshape(tab.size, 4)
+        norm = np.linalg.norm(q, axis=1)
+        ok = np.isfinite(norm) & (np.abs(norm - 1.0) < 0.1)
+        if ok.any():
+            pitch = np.full(tab.size, np.nan)
+            roll = np.full(tab.size, np.nan)
+            pitch[ok], roll[ok] = quaternion_to_pitch_roll(q[ok])
+            b.add("pitch_desired", "ATTITUDE_TARGET", ok, pitch, "rad", "ATTITUDE_TARGET.q")
+            b.add("roll_desired", "ATTITUDE_TARGET", ok, roll, "rad", "ATTITUDE_TARGET.q")
+        if not ok.all():
+            b.diagnostics.append(
+                Diagnostic(
+                    "note",
+                    f"{int(np.count_nonzero(~ok))} ATTITUDE_TARGET quaternion(s) are not of unit norm "
+                    "(the attitude part of the target unused); left out of the desired attitude.",
+                    int(np.count_nonzero(~ok)),
+                    damage=False,
+                )
+            )
+    if b.has("SERVO_OUTPUT_RAW"):
+        tab = b.tables["SERVO_OUTPUT_RAW"]
+        rows = tab.fields["port"] == 0
+        for n, ch in motors.items():
+            fld = f"servo{ch}_raw"
+            if fld not in tab.fields:
+                continue
+            raw = tab.fields[fld].astype(np.float64)
+            raw[tab.fields[fld] == _RC_UNUSED] = np.nan
+            b.add(f"motor_{n}", "SERVO_OUTPUT_RAW", rows, raw, "us", f"SERVO_OUTPUT_RAW.{fld}")
+    if b.has("EXTENDED_SYS_STATE"):
+        tab = b.tables["EXTENDED_SYS_STATE"]
+        state = tab.fields["landed_state"]
+        known = state != 0
+        if known.any():
+            landed = (state == _LANDED_ON_GROUND).astype(np.float64)
+            b.add("landed", "EXTENDED_SYS_STATE", known, landed, "1", "EXTENDED_SYS_STATE.landed_state")
+
+
+def _armed_signal(b: _Builder, events: list[Event]) -> None:
+    """``armed`` as a step signal from the HEARTBEAT's armed flag (its ``arm`` events)."""
+    arms = [e for e in events if e.kind == "arm" and e.source == "HEARTBEAT.base_mode"]
+    if not b.has("HEARTBEAT"):
+        return
+    t0 = float(b.times("HEARTBEAT")[0]) if b.tables["HEARTBEAT"].size else 0.0
+    t = [t0] + [e.time_s for e in arms]
+    v = [0.0] + [1.0 if e.text == "armed" else 0.0 for e in arms]
+    if arms and arms[0].time_s <= t0:
+        t, v = t[1:], v[1:]
+    b.signals["armed"] = Signal(
+        "armed", np.asarray(t, dtype=np.float64), np.asarray(v), "1", "HEARTBEAT.base_mode"
+    )
 
 
 def _mapped_signals(b: _Builder, mapping: dict[str, SignalMap], where: str, vehicle: int) -> None:
@@ -463,8 +527,10 @@ def assemble(
     diagnostics = _ledger(scan, rx_outliers, first_rx)
     b = _Builder(where, tables, rx, timeline, channels, {}, diagnostics)
     _default_signals(b)
-    _mapped_signals(b, mapping, mapping_path or where, vehicle)
+    _autopilot_signals(b, motor_channels(params))
     events, vehicle_text = _heartbeat_events(b, vehicle)
+    _armed_signal(b, events)
+    _mapped_signals(b, mapping, mapping_path or where, vehicle)
     events += _text_events(b)
     for k, seg in enumerate(timeline.segments[1:], start=1):
         ref = timeline.ref_ms[k] * 1.0e-3
@@ -553,6 +619,13 @@ def assemble(
     ends += [e.time_s for e in events]
     duration = max(ends, default=0.0)
     segments = timeline.segments or (Segment(0.0, duration, "start"),)
+    origin: float | None = None
+    origin_clock = ""
+    if timeline.master and timeline.ref_ms.size:
+        origin = float(timeline.ref_ms[0]) * 1.0e-3 - float(timeline.place_s[0])
+        origin_clock = f"boot clock ({timeline.master}.time_boot_ms)"
+    elif timeline.rx0_us:
+        origin, origin_clock = timeline.rx0_us * 1.0e-6, "receive clock (Unix time)"
     return LogRecord(
         file=where,
         format="mavlink-tlog",
@@ -565,4 +638,6 @@ def assemble(
         segments=segments,
         vehicle=vehicle_text,
         message_counts=dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))),
+        time_origin_s=origin,
+        time_origin_clock=origin_clock,
     )

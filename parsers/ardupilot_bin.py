@@ -13,11 +13,22 @@ stick_pitch     RCIN.C<RCMAP_PITCH>                     PWM normalised with RCn_
 stick_roll      RCIN.C<RCMAP_ROLL>
 elevator_cmd    RCOU.C<n> with SERVOn_FUNCTION = 19     ``RCn_FUNCTION`` and ``Ch<n>`` on old
 aileron_cmd     RCOU.C<n> with SERVOn_FUNCTION = 4      firmware
+pitch_desired   ATT.DesPitch, ATT.DesRoll               the autopilot's desired attitude
+roll_desired
+pitch_rate_out  RATE.POut, RATE.ROut                    rate controller output, normalised to
+roll_rate_out                                           its limit (Copter 3.x logs +-5000)
+motor_<n>       RCOU.C<n> with SERVOn_FUNCTION = 32+n   PWM [us]; without SERVOn_FUNCTION a
+                                                        Copter's outputs 1..N of its frame
+armed           EV ARMED (10) / DISARMED (11)           step signal, 1 armed
+landed          EV LAND_COMPLETE (18) / NOT_LANDED (28) step signal, 1 landed
 raw streams     ATT.DesPitch/DesRoll, RATE.PDes/RDes,   ``raw:<MSG.field>``; PIDP/PIDR Flags and
                 AETR.Elev/Ail, PIDP/PIDR.*              Dmod are saturation evidence
-events          MODE (mode changes), MSG (texts)
-parameters      PARM
+events          MODE (mode changes), MSG (texts),       EV and ERR as ``arm`` / ``other``
+                EV (arming, landing), ERR (failsafes)
+parameters      PARM (ANGLE_MAX, MOT_PWM_MIN/MAX, ...)
 ==============  ======================================  =====================================
+
+``time_origin_s`` is the boot clock (TimeUS or TimeMS) at ``t = 0``.
 
 Traps (DataFlash has no checksum, so damage shows only as implausible content):
 
@@ -47,7 +58,13 @@ from ._dataflash_decoded import DecodedLog, Int64Array, MessageData
 from ._dataflash_dfreader import decode_dfreader
 from ._dataflash_fast import decode_fast
 from .errors import CorruptLogError, EmptyLogError, LogNotFoundError, MappingError
-from .mapping import ArduPilotChannels, ardupilot_channels, normalise_pwm, unit_factor
+from .mapping import (
+    ArduPilotChannels,
+    ardupilot_channels,
+    motor_channels,
+    normalise_pwm,
+    unit_factor,
+)
 from .record import Diagnostic, Event, FloatArray, LogRecord, Segment, Signal
 
 if TYPE_CHECKING:
@@ -69,7 +86,25 @@ DEFAULT_UNITS: dict[tuple[str, str], str] = {
 PLAUSIBLE = {"rad": 1.05 * math.pi, "rad/s": 50.0, "pwm_min_us": 800.0, "pwm_max_us": 2200.0}
 
 _DATA_TYPES = ("ATT", "RATE", "RCIN", "RCOU", "IMU", "AETR", "PIDP", "PIDR")
-_WANTED = (*_DATA_TYPES, "MODE", "MSG", "PARM", "GPS", "FMTU", "UNIT", "MULT")
+_WANTED = (*_DATA_TYPES, "MODE", "MSG", "EV", "ERR", "PARM", "GPS", "FMTU", "UNIT", "MULT")
+#: The largest |RATE.POut| of firmware that logs the output normalised to +-1; Copter 3.x logs it
+#: in control units with its limit at +-5000.
+_RATE_OUT_LEGACY_LIMIT = 5000.0
+#: EV ids (ArduPilot's Log_Event): arming and landing.
+_EV_ARMED, _EV_DISARMED, _EV_LANDED, _EV_NOT_LANDED = 10, 11, 18, 28
+_EV_NAMES = {
+    7: "AP_STATE", 8: "SYSTEM_TIME_SET", 9: "INIT_SIMPLE_BEARING", 10: "ARMED", 11: "DISARMED",
+    15: "AUTO_ARMED", 16: "TAKEOFF", 17: "LAND_COMPLETE_MAYBE", 18: "LAND_COMPLETE",
+    19: "LOST_GPS", 21: "FLIP_START", 22: "FLIP_END", 25: "SET_HOME", 26: "SET_SIMPLE_ON",
+    27: "SET_SIMPLE_OFF", 28: "NOT_LANDED", 29: "SET_SUPERSIMPLE_ON",
+}  # fmt: skip
+_ERR_SUBSYSTEMS = {
+    1: "MAIN", 2: "RADIO", 3: "COMPASS", 4: "OPTFLOW", 5: "FAILSAFE_RADIO", 6: "FAILSAFE_BATT",
+    7: "FAILSAFE_GPS", 8: "FAILSAFE_GCS", 9: "FAILSAFE_FENCE", 10: "FLIGHT_MODE", 11: "GPS",
+    12: "CRASH_CHECK", 13: "FLIP", 14: "AUTOTUNE", 15: "PARACHUTE", 16: "EKFCHECK",
+    17: "FAILSAFE_EKFINAV", 18: "BARO", 19: "CPU", 20: "FAILSAFE_ADSB", 21: "TERRAIN",
+    22: "NAVIGATION", 23: "FAILSAFE_TERRAIN", 24: "EKF_PRIMARY", 25: "THRUST_LOSS_CHECK",
+}  # fmt: skip
 _PID_FIELDS = ("Tar", "Act", "Err", "Des", "P", "I", "D", "FF", "AFF", "DFF", "Dmod", "SRate", "Flags")
 _SI = {"deg": (math.pi / 180.0, "rad"), "deg/s": (math.pi / 180.0, "rad/s"), "rad": (1.0, "rad")}
 _SI["rad/s"] = (1.0, "rad/s")
@@ -315,8 +350,11 @@ class _Builder:
         self._sticks(chans)
         self._outputs(chans)
         self._raw_streams()
-        self._user_mapping()
         events, vehicle = self._events()
+        frame = next((e.text[6:].strip() for e in events if e.text.startswith("Frame:")), "")
+        self._autopilot_loop(params, vehicle, frame)
+        self._states()
+        self._user_mapping()
         for note in chans.notes:
             self.diags.append(Diagnostic("note", note, damage=False))
         for want, what in (("pitch", "attitude (ATT)"), ("stick_pitch", "pitch stick (RCIN)")):
@@ -346,6 +384,8 @@ class _Builder:
             segments=(Segment(0.0, duration, "start"),),
             vehicle=vehicle,
             message_counts=dict(sorted(d.counts.items())),
+            time_origin_s=t0 * tick,
+            time_origin_clock=f"boot clock ({clock})",
         )
 
     def _seconds(self, k: _Kept) -> FloatArray:
@@ -492,6 +532,66 @@ class _Builder:
                 if k.msg.has(col):
                     self._add(f"raw:{msg_name}.{col}", msg_name, col, unit_override=override)
 
+    def _autopilot_loop(self, params: dict[str, float], vehicle: str, frame: str) -> None:
+        """Desired attitude, rate controller output and motor outputs (flight events use them)."""
+        self._add("pitch_desired", "ATT", "DesPitch")
+        self._add("roll_desired", "ATT", "DesRoll")
+        rate = self.kept.get("RATE")
+        if rate is not None:
+            for name, col in (("pitch_rate_out", "POut"), ("roll_rate_out", "ROut")):
+                if not rate.msg.has(col):
+                    continue
+                raw = rate.msg.column(col)[rate.keep]
+                finite = raw[np.isfinite(raw)]
+                legacy = finite.size > 0 and float(np.max(np.abs(finite))) > 1.5
+                scale = 1.0 / _RATE_OUT_LEGACY_LIMIT if legacy else 1.0
+                if self._add(name, "RATE", col, unit_override=(scale, "1")) and legacy:
+                    self.diags.append(
+                        Diagnostic(
+                            "note",
+                            f"RATE.{col} is logged in control units (older firmware): read as a "
+                            f"fraction of its +-{_RATE_OUT_LEGACY_LIMIT:g} limit.",
+                            damage=False,
+                        )
+                    )
+        k = self.kept.get("RCOU")
+        if k is None:
+            return
+        motors = motor_channels(params, frame if "Copter" in vehicle else "")
+        for n, ch in motors.items():
+            col = f"C{ch}" if k.msg.has(f"C{ch}") else f"Ch{ch}"
+            self._add(f"motor_{n}", "RCOU", col, unit_override=(1.0, "us"))
+        if not motors and ("Copter" in vehicle or "Heli" in vehicle):
+            self.diags.append(
+                Diagnostic(
+                    "no-signal",
+                    "no SERVOn_FUNCTION motor parameter and no 'Frame:' message: the motor outputs "
+                    "are unknown, so motor clipping is not examined.",
+                    damage=False,
+                )
+            )
+
+    def _states(self) -> None:
+        """``armed`` and ``landed`` as step signals from the EV records."""
+        k = self.kept.get("EV")
+        msg = self.d.messages.get("EV")
+        if msg is None or not msg.has("Id") or msg.count == 0:
+            return
+        ids = msg.column("Id").astype(np.int64)
+        t_raw = np.asarray(self._event_times(msg), dtype=np.int64) if k is None else k.t_raw
+        if k is not None:
+            ids = ids[k.keep]
+        tick = next(iter(self.kept.values())).tick_s
+        t_s = (t_raw - self.t0_raw).astype(np.float64) * tick
+        for name, on, off in (("armed", _EV_ARMED, _EV_DISARMED), ("landed", _EV_LANDED, _EV_NOT_LANDED)):
+            sel = (ids == on) | (ids == off)
+            if not sel.any():
+                continue
+            t, v = t_s[sel], (ids[sel] == on).astype(np.float64)
+            if t[0] > 0.0:  # the opposite state held before the first change
+                t, v = np.concatenate(([0.0], t)), np.concatenate(([1.0 - v[0]], v))
+            self.signals[name] = Signal(name, t, v, "1", f"EV.Id ({on}/{off})")
+
     def _user_mapping(self) -> None:
         mapping = self.options.mapping
         if mapping is None:
@@ -543,6 +643,22 @@ class _Builder:
             break
         for t_raw, s in texts:
             events.append(Event((t_raw - self.t0_raw) * tick, "text", s, "MSG.Message"))
+        ev = self.d.messages.get("EV")
+        if ev is not None and ev.has("Id"):
+            for t_raw, i in zip(self._event_times(ev), ev.column("Id").tolist(), strict=True):
+                n = int(i)
+                kind = "arm" if n in (_EV_ARMED, _EV_DISARMED) else "other"
+                text = f"{_EV_NAMES.get(n, 'event')} ({n})"
+                events.append(Event((t_raw - self.t0_raw) * tick, kind, text, "EV.Id"))
+        err = self.d.messages.get("ERR")
+        if err is not None and err.has("Subsys") and err.has("ECode"):
+            codes = zip(err.column("Subsys").tolist(), err.column("ECode").tolist(), strict=True)
+            for t_raw, (sub, code) in zip(self._event_times(err), codes, strict=True):
+                name = _ERR_SUBSYSTEMS.get(int(sub), f"subsystem {int(sub)}")
+                what = "cleared" if int(code) == 0 else f"code {int(code)}"
+                events.append(
+                    Event((t_raw - self.t0_raw) * tick, "other", f"ERR {name} {what}", "ERR.Subsys")
+                )
         mode = self.kept.get("MODE")
         if mode is not None and (mode.msg.has("ModeNum") or mode.msg.has("Mode")):
             col = "ModeNum" if mode.msg.has("ModeNum") else "Mode"

@@ -318,6 +318,8 @@ def read_csv(path: str | Path, options: ReadOptions) -> LogRecord:
         start_time_unix_s=t0 if 9.0e8 <= t0 <= 4.2e9 else None,
         segments=segments,
         message_counts={"rows": int(kept_rows.size)},
+        time_origin_s=t0,
+        time_origin_clock=f"the {time_name} column",
     )
 
 

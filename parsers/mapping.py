@@ -34,7 +34,7 @@ from typing import Literal
 import numpy as np
 
 from .errors import MappingError
-from .record import CANONICAL_SIGNALS, FloatArray
+from .record import CANONICAL_SIGNALS, MAX_MOTORS, FloatArray
 
 __all__ = [
     "AILERON_FUNCTION",
@@ -45,6 +45,7 @@ __all__ = [
     "SignalMap",
     "ardupilot_channels",
     "load_channel_map",
+    "motor_channels",
     "normalise_pwm",
     "unit_factor",
 ]
@@ -265,3 +266,31 @@ def ardupilot_channels(params: dict[str, float]) -> ArduPilotChannels:
         servo=servo,
         notes=tuple(notes),
     )
+
+
+#: SERVOn_FUNCTION of motor 1 minus one: motor n is function 32 + n (33 ... 40).
+MOTOR_FUNCTION_0 = 32
+#: Motors of a Copter frame named in its ``Frame: ...`` message (firmware before SERVOn_FUNCTION).
+FRAME_MOTORS = {"QUAD": 4, "HEXA": 6, "Y6": 6, "OCTA": 8, "OCTA_QUAD": 8, "TRI": 3}
+
+
+def motor_channels(params: dict[str, float], frame: str = "") -> dict[int, int]:
+    """Motor number -> output channel (1-based) of an ArduPilot vehicle.
+
+    ``SERVOn_FUNCTION`` (``RCn_FUNCTION`` before 2017) 33 ... 40 where the log has it; else, for a
+    Copter whose ``Frame: QUAD`` message is given as ``frame``, motor n on output n (what that
+    firmware did); else none.
+    """
+    out: dict[int, int] = {}
+    for key, value in params.items():
+        for prefix in ("SERVO", "RC"):
+            if key.startswith(prefix) and key.endswith("_FUNCTION"):
+                ch = key[len(prefix) : -len("_FUNCTION")]
+                motor = int(value) - MOTOR_FUNCTION_0
+                if ch.isdigit() and 1 <= motor <= MAX_MOTORS:
+                    out.setdefault(motor, int(ch))
+    if out:
+        return dict(sorted(out.items()))
+    words = frame.split()
+    n = FRAME_MOTORS.get(words[0].upper(), 0) if words else 0
+    return {m: m for m in range(1, n + 1)}

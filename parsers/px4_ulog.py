@@ -72,7 +72,7 @@ from scipy.spatial.transform import Rotation
 
 from .errors import CorruptLogError, EmptyLogError, LogNotFoundError, MappingError
 from .mapping import normalise_pwm, unit_factor
-from .record import CANONICAL_SIGNALS, Diagnostic, Event, FloatArray, LogRecord, Segment, Signal
+from .record import CANONICAL_SIGNALS, MAX_MOTORS, Diagnostic, Event, FloatArray, LogRecord, Segment, Signal
 
 if TYPE_CHECKING:
     from . import ReadOptions
@@ -124,6 +124,28 @@ _SOURCE_RE = re.compile(r"^(?P<topic>[A-Za-z0-9_]+)(?:\[(?P<multi>\d+)\])?\.(?P<
 
 BoolArray = npt.NDArray[np.bool_]
 Int64Array = npt.NDArray[np.int64]
+
+
+#: Step signals (states) that do not decide where t = 0 is: the state at t = 0 is their last
+#: sample at or before it.
+_STATE_SIGNALS = ("armed", "landed")
+
+
+def _from_zero(sig: Signal) -> Signal:
+    """A step signal without samples before t = 0 (the one in force then is moved to t = 0)."""
+    before = np.flatnonzero(sig.time_s <= 0.0)
+    if before.size == 0:
+        return sig
+    k = int(before[-1])
+    t = np.concatenate(([0.0], sig.time_s[k + 1 :]))
+    v = np.concatenate((sig.values[k : k + 1], sig.values[k + 1 :]))
+    return Signal(sig.name, t, v, sig.unit, sig.source)
+
+
+#: vehicle_status.arming_state of an armed vehicle.
+_ARMING_STATE_ARMED = 2
+#: MAV_TYPE of PX4 multicopters -> motors on the main outputs (quad 2, hexa 13, octo 14, tri 15).
+_MULTICOPTER_TYPES = {2: 4, 13: 6, 14: 8, 15: 3}
 
 
 def quaternion_to_pitch_roll(q: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -254,6 +276,7 @@ def read_ulog(path: str | Path, options: ReadOptions) -> LogRecord:
     b.sticks()
     b.surfaces()
     b.raw_streams()
+    b.autopilot_loop()
     b.user_mapping()
     if not b.signals:
         diags.append(
@@ -265,7 +288,7 @@ def read_ulog(path: str | Path, options: ReadOptions) -> LogRecord:
             )
         )
     hi_us = window[1]
-    all_t = [s.time_s for s in b.signals.values() if s.samples]
+    all_t = [s.time_s for n, s in b.signals.items() if s.samples and n not in _STATE_SIGNALS]
     if all_t:
         t0 = min(float(t[0]) for t in all_t)
         t1 = max(float(t[-1]) for t in all_t)
@@ -275,6 +298,9 @@ def read_ulog(path: str | Path, options: ReadOptions) -> LogRecord:
     signals = {
         name: Signal(name, s.time_s - t0, s.values, s.unit, s.source) for name, s in b.signals.items()
     }
+    for name in _STATE_SIGNALS:
+        if name in signals:
+            signals[name] = _from_zero(signals[name])
     t0_us = b.t_origin_us + round(t0 / _US)
     events = _events(ulog, topics, t0_us, window, diags)
     dropouts = ulog.dropouts
@@ -306,6 +332,8 @@ def read_ulog(path: str | Path, options: ReadOptions) -> LogRecord:
         segments=(Segment(0.0, t1 - t0, "start"),),
         vehicle=_vehicle(ulog, b.parameters),
         message_counts=dict(sorted(counts.items())),
+        time_origin_s=t0_us * _US,
+        time_origin_clock="boot clock (ULog timestamp)",
     )
 
 
@@ -691,6 +719,45 @@ class _Builder:
         for ac in self.instances("actuator_controls_0"):
             self._raw(ac, "control[0]", "1")
             self._raw(ac, "control[1]", "1")
+
+    def autopilot_loop(self) -> None:
+        """Desired attitude, motor outputs, armed and landed state (flight events use them)."""
+        sp = self.topic("vehicle_attitude_setpoint")
+        if sp is not None and all(sp.has(f"q_d[{i}]") for i in range(4)):
+            q = np.column_stack([sp.values(f"q_d[{i}]") for i in range(4)])
+            with np.errstate(invalid="ignore", over="ignore"):
+                norm = np.sqrt(np.sum(q * q, axis=1))
+            ok = np.isfinite(norm) & (np.abs(norm - 1.0) <= QUAT_DROP)
+            pitch = np.full(q.shape[0], np.nan)
+            roll = np.full(q.shape[0], np.nan)
+            pitch[ok], roll[ok] = quaternion_to_pitch_roll(q[ok])
+            self.add("pitch_desired", sp, pitch, "rad", "vehicle_attitude_setpoint.q_d")
+            self.add("roll_desired", sp, roll, "rad", "vehicle_attitude_setpoint.q_d")
+        elif sp is not None and sp.has("pitch_body") and sp.has("roll_body"):
+            self.add("pitch_desired", sp, sp.values("pitch_body"), "rad", "vehicle_attitude_setpoint.pitch_body")
+            self.add("roll_desired", sp, sp.values("roll_body"), "rad", "vehicle_attitude_setpoint.roll_body")
+        motors = self.topic("actuator_motors")
+        if motors is not None:
+            for i in range(MAX_MOTORS):
+                if motors.has(f"control[{i}]"):
+                    self.add(f"motor_{i + 1}", motors, motors.values(f"control[{i}]"), "1",
+                             f"actuator_motors.control[{i}]")  # fmt: skip
+        elif int(self.parameters.get("MAV_TYPE", 0)) in _MULTICOPTER_TYPES:
+            out = self.topic("actuator_outputs")
+            if out is not None:
+                n = int(np.max(out.values("noutputs"))) if out.has("noutputs") else 0
+                for i in range(min(n, MAX_MOTORS, _MULTICOPTER_TYPES[int(self.parameters["MAV_TYPE"])])):
+                    if out.has(f"output[{i}]"):
+                        self.add(f"motor_{i + 1}", out, out.values(f"output[{i}]"), "us",
+                                 f"actuator_outputs.output[{i}]")  # fmt: skip
+        status = self.topic("vehicle_status")
+        if status is not None and status.has("arming_state"):
+            armed = (status.values("arming_state") == _ARMING_STATE_ARMED).astype(np.float64)
+            self.add("armed", status, armed, "1", "vehicle_status.arming_state")
+        land = self.topic("vehicle_land_detected")
+        if land is not None and land.has("landed"):
+            self.add("landed", land, (land.values("landed") != 0).astype(np.float64), "1",
+                     "vehicle_land_detected.landed")  # fmt: skip
 
     def _raw(self, topic: _Topic, fld: str, unit: str) -> None:
         if topic.has(fld):

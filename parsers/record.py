@@ -3,7 +3,8 @@
 Conventions
 -----------
 - Time is float64 seconds from the log's first sample (``LogRecord.start_time_unix_s`` keeps the
-  absolute start where the log has one). Readers keep the format's integer clock internally and
+  absolute start where the log has one, ``LogRecord.time_origin_s`` the log's own clock, e.g. the
+  vehicle's boot clock, at ``t = 0``). Readers keep the format's integer clock internally and
   convert once.
 - Values are SI: rad, rad/s; stick and servo channels normalised to [-1, 1] have unit ``"1"``.
 - Every signal names its provenance (``"ATTITUDE.pitch"``, ``"RCIN.C2"``) so a user can check it.
@@ -26,6 +27,7 @@ __all__ = [
     "Event",
     "FloatArray",
     "LogFormat",
+    "MAX_MOTORS",
     "LogRecord",
     "Segment",
     "Signal",
@@ -44,6 +46,9 @@ FORMATS: tuple[LogFormat, ...] = (
     "ulog",
 )
 
+#: Motor outputs kept as canonical ``motor_1`` ... ``motor_<MAX_MOTORS>``.
+MAX_MOTORS = 8
+
 #: Canonical signal names and their SI unit ("1" is a normalised stick or servo value in [-1, 1];
 #: stick and surface signals may instead be "rad" where the source gives a deflection angle).
 CANONICAL_SIGNALS: dict[str, str] = {
@@ -59,6 +64,14 @@ CANONICAL_SIGNALS: dict[str, str] = {
     "aileron_cmd": "1",
     "elevator": "1",
     "aileron": "1",
+    # The autopilot's own loop (flight events, pio_inspect.events): what it asked for, what it did.
+    "pitch_desired": "rad",
+    "roll_desired": "rad",
+    "pitch_rate_out": "1",
+    "roll_rate_out": "1",
+    "armed": "1",
+    "landed": "1",
+    **{f"motor_{n}": "us" for n in range(1, MAX_MOTORS + 1)},
 }
 
 DiagnosticKind = Literal[
@@ -221,6 +234,12 @@ class LogRecord:
         From the first to the last sample of any signal. [s]
     start_time_unix_s
         Absolute time of ``t = 0`` where the log has it (tlog receive clock, GPS), else None.
+    time_origin_s
+        The log's own clock at ``t = 0`` (the vehicle's boot clock for DataFlash, tlog and ULog,
+        the recorder's log time for MCAP and ROS bags, the time column's first value for CSV),
+        so a time ``t`` reads ``t + time_origin_s`` on the log's clock; None when unknown. [s]
+    time_origin_clock
+        What that clock is, for the user (``"boot clock (TimeMS)"``); "" when unknown.
     segments
         Continuous-clock segments; one when the log never rebooted.
     vehicle
@@ -240,6 +259,8 @@ class LogRecord:
     segments: tuple[Segment, ...] = ()
     vehicle: str = ""
     message_counts: dict[str, int] = field(default_factory=dict)
+    time_origin_s: float | None = None
+    time_origin_clock: str = ""
 
     @property
     def damaged(self) -> bool:
@@ -256,6 +277,8 @@ class LogRecord:
             "format": self.format,
             "duration_s": round(self.duration_s, 3),
             "start_time_unix_s": self.start_time_unix_s,
+            "time_origin_s": self.time_origin_s,
+            "time_origin_clock": self.time_origin_clock,
             "vehicle": self.vehicle,
             "signals": {
                 name: {

@@ -35,6 +35,8 @@ Traps
 
 from __future__ import annotations
 
+import dataclasses
+
 import sqlite3
 import struct
 from collections.abc import Iterable
@@ -206,19 +208,7 @@ def _compare_counts(rec: LogRecord, info: dict[str, Any] | None) -> LogRecord:
         count=abs(declared - found),
         damage=False,
     )
-    return LogRecord(
-        file=rec.file,
-        format=rec.format,
-        signals=rec.signals,
-        events=rec.events,
-        parameters=rec.parameters,
-        diagnostics=(*rec.diagnostics, diag),
-        duration_s=rec.duration_s,
-        start_time_unix_s=rec.start_time_unix_s,
-        segments=rec.segments,
-        vehicle=rec.vehicle,
-        message_counts=rec.message_counts,
-    )
+    return dataclasses.replace(rec, diagnostics=(*rec.diagnostics, diag))
 
 
 def _wanted(options: ReadOptions) -> dict[str, list[str]]:

@@ -51,8 +51,11 @@ def test_log171_counts_and_span(tmp_path: Path) -> None:
     assert signals["pitch"]["source"] == "ATT.Pitch"
     assert signals["stick_pitch"]["samples"] == 2383
     assert signals["pitch_rate"]["source"] == "RATE.P"
-    # ATT runs from 11.5 s to 254.0 s on the TimeMS clock: a span of 242.5 s.
-    assert doc["duration_s"] == pytest.approx(242.5, abs=0.1)
+    # ATT runs from 11.5 s to 254.0 s on the TimeMS clock, RCOU (the motors) to 254.061 s: the
+    # record spans 242.6 s from the first ATT/RATE/RCIN/RCOU record at 11.459 s.
+    assert doc["duration_s"] == pytest.approx(254.061 - 11.459, abs=1e-6)
+    assert doc["time_origin_s"] == pytest.approx(11.459, abs=1e-9)
+    assert doc["time_origin_clock"] == "boot clock (TimeMS)"
     att = decode_fast(LOG171, ["ATT"]).messages["ATT"].time_raw()
     assert att is not None
     assert (round(att[0] / 1000, 1), round(att[-1] / 1000, 1)) == (11.5, 254.0)
