@@ -23,6 +23,7 @@ from parsers import Diagnostic, LogRecord, Signal
 
 from .config import PCDConfig
 from .detect import DetectConfig, DetectionResult, Episode
+from .events import FlightEvents, find_flight_events
 from .identify.grid import Grid, GridError, common_grid
 from .identify.loop import loop_margins
 from .identify.pilot import (
@@ -142,6 +143,11 @@ class AnalysisResult:
     stick_full_scale_rad
         The deflection a normalised stick of 1.0 stands for (``DetectConfig``), for ``Kp`` in the
         paper's units (deg of stick per deg of error). [rad]
+    time_origin_s, time_origin_clock
+        The log's own clock at t = 0 and its name (:class:`parsers.LogRecord`). [s]
+    flight_events
+        Loss of control, control saturation, attitude tracking, a log that ends in flight
+        (:mod:`pio_inspect.events`), or None when not searched.
     """
 
     file: str
@@ -158,6 +164,9 @@ class AnalysisResult:
     whatif: WhatIfPrediction | None = None
     stick_unit: str = ""
     stick_full_scale_rad: float = math.nan
+    time_origin_s: float | None = None
+    time_origin_clock: str = ""
+    flight_events: FlightEvents | None = None
 
     @property
     def kp_unit(self) -> str:
@@ -203,6 +212,8 @@ class AnalysisResult:
             "format": self.format,
             "axis": self.axis,
             "duration_s": self.duration_s,
+            "time_origin_s": self.time_origin_s,
+            "time_origin_clock": self.time_origin_clock,
             "window_s": list(self.window_s),
             "pilot_model": None if self.pilot_model is None else self._pilot_dict(self.pilot_model),
             "vehicle_model": None if self.vehicle_model is None else self.vehicle_model.to_dict(),
@@ -225,6 +236,9 @@ class AnalysisResult:
             "episodes": [e.to_dict() for e in self.episodes],
             "detection": None if self.detection is None else self.detection.to_dict(),
             "whatif": None if self.whatif is None else self.whatif.to_dict(),
+            "flight_events": []
+            if self.flight_events is None
+            else [e.to_dict() for e in self.flight_events.events],
             "diagnostics": [d.to_dict() for d in self.diagnostics],
         }
 
@@ -614,6 +628,8 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
             None,
             (),
             record.diagnostics + tuple(notes),
+            time_origin_s=record.time_origin_s,
+            time_origin_clock=record.time_origin_clock,
         )
     record, implausible = check_plausible(record, (names.attitude, names.target), (names.rate,))
     stick = record.signals.get(names.stick)
@@ -633,6 +649,8 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         replay=opts.whatif,
     )
     notes.extend(_note(n) for n in stage_notes)
+    events = find_flight_events(record, surface=sat)
+    notes.extend(_note(f"flight events: {n}") for n in events.notes)
     return AnalysisResult(
         file=record.file,
         format=record.format,
@@ -648,4 +666,7 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         whatif=prediction,
         stick_unit="" if stick is None else stick.unit,
         stick_full_scale_rad=opts.detect.stick_full_scale_rad,
+        time_origin_s=record.time_origin_s,
+        time_origin_clock=record.time_origin_clock,
+        flight_events=events,
     )

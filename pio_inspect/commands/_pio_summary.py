@@ -7,6 +7,7 @@ import math
 from typing import Any, Literal
 
 from ..analysis import AnalysisResult
+from ..clock import Clock
 from ..config import PCDConfig
 from ..replay import PCD_PIO_SHARE
 from . import _output
@@ -90,8 +91,9 @@ def _verdict(doc: Any, episode: bool, without: Any = None) -> str:
     return f"no PIO: its oscillation stays under the verdict's threshold ({size})"
 
 
-def detection_lines(result: AnalysisResult) -> list[str]:
+def detection_lines(result: AnalysisResult, clock: Clock | None = None) -> list[str]:
     """Lines for the summary: what was found, or why detection was not possible."""
+    clock = clock or Clock()
     lines: list[str] = []
     safe = _output.terminal_safe
     det = result.detection
@@ -113,13 +115,13 @@ def detection_lines(result: AnalysisResult) -> list[str]:
                 else f", rate-saturated {100 * e.rate_saturated_fraction:.0f}%"
             )
             lines.append(
-                f"          {e.start_s:7.1f}-{e.end_s:.1f} s  {e.frequency_rad_s:.2f} rad/s  "
+                f"          {clock.span(e.start_s, e.end_s)}  {e.frequency_rad_s:.2f} rad/s  "
                 f"{e.amplitude_deg:.1f} deg  phase {e.phase_deg:.0f} deg  {e.severity}, {cat}{sat}"
                 f"  [{'+'.join(e.detectors)}]{'' if e.mode is None else '  mode ' + safe(e.mode, 40)}"
             )
             lines.extend(f"            caveat: {safe(n, 300)}" for n in e.notes)
     for r in det.rejected:
-        lines.append(f"          set aside {r.start_s:.1f}-{r.end_s:.1f} s: {safe(r.reason, 300)}")
+        lines.append(f"          set aside {clock.span(r.start_s, r.end_s)}: {safe(r.reason, 300)}")
     if det.supported and det.reason:
         lines.append(f"          note: {_output.terminal_safe(det.reason, 300)}")
     w = result.whatif

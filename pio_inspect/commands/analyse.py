@@ -14,10 +14,12 @@ from parsers import LogRecord
 from ..analysis import AnalyseOptions, AnalysisResult, analyse_record
 from ..errors import PioInspectError
 from . import _output
+from ..clock import Clock
+from ._events_summary import verdict_lines
 from ._pio_summary import add_pio_arguments, detection_lines, parse_pcd, pio_exit_status
 from .info import read_for_command
 
-__all__ = ["check_window", "format_analysis", "options_from_args", "register", "run"]
+__all__ = ["check_window", "format_analysis", "options_from_args", "register", "result_clock", "run"]
 
 _DEG = math.pi / 180.0
 
@@ -51,6 +53,14 @@ def register(sub: Any) -> None:
         type=float,
         default=30.0,
         help="length of the sliding pilot fits in seconds (0 for none; default 30)",
+    )
+    p.add_argument(
+        "--clock",
+        choices=("record", "log"),
+        default="record",
+        help="times in the text and the report: from t = 0 with the log's own clock beside them "
+        "(record, default) or on the log's own clock, e.g. the boot clock (log); the JSON keeps "
+        "t = 0 and gives time_origin_s",
     )
     p.add_argument("--json", metavar="PATH|-", help="write the JSON document (- for stdout)")
     p.add_argument("--report", metavar="PATH.html", help="write a self-contained HTML report")
@@ -130,15 +140,21 @@ def run(args: argparse.Namespace) -> int:
     result = analyse_record(record, options)
     if args.json:
         _output.write_json(result.to_dict(), args.json)
+    clock = result_clock(result, getattr(args, "clock", "record"))
     if getattr(args, "report", None):
         from ..report import write_analysis_report
 
-        write_analysis_report(record, result, args.report)
+        write_analysis_report(record, result, args.report, clock=clock)
     if args.json != "-":
-        sys.stdout.write(format_analysis(result))
+        sys.stdout.write(format_analysis(result, clock))
     if getattr(args, "report", None):
         sys.stderr.write(f"pio-inspect: report written to {_output.terminal_safe(args.report, 300)}\n")
     return pio_exit_status(args, result, _output.report_damage(record))
+
+
+def result_clock(result: AnalysisResult, choice: str = "record") -> Clock:
+    """How the text and the report show this result's times (``--clock``)."""
+    return Clock(result.time_origin_s, result.time_origin_clock, "log" if choice == "log" else "record")
 
 
 def _pm(v: float | None) -> str:
@@ -160,15 +176,21 @@ def _kp_units(result: AnalysisResult, kp: float) -> list[str]:
     return []
 
 
-def format_analysis(result: AnalysisResult) -> str:
-    """The short readable summary: pilot (with confidence), vehicle, saturation, then why not."""
+def format_analysis(result: AnalysisResult, clock: Clock | None = None) -> str:
+    """The short readable summary: the verdict, flight events, pilot (with confidence), vehicle,
+    saturation, PIO episodes, then why not."""
     safe = _output.terminal_safe
+    clock = clock or result_clock(result)
     a, b = result.window_s
     lines = [
         f"file      {safe(result.file, 300)}",
-        f"format    {result.format}, {result.duration_s:.1f} s, axis {result.axis}, window {a:.1f}-{b:.1f} s",
-        "",
+        f"format    {result.format}, {result.duration_s:.1f} s, axis {result.axis}, "
+        f"window {clock.span(a, b)}",
     ]
+    if clock.header():
+        lines.append(f"clock     {safe(clock.header(), 300)}")
+    lines.extend(verdict_lines(result, clock))
+    lines.append("")
     p = result.pilot_model
     if p is None:
         lines.append("pilot     no fit (see the notes below)")
@@ -207,7 +229,10 @@ def format_analysis(result: AnalysisResult) -> str:
         )
     sat = result.rate_saturation
     if sat is None:
-        lines.append("saturation not analysed (no surface signal)")
+        lines.append(
+            "saturation surface rate limit not analysed (no surface signal); motor and rate "
+            "controller saturation are flight events"
+        )
     else:
         if sat.rate_limit_per_s is None:
             limit = "no rate limit reached"
@@ -229,7 +254,7 @@ def format_analysis(result: AnalysisResult) -> str:
                 parts.append(f"Dmod < 1 {100 * ev.dmod_reduced_fraction:.1f}%")
             if parts:
                 lines.append(f"          autopilot {ev.source}: {', '.join(parts)} of samples")
-    lines.extend(detection_lines(result))
+    lines.extend(detection_lines(result, clock))
     notes = _field_listings_folded(result)
     for label, fit_notes in (
         ("pilot model", p.notes if p is not None else ()),

@@ -17,7 +17,9 @@ from .render import render_report
 __all__ = ["write_analysis_report"]
 
 
-def write_analysis_report(record: LogRecord, result: Any, path: str | os.PathLike[str]) -> Path:
+def write_analysis_report(
+    record: LogRecord, result: Any, path: str | os.PathLike[str], *, clock: Any = None
+) -> Path:
     """Render the report of ``result`` (an :class:`~pio_inspect.analysis.AnalysisResult`) to ``path``.
 
     The report reads the result's ``to_dict()`` document (interfaces.md names) and, where the
@@ -36,7 +38,9 @@ def write_analysis_report(record: LogRecord, result: Any, path: str | os.PathLik
     )
     doc = result.to_dict()
     html = render_report(
-        report_input_from_result(record, doc, tool_version=__version__, whatif_result=runs)
+        report_input_from_result(
+            record, doc, tool_version=__version__, whatif_result=runs, clock=clock
+        )
     )
     out = Path(path)
     try:

@@ -1,0 +1,79 @@
+"""Times for people: seconds from t = 0, and the log's own clock beside them where it differs.
+
+Every time inside pio-inspect (and in its JSON) is measured from the log's first sample, t = 0.
+The log's own clock (the vehicle's boot clock, the recorder's log time) reads
+``t + time_origin_s``; a user comparing with the log's messages or with another tool wants that
+one. :class:`Clock` formats a time the way the text and the report show it: ``82.7 s (log 94.1 s)``
+by default, ``94.1 s`` on the log's clock (``analyse --clock log``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+__all__ = ["Clock", "ClockChoice"]
+
+ClockChoice = Literal["record", "log"]
+
+
+@dataclass(frozen=True)
+class Clock:
+    """How times are shown.
+
+    Attributes
+    ----------
+    origin_s
+        The log's clock at t = 0, or None when the log has none. [s]
+    name
+        What that clock is (``"boot clock (TimeMS)"``).
+    choice
+        ``"record"`` (t = 0 first, the log's clock in brackets) or ``"log"`` (the log's clock).
+    """
+
+    origin_s: float | None = None
+    name: str = ""
+    choice: ClockChoice = "record"
+
+    @property
+    def differs(self) -> bool:
+        """True when the log's clock is known and not the same as t (an origin away from 0)."""
+        return self.origin_s is not None and math.isfinite(self.origin_s) and abs(self.origin_s) >= 5e-4
+
+    @property
+    def on_log(self) -> bool:
+        """True when times are shown on the log's clock."""
+        return self.choice == "log" and self.differs
+
+    def value(self, t_s: float) -> float:
+        """The shown number: t, or the log's clock. [s]"""
+        return t_s + (self.origin_s or 0.0) if self.on_log else t_s
+
+    def at(self, t_s: float, digits: int = 1) -> str:
+        """One time: ``82.7 s (log 94.1 s)``, ``94.1 s`` on the log clock, ``82.7 s`` without one."""
+        if not self.differs:
+            return f"{t_s:.{digits}f} s"
+        log = t_s + (self.origin_s or 0.0)
+        if self.on_log:
+            return f"{log:.{digits}f} s"
+        return f"{t_s:.{digits}f} s (log {log:.{digits}f} s)"
+
+    def span(self, a_s: float, b_s: float, digits: int = 1) -> str:
+        """A stretch: ``82.7-90.1 s (log 94.1-101.5 s)``."""
+        if not self.differs:
+            return f"{a_s:.{digits}f}-{b_s:.{digits}f} s"
+        o = self.origin_s or 0.0
+        if self.on_log:
+            return f"{a_s + o:.{digits}f}-{b_s + o:.{digits}f} s"
+        return f"{a_s:.{digits}f}-{b_s:.{digits}f} s (log {a_s + o:.{digits}f}-{b_s + o:.{digits}f} s)"
+
+    def header(self) -> str:
+        """A line saying which clock the times are on ("" when the log has no clock of its own)."""
+        if not self.differs:
+            return ""
+        o = self.origin_s or 0.0
+        what = self.name or "the log's clock"
+        if self.on_log:
+            return f"times on the log's {what}; t = 0 is at {o:.3f} s on it"
+        return f"times from t = 0 (the first sample), which is {o:.3f} s on the log's {what}"

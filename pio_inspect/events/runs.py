@@ -1,0 +1,79 @@
+"""Runs of a boolean mask on sample times, split where samples are missing."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from parsers import Signal
+from parsers.record import FloatArray
+
+__all__ = ["BoolArray", "at_times", "gaps", "runs", "step_at", "wrap"]
+
+BoolArray = npt.NDArray[np.bool_]
+
+
+def wrap(angle_rad: FloatArray) -> FloatArray:
+    """Angles folded into [-pi, pi). [rad]"""
+    out: FloatArray = (angle_rad + np.pi) % (2.0 * np.pi) - np.pi
+    return out
+
+
+def gaps(time_s: FloatArray, max_gap_s: float) -> BoolArray:
+    """True at sample i when the time to sample i + 1 exceeds ``max_gap_s`` (missing data)."""
+    out: BoolArray = np.zeros(time_s.size, dtype=bool)
+    if time_s.size > 1:
+        out[:-1] = np.diff(time_s) > max_gap_s
+    return out
+
+
+def runs(mask: BoolArray, broken: BoolArray | None = None) -> list[tuple[int, int]]:
+    """Index ranges ``[a, b]`` (inclusive) where ``mask`` holds; a run ends at a broken sample."""
+    m = np.asarray(mask, dtype=bool)
+    if m.size == 0:
+        return []
+    out: list[tuple[int, int]] = []
+    d = np.diff(np.concatenate(([0], m.astype(np.int8), [0])))
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1) - 1
+    for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+        if broken is None:
+            out.append((a, b))
+            continue
+        cut = np.flatnonzero(broken[a:b])
+        lo = a
+        for c in cut.tolist():
+            out.append((lo, a + c))
+            lo = a + c + 1
+        if lo <= b:
+            out.append((lo, b))
+    return out
+
+
+def step_at(sig: Signal, time_s: FloatArray) -> FloatArray:
+    """A step signal's value in force at each time (its first value before its first sample)."""
+    idx = np.searchsorted(sig.time_s, time_s, side="right") - 1
+    out: FloatArray = sig.values[np.clip(idx, 0, sig.values.size - 1)]
+    return out
+
+
+def at_times(sig: Signal, time_s: FloatArray, *, angle: bool = False) -> FloatArray:
+    """A signal at other sample times: itself where the times are its own, else interpolated.
+
+    Times outside the signal's span, or farther than 0.5 s from its samples, are NaN. Angles are
+    interpolated unwrapped and wrapped again.
+    """
+    if sig.time_s.size == time_s.size and np.array_equal(sig.time_s, time_s):
+        return sig.values.astype(np.float64)
+    ok = np.isfinite(sig.values)
+    t, v = sig.time_s[ok], sig.values[ok]
+    if t.size < 2:
+        return np.full(time_s.size, np.nan)
+    vv = np.unwrap(v) if angle else v
+    out: FloatArray = np.interp(time_s, t, vv)
+    if angle:
+        out = wrap(out)
+    j = np.clip(np.searchsorted(t, time_s), 1, t.size - 1)
+    near = np.minimum(np.abs(time_s - t[j - 1]), np.abs(t[j] - time_s))
+    out[(time_s < t[0]) | (time_s > t[-1]) | (near > 0.5)] = np.nan
+    return out

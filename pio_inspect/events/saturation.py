@@ -1,0 +1,225 @@
+"""``control_saturation``: outputs at their limits while flying.
+
+Three sources, each its own event: motor outputs clipping at the low or high limit of their
+in-flight range (:func:`pio_inspect.events.state.motor_limits`), the rate controller's output
+pinned at its limit (ArduPilot RATE.POut/ROut), and a control surface at its rate limit (the
+rate-saturation analysis of :mod:`pio_inspect.identify.saturation`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from parsers import LogRecord, Signal
+from parsers.record import FloatArray
+
+from ..identify.saturation import SaturationReport
+from .model import EventsConfig, FlightEvent
+from .runs import BoolArray, at_times, gaps, runs, step_at
+from .state import MotorLimits
+
+__all__ = ["motor_clipping", "motors_clipping_between", "rate_output_pinned", "surface_rate_limit"]
+
+
+def _clip_masks(m: Signal, limits: MotorLimits, config: EventsConfig) -> tuple[BoolArray, BoolArray]:
+    band = config.motor_clip_fraction * limits.span
+    v = np.nan_to_num(m.values, nan=np.nan)
+    with np.errstate(invalid="ignore"):
+        low = v <= limits.low + band
+        high = v >= limits.high - band
+    return low, high
+
+
+def motors_clipping_between(
+    motors: list[Signal], limits: MotorLimits | None, config: EventsConfig, a_s: float, b_s: float
+) -> list[str]:
+    """``"motor 1 low"``-style names of the motors that clip in ``[a_s, b_s]`` (for evidence)."""
+    if limits is None:
+        return []
+    out: list[str] = []
+    for n, m in enumerate(motors, start=1):
+        sel = (m.time_s >= a_s) & (m.time_s <= b_s)
+        if not sel.any():
+            continue
+        low, high = _clip_masks(m, limits, config)
+        name = m.name.replace("_", " ")
+        if high[sel].any():
+            out.append(f"{name} high")
+        elif low[sel].any():
+            out.append(f"{name} low")
+        del n
+    return out
+
+
+def _flying_at(record_time: FloatArray, flying_t: FloatArray, flying: BoolArray) -> BoolArray:
+    if flying_t.size == 0:
+        return np.zeros(record_time.size, dtype=bool)
+    idx = np.clip(np.searchsorted(flying_t, record_time, side="right") - 1, 0, flying_t.size - 1)
+    out: BoolArray = flying[idx] & (record_time >= flying_t[0]) & (record_time <= flying_t[-1])
+    return out
+
+
+def motor_clipping(
+    motors: list[Signal],
+    limits: MotorLimits | None,
+    flying_t: FloatArray,
+    flying: BoolArray,
+    config: EventsConfig,
+) -> list[FlightEvent]:
+    """Stretches (at least ``saturation_min_s``) where any motor sits at a limit while flying."""
+    if not motors or limits is None:
+        return []
+    t = motors[0].time_s
+    per: list[tuple[str, BoolArray, BoolArray]] = []
+    for m in motors:
+        low, high = _clip_masks(m, limits, config)
+        if m.time_s.size != t.size or not np.array_equal(m.time_s, t):
+            low = step_at(Signal(m.name, m.time_s, low.astype(np.float64), "1", m.source), t) > 0.5
+            high = step_at(Signal(m.name, m.time_s, high.astype(np.float64), "1", m.source), t) > 0.5
+        per.append((m.name, low, high))
+    fly = _flying_at(t, flying_t, flying)
+    any_clip = np.zeros(t.size, dtype=bool)
+    for _, low, high in per:
+        any_clip |= low | high
+    broken = gaps(t, config.max_gap_s)
+    out: list[FlightEvent] = []
+    for a, b in runs(any_clip & fly, broken):
+        end = float(t[min(b + 1, t.size - 1)])
+        if end - float(t[a]) < config.saturation_min_s:
+            continue
+        seg = slice(a, b + 1)
+        lows = [n.replace("_", " ") for n, lo, _ in per if lo[seg].any()]
+        highs = [n.replace("_", " ") for n, _, hi in per if hi[seg].any()]
+        share = float(np.mean(any_clip[seg]))
+        parts = []
+        if lows:
+            parts.append(f"{', '.join(lows)} at the low limit")
+        if highs:
+            parts.append(f"{', '.join(highs)} at the high limit")
+        unit = "us" if limits.unit == "us" else ""
+        out.append(
+            FlightEvent(
+                "control_saturation",
+                float(t[a]),
+                end,
+                "fail" if highs and lows else "warn",
+                "motor outputs clipping: " + "; ".join(parts),
+                {
+                    "source": "motors",
+                    "clipping_low": lows,
+                    "clipping_high": highs,
+                    f"low_limit{'_us' if unit else ''}": round(limits.low, 1),
+                    f"high_limit{'_us' if unit else ''}": round(limits.high, 1),
+                    "limits_from": limits.source,
+                    "band_fraction": config.motor_clip_fraction,
+                    "clipping_share": round(share, 3),
+                    "series": [m.source for m in motors],
+                },
+            )
+        )
+    return _merge(out, config.saturation_min_s)
+
+
+def _merge(events: list[FlightEvent], gap_s: float) -> list[FlightEvent]:
+    """Join motor-clipping stretches closer than ``gap_s`` (one manoeuvre, one event)."""
+    out: list[FlightEvent] = []
+    for e in events:
+        if out and e.start_s - out[-1].end_s <= gap_s:
+            p = out[-1]
+            lows = sorted(set(p.evidence["clipping_low"]) | set(e.evidence["clipping_low"]))  # type: ignore[arg-type]
+            highs = sorted(set(p.evidence["clipping_high"]) | set(e.evidence["clipping_high"]))  # type: ignore[arg-type]
+            ev = dict(p.evidence)
+            ev["clipping_low"], ev["clipping_high"] = lows, highs
+            parts = []
+            if lows:
+                parts.append(f"{', '.join(lows)} at the low limit")
+            if highs:
+                parts.append(f"{', '.join(highs)} at the high limit")
+            out[-1] = FlightEvent(
+                "control_saturation",
+                p.start_s,
+                e.end_s,
+                "fail" if lows and highs else "warn",
+                "motor outputs clipping: " + "; ".join(parts),
+                ev,
+            )
+        else:
+            out.append(e)
+    return out
+
+
+def rate_output_pinned(
+    record: LogRecord, flying_t: FloatArray, flying: BoolArray, config: EventsConfig
+) -> list[FlightEvent]:
+    """Stretches where the pitch or roll rate controller's output is at its limit while flying."""
+    out: list[FlightEvent] = []
+    for name, axis in (("pitch_rate_out", "pitch"), ("roll_rate_out", "roll")):
+        sig = record.signals.get(name)
+        if sig is None or sig.samples < 2:
+            continue
+        t = sig.time_s
+        with np.errstate(invalid="ignore"):
+            pinned = np.abs(sig.values) >= config.rate_out_pinned
+        fly = _flying_at(t, flying_t, flying)
+        for a, b in runs(pinned & fly, gaps(t, config.max_gap_s)):
+            end = float(t[min(b + 1, t.size - 1)])
+            if end - float(t[a]) < config.saturation_min_s and b - a < 1:
+                continue
+            seg = sig.values[a : b + 1]
+            out.append(
+                FlightEvent(
+                    "control_saturation",
+                    float(t[a]),
+                    end,
+                    "warn",
+                    f"{axis} rate controller output pinned at its limit for {end - float(t[a]):.2f} s",
+                    {
+                        "source": f"{axis} rate controller",
+                        "samples_pinned": int(b - a + 1),
+                        "output_min": round(float(np.nanmin(seg)), 3),
+                        "output_max": round(float(np.nanmax(seg)), 3),
+                        "pinned_at_fraction": config.rate_out_pinned,
+                        "series": [sig.source],
+                    },
+                )
+            )
+    return out
+
+
+def surface_rate_limit(
+    report: SaturationReport | None, flying_t: FloatArray, flying: BoolArray, config: EventsConfig
+) -> list[FlightEvent]:
+    """The rate-saturation analysis's intervals, where the vehicle was flying."""
+    if report is None or report.rate_limit_per_s is None:
+        return []
+    out: list[FlightEvent] = []
+    for a_s, b_s in report.intervals_s:
+        mid = np.asarray([a_s, 0.5 * (a_s + b_s), b_s])
+        if not _flying_at(mid, flying_t, flying).any() and flying_t.size:
+            continue
+        if b_s - a_s < config.saturation_min_s:
+            continue
+        limit = report.rate_limit_per_s
+        shown = f"{np.degrees(limit):.1f} deg/s" if report.unit == "rad" else f"{limit:.3g} /s"
+        out.append(
+            FlightEvent(
+                "control_saturation",
+                float(a_s),
+                float(b_s),
+                "warn",
+                f"{report.signal} at its rate limit ({shown})",
+                {
+                    "source": "surface rate limit",
+                    "signal": report.signal,
+                    "rate_limit": shown,
+                    "estimated": report.estimated,
+                    "series": [report.signal],
+                },
+            )
+        )
+    return out
+
+
+def at(sig: Signal, t: FloatArray) -> FloatArray:
+    """Re-export for callers that sample a signal on other times."""
+    return at_times(sig, t)
