@@ -98,6 +98,12 @@ class ReportContent:
     parameters_more: int
     tool_version: str
     extra: dict[str, str] = field(default_factory=dict)
+    flight_events: tuple[dict[str, str], ...] | None = None
+    flight_events_main: tuple[dict[str, str], ...] = ()
+    flight_events_counts: str = ""
+    flight_events_more: int = 0
+    time_history_count: int = 4
+    clock_note: str = ""
 
 
 def _num(v: float, fmt: str = ".2f", unit: str = "") -> str:
@@ -111,6 +117,17 @@ def _pct(v: float) -> str:
 
 
 def _verdict(inp: ReportInput) -> tuple[str, str]:
+    """The verdict, most serious first: a loss of control outranks a PIO banner."""
+    loc = [e for e in inp.flight_events or () if e.kind == "loss_of_control"]
+    if loc and inp.headline is not None:
+        return (f"Loss of control: {display_text(inp.headline.text, 300)}.", "bad")
+    verdict, tone = _pio_verdict(inp)
+    if tone == "good" and inp.headline is not None and inp.headline.level == "warn":
+        return (f"{verdict} Flight events: {display_text(inp.headline.text, 300)}.", "unknown")
+    return verdict, tone
+
+
+def _pio_verdict(inp: ReportInput) -> tuple[str, str]:
     rec = inp.record
     span = f"{rec.duration_s:.0f} s of {inp.axis}-axis data"
     if inp.episodes is None:
@@ -133,8 +150,8 @@ def _verdict(inp: ReportInput) -> tuple[str, str]:
         in_mode = f" in {display_text(worst.mode, 24)}" if worst.mode else ""
         caveat = f"; flown{in_mode}, with a caveat below: it may not be pilot-induced"
     return (
-        f"Pilot-induced oscillation: {what} in {span}{where}: {sev}oscillation from "
-        f"{worst.start_s:.0f} s to {worst.end_s:.0f} s at {_num(worst.frequency_rad_s, '.1f')} rad/s "
+        f"Pilot-induced oscillation: {what} in {span}{where}: {sev}oscillation "
+        f"{inp.clock.span(worst.start_s, worst.end_s, 0)} at {_num(worst.frequency_rad_s, '.1f')} rad/s "
         f"({_num(worst.frequency_rad_s / (2 * math.pi), '.2f')} Hz), "
         f"±{_num(worst.amplitude_rad * DEG, '.1f')}° in {inp.axis}{sat}{cat}{caveat}.",
         "bad",
@@ -321,25 +338,64 @@ def _display_values(sig: Signal) -> tuple[np.ndarray, str]:
     return sig.values, display_text(sig.unit, 12)
 
 
+#: A panel's axis leaves out the samples after a loss of control when they reach beyond this many
+#: times the flight's own range (the crash would flatten everything before it).
+CRASH_CLIP_RATIO = 1.5
+
+
+def _y_range(
+    series: list[Series], crash_s: float | None
+) -> tuple[tuple[float, float] | None, float | None]:
+    """An axis range that leaves a crash's spikes out, and the largest value left out (or None)."""
+    if crash_s is None:
+        return None, None
+    before = [s.y[(s.x < crash_s) & np.isfinite(s.y)] for s in series]
+    after = [s.y[(s.x >= crash_s) & np.isfinite(s.y)] for s in series]
+    if not any(v.size for v in before) or not any(v.size for v in after):
+        return None, None
+    lo = min(float(v.min()) for v in before if v.size)
+    hi = max(float(v.max()) for v in before if v.size)
+    span = max(hi - lo, 1e-9)
+    a_lo = min(float(v.min()) for v in after if v.size)
+    a_hi = max(float(v.max()) for v in after if v.size)
+    if a_lo >= lo - (CRASH_CLIP_RATIO - 1) * span and a_hi <= hi + (CRASH_CLIP_RATIO - 1) * span:
+        return None, None
+    pad = 0.08 * span
+    worst = a_hi if abs(a_hi) >= abs(a_lo) else a_lo
+    return (lo - pad, hi + pad), worst
+
+
 def _time_histories(inp: ReportInput, bands: list[Band]) -> tuple[list[Chart], dict[str, ChartFrame]]:
     rec = inp.record
+    clock = inp.clock
+    shift = clock.value(0.0)
     stick, att, target, rate, cmd, pos = _AXIS_SIGNALS[inp.axis]
     x_end = max(
         [rec.duration_s] + [float(s.time_s[-1]) for s in rec.signals.values() if s.samples],
     )
-    x_range = (0.0, x_end if x_end > 0 else 1.0)
+    x_range = (shift, shift + (x_end if x_end > 0 else 1.0))
+    desired = f"{inp.axis}_desired"
+    motors = [n for n in sorted(rec.signals, key=_motor_order) if n.startswith("motor_")]
     panels = [
         ("th-stick", "Pilot's stick", [(stick, "stick", "s0")]),
         (
             "th-att",
             f"{inp.axis.capitalize()} attitude",
-            [(target, "target", "s3 dash"), (att, inp.axis, "s1")],
+            [(target, "target", "s3 dash"), (desired, "autopilot's desired", "s4 dash"), (att, inp.axis, "s1")],
         ),
         ("th-rate", f"{inp.axis.capitalize()} rate", [(rate, f"{inp.axis} rate", "s2")]),
         ("th-surf", "Control surface", [(cmd, "command", "s4"), (pos, "position", "s5 dash")]),
     ]
+    if motors:
+        styles = ("s0", "s2", "s4", "s5", "s1", "s3", "s0 dash", "s2 dash")
+        panels.append(
+            ("th-motors", "Motor outputs", [(m, m.replace("_", " "), styles[i % 8]) for i, m in enumerate(motors)])
+        )
+    loc = [e for e in inp.flight_events or () if e.kind == "loss_of_control"]
+    crash_s = loc[0].start_s if loc else None
     charts: list[Chart] = []
     frames: dict[str, ChartFrame] = {}
+    shifted = [Band(b.x0 + shift, b.x1 + shift, b.kind, b.label) for b in bands]
     for cid, title, wanted in panels:
         series = []
         units = set()
@@ -349,19 +405,21 @@ def _time_histories(inp: ReportInput, bands: list[Band]) -> tuple[list[Chart], d
                 continue
             values, unit = _display_values(sig)
             units.add(unit)
-            series.append(Series(label, sig.time_s, values, style))
+            series.append(Series(label, sig.time_s + shift, values, style))
         if not series:
-            names = " or ".join(n for n, _, _ in wanted if n != target)
+            names = " or ".join(n for n, _, _ in wanted if n not in (target, desired))
             charts.append(Chart(cid, title, None, missing=f"the log has no {names} signal"))
             continue
         unit = " / ".join(sorted(units))
+        y_range, worst = _y_range(series, None if crash_s is None else crash_s + shift)
         svg, frame = line_chart(
             series,
             title=f"{title} [{unit}]",
-            x_label="time [s]",
+            x_label="time on the log's clock [s]" if clock.on_log else "time [s]",
             y_label=unit,
-            bands=bands,
+            bands=shifted,
             x_range=x_range,
+            y_range=y_range,
             zero_line=True,
             chart_id=cid,
             zoom=True,
@@ -369,8 +427,19 @@ def _time_histories(inp: ReportInput, bands: list[Band]) -> tuple[list[Chart], d
         )
         if frame is not None:
             frames[cid] = frame
-        charts.append(Chart(cid, title, svg))
+        caption = ""
+        if worst is not None and crash_s is not None:
+            caption = (
+                f"The axis is scaled to the flight before control was lost at "
+                f"{clock.at(crash_s)}; after it the trace reaches {worst:.4g} {unit}, beyond the plot."
+            )
+        charts.append(Chart(cid, title, svg, caption=caption))
     return charts, frames
+
+
+def _motor_order(name: str) -> tuple[int, str]:
+    tail = name.rsplit("_", 1)[-1]
+    return (int(tail) if tail.isdigit() else 0, name)
 
 
 def _windows_caption(inp: ReportInput) -> str:
@@ -410,6 +479,81 @@ def _windows_caption(inp: ReportInput) -> str:
     return " ".join(parts)
 
 
+def _event_bands(inp: ReportInput) -> list[Band]:
+    """Flight events and mode changes as marks on the time histories."""
+    out: list[Band] = []
+    for e in inp.flight_events or ():
+        label = f"{e.kind.replace('_', ' ')} ({e.severity}): {display_text(e.text, 160)}"
+        if e.kind == "loss_of_control":
+            out.append(Band(e.start_s, e.end_s, "loss", label))
+        elif e.kind == "control_saturation":
+            out.append(Band(e.start_s, e.end_s, "event-sat", label))
+        elif e.kind == "attitude_tracking" and e.severity == "fail":
+            out.append(Band(e.start_s, e.end_s, "event-track", label))
+    for ev in inp.record.events:
+        if ev.kind == "mode":
+            out.append(Band(ev.time_s, ev.time_s, "mode", display_text(ev.text, 40)))
+    return out
+
+
+def _event_rows(inp: ReportInput) -> tuple[dict[str, str], ...] | None:
+    """The flight events for the table, with their evidence as ``name value`` pairs (escaped later)."""
+    if inp.flight_events is None:
+        return None
+    rows = []
+    for e in inp.flight_events[:MAX_EVENTS]:
+        ev = "; ".join(
+            f"{display_text(k, 40)} {display_text(_evidence_value(v), 200)}"
+            for k, v in e.evidence.items()
+        )
+        rows.append(
+            {
+                "kind": e.kind.replace("_", " "),
+                "severity": e.severity,
+                "time": inp.clock.span(e.start_s, e.end_s, 2),
+                "text": display_text(e.text, 300),
+                "evidence": display_text(ev, 1200),
+                "tone": "bad" if e.severity == "fail" else "warn",
+            }
+        )
+    return tuple(rows)
+
+
+#: Rows of the main events table (the rest are in the full list under it).
+MAX_MAIN_EVENTS = 6
+
+
+def _main_event_rows(inp: ReportInput) -> tuple[dict[str, str], ...]:
+    """The most serious events: loss of control, the log's end, then failures (a few)."""
+    rows = _event_rows(inp) or ()
+    order = {"loss of control": 0, "log ends in flight": 1, "control saturation": 2}
+    ranked = sorted(
+        (r for r in rows if r["kind"] in ("loss of control", "log ends in flight") or r["severity"] == "fail"),
+        key=lambda r: order.get(r["kind"], 3),
+    )
+    return tuple(ranked[:MAX_MAIN_EVENTS])
+
+
+def _event_counts(inp: ReportInput) -> str:
+    """``control saturation 10 (1 fail), attitude tracking 34 (20 fail)``."""
+    evs = inp.flight_events or ()
+    parts = []
+    for kind in ("loss_of_control", "control_saturation", "attitude_tracking", "log_ends_in_flight"):
+        these = [e for e in evs if e.kind == kind]
+        if these:
+            fails = sum(1 for e in these if e.severity == "fail")
+            parts.append(f"{kind.replace('_', ' ')} {len(these)} ({fails} fail)")
+    return ("Flight events: " + ", ".join(parts) + ".") if parts else ""
+
+
+def _evidence_value(v: object) -> str:
+    if isinstance(v, list):
+        return ", ".join(str(x) for x in v) or "none"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
 def _missing_chart(inp: ReportInput, key: str, section: Section, title: str) -> Chart:
     return Chart(key, title, None, missing=inp.reason(section))
 
@@ -421,6 +565,7 @@ def _evidence(inp: ReportInput) -> Evidence:
     if inp.rate_saturation is not None:
         for a, b in inp.rate_saturation.intervals_s:
             bands.append(Band(a, b, "saturated", "actuator at its rate limit"))
+    bands.extend(_event_bands(inp))
     charts, frames = _time_histories(inp, bands)
 
     # pilot-model fit
@@ -655,6 +800,7 @@ def build_content(inp: ReportInput) -> ReportContent:
     """Turn a :class:`ReportInput` into display-ready content."""
     rec = inp.record
     verdict, tone = _verdict(inp)
+    evidence = _evidence(inp)
     facts = [
         ("file", display_text(rec.file, 160)),
         ("format", display_text(rec.format, 20)),
@@ -683,7 +829,7 @@ def build_content(inp: ReportInput) -> ReportContent:
     notes = notes + tuple(display_text(n, MAX_NOTE) for n in inp.notes[:MAX_DIAGNOSTICS])
     events = tuple(
         {
-            "time": f"{e.time_s:.2f}",
+            "time": inp.clock.at(e.time_s, 2),
             "kind": display_text(e.kind, 12),
             "text": display_text(e.text, 160),
             "source": display_text(e.source, 40),
@@ -709,11 +855,17 @@ def build_content(inp: ReportInput) -> ReportContent:
         episode_bounds_s=tuple((e.start_s, e.end_s) for e in inp.episodes or ()),
         damage=damage,
         notes=notes,
-        evidence=_evidence(inp),
+        evidence=evidence,
         signals=_signals_table(rec),
         events=events,
         events_more=max(len(rec.events) - MAX_EVENTS, 0),
         parameters=params,
         parameters_more=max(len(rec.parameters) - MAX_PARAMETERS, 0),
         tool_version=inp.tool_version,
+        flight_events=_event_rows(inp),
+        flight_events_main=_main_event_rows(inp),
+        flight_events_counts=_event_counts(inp),
+        flight_events_more=max(len(inp.flight_events or ()) - MAX_EVENTS, 0),
+        time_history_count=sum(1 for ch in evidence.charts if ch.key.startswith("th-")),
+        clock_note=display_text(inp.clock.header(), 300),
     )

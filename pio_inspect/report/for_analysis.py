@@ -9,7 +9,9 @@ from typing import Any
 from parsers import LogRecord
 
 from .. import __version__
+from ..clock import Clock
 from ..errors import PioInspectError
+from ..events.headline import headline
 from ..sim.whatif import WhatIfResult
 from .from_result import report_input_from_result
 from .render import render_report
@@ -18,7 +20,7 @@ __all__ = ["write_analysis_report"]
 
 
 def write_analysis_report(
-    record: LogRecord, result: Any, path: str | os.PathLike[str], *, clock: Any = None
+    record: LogRecord, result: Any, path: str | os.PathLike[str], *, clock: Clock | None = None
 ) -> Path:
     """Render the report of ``result`` (an :class:`~pio_inspect.analysis.AnalysisResult`) to ``path``.
 
@@ -37,9 +39,11 @@ def write_analysis_report(
         None,
     )
     doc = result.to_dict()
+    shown = clock or Clock(result.time_origin_s, result.time_origin_clock)
+    head = headline(result.episodes, result.flight_events, shown)
     html = render_report(
         report_input_from_result(
-            record, doc, tool_version=__version__, whatif_result=runs, clock=clock
+            record, doc, tool_version=__version__, whatif_result=runs, clock=shown, headline=head
         )
     )
     out = Path(path)

@@ -15,6 +15,9 @@ from typing import Any, Literal
 
 from parsers import LogRecord
 
+from ..clock import Clock
+from ..events.headline import Headline
+from ..events.model import EVENT_KINDS, FlightEvent
 from ..sim.whatif import WhatIfResult
 from .model import (
     EpisodeRow,
@@ -308,6 +311,8 @@ def report_input_from_result(
     *,
     tool_version: str = "",
     whatif_result: WhatIfResult | None = None,
+    clock: Clock | None = None,
+    headline: Headline | None = None,
 ) -> ReportInput:
     """A :class:`ReportInput` from a record and its ``analyse --json`` document.
 
@@ -321,6 +326,10 @@ def report_input_from_result(
         Shown in the footer.
     whatif_result
         The simulator's what-if runs, for the replay plot (None: not available).
+    clock
+        How times are shown; from the document's ``time_origin_s`` when None.
+    headline
+        The verdict line (:func:`pio_inspect.events.headline.headline`), where known.
     """
     axis_v = doc.get("axis", "pitch")
     axis: Literal["pitch", "roll"] = "roll" if axis_v == "roll" else "pitch"
@@ -377,6 +386,12 @@ def report_input_from_result(
     if whatif is not None:
         messages.extend(f"what-if: {n}" for n in whatif.notes)
     notes = tuple(dict.fromkeys(messages))
+    if clock is None:
+        origin = doc.get("time_origin_s")
+        clock = Clock(
+            float(origin) if isinstance(origin, (int, float)) else None,
+            str(doc.get("time_origin_clock") or ""),
+        )
     return ReportInput(
         record=record,
         notes=notes,
@@ -391,4 +406,28 @@ def report_input_from_result(
         whatif_replay=replay,
         missing=missing,
         tool_version=tool_version,
+        flight_events=_flight_events(doc.get("flight_events")),
+        headline=headline,
+        clock=clock,
     )
+
+
+def _flight_events(raw: Any) -> tuple[FlightEvent, ...] | None:
+    """The document's ``flight_events`` back as :class:`FlightEvent` (bad entries left out)."""
+    if not isinstance(raw, list):
+        return None
+    out: list[FlightEvent] = []
+    for d in raw:
+        if not isinstance(d, Mapping):
+            continue
+        kind, sev = d.get("kind"), d.get("severity")
+        a, b = d.get("start_s"), d.get("end_s")
+        if kind not in EVENT_KINDS or sev not in ("warn", "fail"):
+            continue
+        if not (isinstance(a, (int, float)) and isinstance(b, (int, float))):
+            continue
+        ev = d.get("evidence")
+        out.append(
+            FlightEvent(kind, float(a), float(b), sev, str(d.get("text", "")), dict(ev) if isinstance(ev, Mapping) else {})
+        )
+    return tuple(out)

@@ -20,6 +20,10 @@ import numpy.typing as npt
 from parsers import LogRecord
 from parsers.record import FloatArray
 
+from ..clock import Clock
+from ..events.headline import Headline
+from ..events.model import FlightEvent
+
 __all__ = [
     "BandwidthChart",
     "Curve",
@@ -400,6 +404,12 @@ class ReportInput:
         Analysis diagnostics to list beside the log's own (messages).
     tool_version
         The pio-inspect version that made the report.
+    flight_events
+        Loss of control, control saturation, attitude tracking, log end; None when not searched.
+    headline
+        The verdict, most serious first (a loss of control outranks a PIO), where known.
+    clock
+        How times are shown (from t = 0 with the log's clock beside them, or on the log's clock).
     """
 
     record: LogRecord
@@ -419,6 +429,9 @@ class ReportInput:
     missing: dict[Section, str] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     tool_version: str = ""
+    flight_events: tuple[FlightEvent, ...] | None = None
+    headline: Headline | None = None
+    clock: Clock = field(default_factory=Clock)
 
     def reason(self, section: Section) -> str:
         """Why ``section`` is not available."""

@@ -51,7 +51,9 @@ class Series:
 
 @dataclass(frozen=True)
 class Band:
-    """A shaded x interval: ``kind`` is ``"episode"`` (full height) or ``"saturated"`` (a strip)."""
+    """A shaded x interval: ``kind`` is ``"episode"`` or ``"loss"`` (full height), ``"saturated"``
+    (a strip at the bottom), ``"event-sat"`` / ``"event-track"`` (strips at the top: control
+    saturation, attitude tracking failure) or ``"mode"`` (a labelled line at ``x0``)."""
 
     x0: float
     x1: float
@@ -314,9 +316,21 @@ def line_chart(
             continue
         a, c = px(bx)
         c = max(c, a + 1.0)
-        if b.kind == "episode":
+        if b.kind == "mode":
             parts.append(
-                f'<rect class="band-episode" x="{_f(a)}" y="{_f(top)}" width="{_f(c - a)}" height="{_f(ph)}">'
+                f'<line class="mark-mode" x1="{_f(a)}" x2="{_f(a)}" y1="{_f(top)}" y2="{_f(top + ph)}">'
+                f"<title>mode {escape(b.label)}</title></line>"
+                f'<text class="mode-label" x="{_f(a + 3)}" y="{_f(top + 10)}">{escape(b.label)}</text>'
+            )
+        elif b.kind in ("episode", "loss"):
+            parts.append(
+                f'<rect class="band-{escape(b.kind)}" x="{_f(a)}" y="{_f(top)}" width="{_f(c - a)}" height="{_f(ph)}">'
+                f"<title>{escape(b.label)}</title></rect>"
+            )
+        elif b.kind in ("event-sat", "event-track"):
+            y = top if b.kind == "event-sat" else top + 6
+            parts.append(
+                f'<rect class="band-{escape(b.kind)}" x="{_f(a)}" y="{_f(y)}" width="{_f(c - a)}" height="5">'
                 f"<title>{escape(b.label)}</title></rect>"
             )
         else:
