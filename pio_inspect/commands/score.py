@@ -72,11 +72,19 @@ def standings_and_documents(
     standings = rank_pilots(
         [(s.pilot, s.score if s.score is not None else float("nan"), s.pio_rating) for s in stored],
         [s.subscores for s in stored],
+        [_lost_at(s.document) for s in stored],
     )
     docs: dict[str, list[dict[str, Any]]] = {}
     for s in stored:
         docs.setdefault(s.pilot, []).append(s.document)
     return standings, docs
+
+
+def _lost_at(doc: dict[str, Any]) -> float | None:
+    """When a stored session lost control (its document's ``loss_of_control``), or None."""
+    loc = doc.get("loss_of_control") if isinstance(doc, dict) else None
+    t = loc.get("start_s") if isinstance(loc, dict) else None
+    return float(t) if isinstance(t, int | float) and not isinstance(t, bool) else None
 
 
 def _score_one(
@@ -189,19 +197,26 @@ def format_sessions(docs: list[dict[str, Any]]) -> str:
 def format_standings(standings: tuple[PilotStanding, ...]) -> str:
     """The ranking table."""
     safe = _output.terminal_safe
-    lines = ["rank  pilot                 sessions  scored  mean score  trend/session  worst rating"]
+    lines = [
+        "rank  pilot                 sessions  scored  mean score  compared  trend/session  "
+        "worst rating  control lost"
+    ]
     for s in standings:
         trend = "-" if s.trend_per_session is None else f"{s.trend_per_session:+.1f}"
-        rank = str(s.rank) if math.isfinite(s.mean_score) else "-"
+        rank = str(s.rank) if math.isfinite(s.common_score) else "-"
         lines.append(
             f"{rank:>4}  {safe(s.pilot, 20):<20}  {s.sessions:>8}  {s.scored_sessions:>6}  "
-            f"{_n(s.mean_score):>10}  {trend:>13}  "
-            f"{'-' if s.worst_pio_rating is None else s.worst_pio_rating:>12}"
+            f"{_n(s.mean_score):>10}  {_n(s.common_score):>8}  {trend:>13}  "
+            f"{'-' if s.worst_pio_rating is None else s.worst_pio_rating:>12}  "
+            f"{s.losses_of_control:>12}"
         )
     basis = next((s.score_basis for s in standings if s.score_basis), ())
     if basis:
         lines.append(
-            "mean scores compare every scored session on the sub-scores all of them have: "
-            + ", ".join(basis)
+            "mean score: each pilot's own sessions as scored; compared: every scored session "
+            "recomputed on the sub-scores all of them have (" + ", ".join(basis) + "), which the "
+            "rank follows"
         )
+    if any(s.losses_of_control for s in standings):
+        lines.append("a pilot with a session in which control was lost ranks below every pilot without one")
     return "\n".join(lines) + "\n"

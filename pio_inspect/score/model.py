@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 __all__ = [
     "COMPOSITE_CAP_BY_RATING",
+    "LOSS_OF_CONTROL_CAP",
     "PILOT_SUBSCORES",
     "PIO_TENDENCY_CAP_BY_RATING",
     "SUBSCORE_NAMES",
@@ -44,6 +45,9 @@ PILOT_SUBSCORES: tuple[str, ...] = ("tracking", "pilot_model", "aggressiveness")
 #: Highest composite a session may have at a PIO rating (4 and worse): an oscillation the pilot had
 #: to fly with reduced gain, or open the loop against, is never a good session. [0-100]
 COMPOSITE_CAP_BY_RATING: dict[int, float] = {4: 50.0, 5: 35.0, 6: 20.0}
+#: Highest composite of a session in which control was lost (a crash is never a good session;
+#: as low as PIO rating 6, divergent in normal control). [0-100]
+LOSS_OF_CONTROL_CAP = 20.0
 #: Highest PIO-tendency sub-score at a PIO rating (a short severe episode in a long log must not
 #: leave the tendency near 100). [0-100]
 PIO_TENDENCY_CAP_BY_RATING: dict[int, float] = {4: 50.0, 5: 30.0, 6: 10.0}
@@ -106,7 +110,10 @@ class SessionScore:
         The sub-scores the composite rests on (those with a value), in :data:`SUBSCORE_NAMES` order;
         empty when there is no composite.
     score_reason
-        Why the score is null, or how it was capped by the PIO rating ("" otherwise).
+        Why the score is null, or how it was capped by the PIO rating or a loss of control
+        ("" otherwise).
+    loss_of_control_s
+        When control was lost (the ``loss_of_control`` flight event's start), or None. [s]
     """
 
     file: str
@@ -119,6 +126,7 @@ class SessionScore:
     subscores: tuple[SubScore, ...]
     score_basis: tuple[str, ...] = ()
     score_reason: str = ""
+    loss_of_control_s: float | None = None
 
     def subscore(self, name: str) -> SubScore:
         """The sub-score called ``name``."""
@@ -143,6 +151,9 @@ class SessionScore:
                 s.name: None if s.value is None else round(s.value, 2) for s in self.subscores
             },
             "evidence": {s.name: s.to_dict() for s in self.subscores},
+            "loss_of_control": None
+            if self.loss_of_control_s is None
+            else {"start_s": round(self.loss_of_control_s, 3), "cap": LOSS_OF_CONTROL_CAP},
         }
 
 
@@ -157,10 +168,11 @@ class PilotStanding:
     sessions
         Number of scored sessions.
     mean_score
-        Mean composite score of the scored sessions, each recomputed on ``score_basis``; NaN when
-        none was scored. [0-100]
+        Mean of the pilot's own session scores (each as it was scored); other pilots' sessions
+        never change it. NaN when none was scored. [0-100]
     rank
-        1 for the best mean score.
+        1 for the best; pilots with a session in which control was lost rank below every pilot
+        without one, then by ``common_score``.
     trend_per_session
         Least-squares slope of the score against session order (positive: improving); None with
         fewer than two sessions. [points/session]
@@ -170,6 +182,11 @@ class PilotStanding:
         Sessions with a score (the mean's count; ``sessions`` counts all).
     score_basis
         The sub-scores the ranking compared (the ones every scored session in it has).
+    common_score
+        The mean on ``score_basis`` (every scored session recomputed on the sub-scores all of them
+        have, capped as scored): what the ranking compares. NaN when none was scored. [0-100]
+    losses_of_control
+        The pilot's sessions in which control was lost.
     """
 
     pilot: str
@@ -180,6 +197,8 @@ class PilotStanding:
     worst_pio_rating: int | None = None
     scored_sessions: int = 0
     score_basis: tuple[str, ...] = ()
+    common_score: float = math.nan
+    losses_of_control: int = 0
 
     def to_dict(self) -> dict[str, object]:
         return {
@@ -193,4 +212,6 @@ class PilotStanding:
             "worst_pio_rating": self.worst_pio_rating,
             "scored_sessions": self.scored_sessions,
             "score_basis": list(self.score_basis),
+            "common_score": round(self.common_score, 2) if math.isfinite(self.common_score) else None,
+            "losses_of_control": self.losses_of_control,
         }

@@ -10,9 +10,11 @@ from parsers import LogRecord
 from parsers.record import FloatArray
 
 from ..analysis import AXIS_SIGNALS, AnalysisResult
+from ..clock import Clock
 from ..identify.grid import GridError, common_grid
 from .model import (
     COMPOSITE_CAP_BY_RATING,
+    LOSS_OF_CONTROL_CAP,
     PILOT_SUBSCORES,
     PIO_TENDENCY_CAP_BY_RATING,
     SUBSCORE_NAMES,
@@ -30,7 +32,7 @@ from .subscores import (
     tracking_score,
 )
 
-__all__ = ["cap_by_rating", "composite", "score_session", "why_no_detection"]
+__all__ = ["cap_by_rating", "cap_by_loss_of_control", "composite", "score_session", "why_no_detection"]
 
 _GRID_RATE_HZ = 50.0
 
@@ -64,6 +66,21 @@ def cap_by_rating(score: float, rating: int | None) -> tuple[float, str]:
         return score, ""
     return cap, (
         f"capped at {cap:.0f} by PIO rating {rating}; the sub-scores' weighted mean was {score:.1f}"
+    )
+
+
+def cap_by_loss_of_control(
+    score: float, lost_at_s: float | None, when: str = ""
+) -> tuple[float, str]:
+    """The composite held under :data:`LOSS_OF_CONTROL_CAP` when control was lost, and why.
+
+    ``when`` is the loss's time as the text shows it (``"227.6 s (log 239.1 s)"``).
+    """
+    if lost_at_s is None or not math.isfinite(score) or score <= LOSS_OF_CONTROL_CAP:
+        return score, ""
+    return LOSS_OF_CONTROL_CAP, (
+        f"capped at {LOSS_OF_CONTROL_CAP:.0f}: control was lost at {when or f'{lost_at_s:.1f} s'} (the "
+        f"loss_of_control flight event); the sub-scores' weighted mean was {score:.1f}"
     )
 
 
@@ -177,12 +194,15 @@ def score_session(
     }
     pm = result.pilot_model.phase_margin_deg if result.pilot_model is not None else None
     sat = result.rate_saturation.saturated_fraction if result.rate_saturation is not None else None
+    loc = result.flight_events.loss_of_control if result.flight_events is not None else None
+    lost_at = None if loc is None else loc.start_s
     base = partial(
         SessionScore,
         file=result.file,
         pilot=pilot,
         content_hash=content_hash,
         duration_s=float(result.duration_s),
+        loss_of_control_s=lost_at,
     )
     if not supported:
         # Without the PIO evidence neither the rating nor a composite would mean anything.
@@ -210,11 +230,13 @@ def score_session(
         )
     basis = tuple(n for n in SUBSCORE_NAMES if subs[n].value is not None)
     score, note = cap_by_rating(composite(ordered), rating)
+    when = Clock(result.time_origin_s, result.time_origin_clock).at(lost_at) if lost_at is not None else ""
+    score, lost_note = cap_by_loss_of_control(score, lost_at, when)
     return base(
         score=score,
         pio_rating=rating,
         pio_rating_reason=reason,
         subscores=ordered,
         score_basis=basis,
-        score_reason=note,
+        score_reason="; ".join(n for n in (lost_note, note) if n),
     )
