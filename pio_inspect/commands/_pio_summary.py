@@ -119,6 +119,15 @@ def detection_lines(result: AnalysisResult, clock: Clock | None = None) -> list[
                 f"{e.amplitude_deg:.1f} deg  phase {e.phase_deg:.0f} deg  {e.severity}, {cat}{sat}"
                 f"  [{'+'.join(e.detectors)}]{'' if e.mode is None else '  mode ' + safe(e.mode, 40)}"
             )
+            drift = e.frequency_drift
+            if drift is not None and (e.category == "II" or abs(drift) >= 0.1):
+                growth = e.track[0][1]
+                lines.append(
+                    f"            frequency {e.onset_frequency_rad_s:.2f} -> {e.frequency_rad_s:.2f} rad/s "
+                    f"({100 * drift:+.0f}%) from onset to peak, amplitude {growth:.1f} -> "
+                    f"{e.amplitude_deg:.1f} deg over {len(e.track)} track points"
+                    + (": the rate-limited (Category II) signature" if e.category == "II" and drift < 0 else "")
+                )
             lines.extend(f"            caveat: {safe(n, 300)}" for n in e.notes)
     for r in det.rejected:
         lines.append(f"          set aside {clock.span(r.start_s, r.end_s)}: {safe(r.reason, 300)}")

@@ -21,7 +21,16 @@ from .config import DetectConfig
 from .features import BoolArray, Features, FloatArray, circular_mean_deg
 from .stick import stick_oscillation_rad, stick_threshold_rad
 
-__all__ = ["Detection", "Episode", "EpisodeScreen", "Rejection", "build_episodes", "merge_episodes"]
+__all__ = [
+    "TRACK_POINTS",
+    "Detection",
+    "Episode",
+    "EpisodeScreen",
+    "Rejection",
+    "build_episodes",
+    "episode_track",
+    "merge_episodes",
+]
 
 Category = Literal["I", "II"]
 Severity = Literal["mild", "moderate", "severe"]
@@ -56,10 +65,13 @@ class Episode:
     start_s, end_s
         Bounds. [s]
     frequency_rad_s
-        Oscillation frequency (median over the half-cycles inside). [rad/s]
+        Oscillation frequency at the episode's peak: that of the cycles around the largest
+        cycle of the ``track`` (the median over the half-cycles inside where there is no track).
+        [rad/s]
     amplitude_deg
-        Attitude oscillation amplitude: the 90th percentile of the band-passed attitude's
-        instantaneous amplitude inside. [deg]
+        Attitude oscillation amplitude at the same moment: the largest cycle's amplitude of the
+        ``track`` (the 90th percentile of the band-passed attitude's instantaneous amplitude
+        inside where there is no track). [deg]
     phase_deg
         Phase of the attitude relative to the stick (negative: lag; near -180 in a PIO). [deg]
     rate_saturated_fraction
@@ -83,6 +95,14 @@ class Episode:
         The flight mode the episode falls in, where the log names modes (else None).
     notes
         Caveats, e.g. a mode in which the stick does not command the attitude.
+    onset_frequency_rad_s
+        Frequency of the episode's first cycle (NaN without a track). [rad/s]
+    track
+        The episode's evolution: at most :data:`TRACK_POINTS` ``(time_s, amplitude_deg,
+        frequency_rad_s)`` points, one per cycle of the stick or per group of cycles. A
+        Category II PIO's frequency falls as its amplitude grows. [s, deg, rad/s]
+    median_frequency_rad_s
+        Median over the half-cycles inside (what the screening used). [rad/s]
     """
 
     start_s: float
@@ -99,10 +119,20 @@ class Episode:
     stick_oscillation_deg: float = math.nan
     mode: str | None = None
     notes: tuple[str, ...] = ()
+    onset_frequency_rad_s: float = math.nan
+    track: tuple[tuple[float, float, float], ...] = ()
+    median_frequency_rad_s: float = math.nan
 
     @property
     def duration_s(self) -> float:
         return self.end_s - self.start_s
+
+    @property
+    def frequency_drift(self) -> float | None:
+        """Peak frequency over onset frequency minus one (negative: it fell); None without a track."""
+        if not (math.isfinite(self.onset_frequency_rad_s) and self.onset_frequency_rad_s > 0):
+            return None
+        return self.frequency_rad_s / self.onset_frequency_rad_s - 1.0
 
     def to_dict(self) -> dict[str, object]:
         """The episode as in interfaces.md ``analyse --json``."""
@@ -122,7 +152,53 @@ class Episode:
             "stick_oscillation_deg": round(self.stick_oscillation_deg, 3),
             "mode": self.mode,
             "notes": list(self.notes),
+            "onset_frequency_rad_s": None
+            if not math.isfinite(self.onset_frequency_rad_s)
+            else round(self.onset_frequency_rad_s, 3),
+            "median_frequency_rad_s": None
+            if not math.isfinite(self.median_frequency_rad_s)
+            else round(self.median_frequency_rad_s, 3),
+            "track": [
+                {"time_s": round(t, 2), "amplitude_deg": round(a, 3), "frequency_rad_s": round(w, 3)}
+                for t, a, w in self.track
+            ],
         }
+
+
+#: Points of an episode's track at most (cycles are grouped evenly beyond it).
+TRACK_POINTS = 12
+
+
+def episode_track(
+    hc_start_s: FloatArray,
+    hc_end_s: FloatArray,
+    hc_amplitude_rad: FloatArray,
+    start_s: float,
+    end_s: float,
+) -> tuple[tuple[float, float, float], ...]:
+    """``(time_s, amplitude_deg, frequency_rad_s)`` per cycle (two half-cycles) inside an episode.
+
+    A cycle's frequency is 2 pi over its length, its amplitude the mean of its half-cycles'
+    response amplitudes; more than :data:`TRACK_POINTS` cycles are grouped evenly (mean time and
+    amplitude, frequency from the group's total length).
+    """
+    mid = 0.5 * (hc_start_s + hc_end_s)
+    sel = np.flatnonzero((mid >= start_s) & (mid <= end_s) & np.isfinite(hc_amplitude_rad))
+    n_cycles = sel.size // 2
+    if n_cycles < 1:
+        return ()
+    a0 = hc_start_s[sel[0 : 2 * n_cycles : 2]]
+    b1 = hc_end_s[sel[1 : 2 * n_cycles : 2]]
+    amp = 0.5 * (hc_amplitude_rad[sel[0 : 2 * n_cycles : 2]] + hc_amplitude_rad[sel[1 : 2 * n_cycles : 2]])
+    groups = np.array_split(np.arange(n_cycles), min(n_cycles, TRACK_POINTS))
+    out: list[tuple[float, float, float]] = []
+    for g in groups:
+        length = float(b1[g[-1]] - a0[g[0]])
+        if length <= 0:
+            continue
+        t = float(0.5 * (a0[g[0]] + b1[g[-1]]))
+        out.append((t, math.degrees(float(np.mean(amp[g]))), 2.0 * math.pi * g.size / length))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -272,6 +348,15 @@ def build_episodes(
             rejected.append(Rejection(start, end, freq, why))
             continue
         amp = float(np.percentile(features.response_amplitude_rad[inside], 90))
+        track = episode_track(hc.start_s, hc.end_s, hc.response_amplitude_rad, start, end)
+        onset = math.nan
+        peak_freq = freq
+        if len(track) >= 2:
+            k = int(np.argmax([a for _, a, _ in track]))
+            amp = math.radians(track[k][1])
+            near = [w for _, _, w in track[max(k - 1, 0) : k + 2]]
+            peak_freq = float(np.median(near))
+            onset = track[0][2]
         stick_amp = float(np.percentile(features.stick_amplitude_rad[inside], 90))
         lag = circular_mean_deg(features.lag_deg[inside], weights=features.stick_amplitude_rad[inside])
         frac = math.nan
@@ -285,7 +370,7 @@ def build_episodes(
             Episode(
                 start_s=start,
                 end_s=end,
-                frequency_rad_s=freq,
+                frequency_rad_s=peak_freq,
                 amplitude_deg=math.degrees(amp),
                 phase_deg=-lag,
                 rate_saturated_fraction=frac,
@@ -295,6 +380,9 @@ def build_episodes(
                 stick_amplitude_deg=math.degrees(stick_amp),
                 stick_rate_rms_deg_s=math.degrees(float(np.mean(features.stick_rate_rms_rad_s[inside]))),
                 stick_oscillation_deg=math.degrees(stick_osc),
+                onset_frequency_rad_s=onset,
+                track=track,
+                median_frequency_rad_s=freq,
             )
         )
     return EpisodeScreen(tuple(episodes), tuple(rejected))

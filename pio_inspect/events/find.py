@@ -113,7 +113,13 @@ def find_flight_events(
         loc = loss_of_control(loop, flying, broken, cfg, angle_max, angle_src)
         if loc is not None:
             events.append(loc)
-        for e in tracking_events(loop, flying, broken, cfg):
+        if loop.desired_kind == "target":
+            notes.append(
+                "attitude tracking: not examined, the log has a tracking task's target but no "
+                "autopilot's desired attitude (a pilot's tracking error is the PIO analysis's "
+                "business, not an autopilot's failure)."
+            )
+        for e in tracking_events(loop, flying, broken, cfg) if loop.desired_kind == "desired" else []:
             clipping = motors_clipping_between(motors, limits, cfg, e.start_s, e.end_s)
             if clipping:
                 ev = dict(e.evidence)

@@ -150,8 +150,9 @@ def _pio_verdict(inp: ReportInput) -> tuple[str, str]:
         in_mode = f" in {display_text(worst.mode, 24)}" if worst.mode else ""
         caveat = f"; flown{in_mode}, with a caveat below: it may not be pilot-induced"
     return (
-        f"Pilot-induced oscillation: {what} in {span}{where}: {sev}oscillation "
-        f"{inp.clock.span(worst.start_s, worst.end_s, 0)} at {_num(worst.frequency_rad_s, '.1f')} rad/s "
+        f"Pilot-induced oscillation: {what} in {span}{where}: {sev}oscillation from "
+        f"{inp.clock.at(worst.start_s, 0)} to {inp.clock.at(worst.end_s, 0)} at "
+        f"{_num(worst.frequency_rad_s, '.1f')} rad/s "
         f"({_num(worst.frequency_rad_s / (2 * math.pi), '.2f')} Hz), "
         f"±{_num(worst.amplitude_rad * DEG, '.1f')}° in {inp.axis}{sat}{cat}{caveat}.",
         "bad",
