@@ -286,7 +286,7 @@ def _autopilot_signals(b: _Builder, motors: dict[int, int]) -> None:
             if fld not in tab.fields:
                 continue
             raw = tab.fields[fld].astype(np.float64)
-            raw[tab.fields[fld] == _RC_UNUSED] = np.nan
+            raw[(tab.fields[fld] == _RC_UNUSED) | (tab.fields[fld] == 0)] = np.nan  # no output
             b.add(f"motor_{n}", "SERVO_OUTPUT_RAW", rows, raw, "us", f"SERVO_OUTPUT_RAW.{fld}")
     if b.has("EXTENDED_SYS_STATE"):
         tab = b.tables["EXTENDED_SYS_STATE"]

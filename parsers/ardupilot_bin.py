@@ -86,7 +86,7 @@ DEFAULT_UNITS: dict[tuple[str, str], str] = {
 PLAUSIBLE = {"rad": 1.05 * math.pi, "rad/s": 50.0, "pwm_min_us": 800.0, "pwm_max_us": 2200.0}
 
 _DATA_TYPES = ("ATT", "RATE", "RCIN", "RCOU", "IMU", "AETR", "PIDP", "PIDR")
-_WANTED = (*_DATA_TYPES, "MODE", "MSG", "EV", "ERR", "PARM", "GPS", "FMTU", "UNIT", "MULT")
+_WANTED = (*_DATA_TYPES, "MODE", "MSG", "EV", "ERR", "ARM", "PARM", "GPS", "FMTU", "UNIT", "MULT")
 #: The largest |RATE.POut| of firmware that logs the output normalised to +-1; Copter 3.x logs it
 #: in control units with its limit at +-5000.
 _RATE_OUT_LEGACY_LIMIT = 5000.0
@@ -572,20 +572,25 @@ class _Builder:
             )
 
     def _states(self) -> None:
-        """``armed`` and ``landed`` as step signals from the EV records."""
-        k = self.kept.get("EV")
+        """``armed`` (ARM.ArmState, else EV) and ``landed`` (EV) as step signals."""
+        tick = next(iter(self.kept.values())).tick_s
+        arm = self.d.messages.get("ARM")
+        arm_t = arm.time_raw() if arm is not None and arm.has("ArmState") else None
+        if arm is not None and arm_t is not None and arm_t.size:
+            t = (arm_t - self.t0_raw).astype(np.float64) * tick
+            v = (arm.column("ArmState") > 0).astype(np.float64)
+            keep = t >= 0.0
+            if keep.any():
+                self.signals["armed"] = Signal("armed", t[keep], v[keep], "1", "ARM.ArmState")
         msg = self.d.messages.get("EV")
         if msg is None or not msg.has("Id") or msg.count == 0:
             return
         ids = msg.column("Id").astype(np.int64)
-        t_raw = np.asarray(self._event_times(msg), dtype=np.int64) if k is None else k.t_raw
-        if k is not None:
-            ids = ids[k.keep]
-        tick = next(iter(self.kept.values())).tick_s
+        t_raw = np.asarray(self._event_times(msg), dtype=np.int64)
         t_s = (t_raw - self.t0_raw).astype(np.float64) * tick
         for name, on, off in (("armed", _EV_ARMED, _EV_DISARMED), ("landed", _EV_LANDED, _EV_NOT_LANDED)):
             sel = (ids == on) | (ids == off)
-            if not sel.any():
+            if name in self.signals or not sel.any():
                 continue
             t, v = t_s[sel], (ids[sel] == on).astype(np.float64)
             if t[0] > 0.0:  # the opposite state held before the first change

@@ -109,10 +109,12 @@ def test_ranking_compares_on_the_sub_scores_every_session_has() -> None:
         [full, no_tracking, unscored],
     )
     by = {p.pilot: p for p in standings}
-    assert by["csv"].mean_score == pytest.approx(by["tlog"].mean_score)
+    # the comparison is on the common basis; each pilot's own mean stays their own scores
+    assert by["csv"].common_score == pytest.approx(by["tlog"].common_score)
     w = {"pilot_model": 0.10, "pio_tendency": 0.35, "aggressiveness": 0.15, "rate_saturation": 0.10}
     expected = sum(w[k] * float(full[k] or 0.0) for k in w) / sum(w.values())
-    assert by["csv"].mean_score == pytest.approx(expected)
+    assert by["csv"].common_score == pytest.approx(expected)
+    assert (by["csv"].mean_score, by["tlog"].mean_score) == (50.0, 70.0)
     assert by["none"].scored_sessions == 0
     assert math.isnan(by["none"].mean_score)
     text = format_standings(standings)
@@ -165,3 +167,32 @@ def test_a_short_log_says_why_the_stick_was_not_scored() -> None:
     assert "0.9 s" in text
     assert s.to_dict()["score"] is None
     assert s.pio_rating is None
+
+
+def test_a_pilots_mean_never_moves_when_another_pilot_is_added() -> None:
+    """Another pilot's sessions (with fewer sub-scores) change the common basis, never a mean."""
+    full = {"tracking": 80.0, "pilot_model": 60.0, "pio_tendency": 90.0, "aggressiveness": 70.0,
+            "rate_saturation": 50.0}  # fmt: skip
+    alone = rank_pilots([("A", 72.5, 2), ("A", 61.0, 2)], [full, full])
+    sparse = {**full, "tracking": None, "rate_saturation": None}
+    both = rank_pilots([("A", 72.5, 2), ("A", 61.0, 2), ("B", 40.0, 3)], [full, full, sparse])
+    a_alone = next(p for p in alone if p.pilot == "A")
+    a_both = next(p for p in both if p.pilot == "A")
+    assert a_alone.mean_score == a_both.mean_score == pytest.approx((72.5 + 61.0) / 2)
+    # the comparable score did move (its basis lost tracking and rate saturation)
+    assert a_both.score_basis == ("pilot_model", "pio_tendency", "aggressiveness")
+    assert a_alone.common_score != pytest.approx(a_both.common_score)
+
+
+def test_a_loss_of_control_ranks_below_every_pilot_without_one() -> None:
+    subs = {"tracking": None, "pilot_model": None, "pio_tendency": 98.0, "aggressiveness": 100.0,
+            "rate_saturation": None}  # fmt: skip
+    poor = {**subs, "pio_tendency": 10.0, "aggressiveness": 12.0}
+    standings = rank_pilots(
+        [("crashed", 98.4, 3), ("poor", 10.6, 5)], [subs, poor], [227.6, None]
+    )
+    assert [p.pilot for p in standings] == ["poor", "crashed"]
+    crashed = standings[1]
+    assert crashed.losses_of_control == 1
+    assert crashed.common_score == pytest.approx(20.0)  # held at the loss-of-control cap
+    assert crashed.rank == 2

@@ -22,12 +22,27 @@ __all__ = ["motor_clipping", "motors_clipping_between", "rate_output_pinned", "s
 
 
 def _clip_masks(m: Signal, limits: MotorLimits, config: EventsConfig) -> tuple[BoolArray, BoolArray]:
+    """Samples of one motor at the low and the high limit.
+
+    A motor at or below a stopped motor's output (``off`` plus the running fraction) is stopped,
+    not clipping: a low limit only counts where the mixer has an idle floor above that (ArduCopter
+    ``THR_MIN`` / ``MOT_SPIN_MIN``); without one, :func:`motor_clipping` asks for another motor
+    running in the upper half of the range at the same time (the mixer asymmetric at its floor).
+    """
     band = config.motor_clip_fraction * limits.span
-    v = np.nan_to_num(m.values, nan=np.nan)
+    stopped = limits.off + config.motors_running_fraction * (limits.high - limits.off)
+    v = m.values
     with np.errstate(invalid="ignore"):
-        low = v <= limits.low + band
+        low = (v <= limits.low + band) & (v > stopped)
+        if limits.low <= stopped:
+            low = v <= limits.low + band
         high = v >= limits.high - band
     return low, high
+
+
+def _floorless(limits: MotorLimits, config: EventsConfig) -> bool:
+    """True when the low limit is not above a stopped motor's output (no idle floor known)."""
+    return limits.low <= limits.off + config.motors_running_fraction * (limits.high - limits.off)
 
 
 def motors_clipping_between(
@@ -78,6 +93,13 @@ def motor_clipping(
             high = step_at(Signal(m.name, m.time_s, high.astype(np.float64), "1", m.source), t) > 0.5
         per.append((m.name, low, high))
     fly = _flying_at(t, flying_t, flying)
+    if _floorless(limits, config):
+        upper: BoolArray = np.zeros(t.size, dtype=bool)
+        mid = limits.low + 0.5 * limits.span
+        for m in motors:
+            with np.errstate(invalid="ignore"):
+                upper |= np.nan_to_num(at_times(m, t), nan=-np.inf) > mid
+        per = [(n, lo & upper, hi) for n, lo, hi in per]
     any_clip = np.zeros(t.size, dtype=bool)
     for _, low, high in per:
         any_clip |= low | high

@@ -17,7 +17,12 @@ from parsers.record import MAX_MOTORS, FloatArray
 from .model import EventsConfig
 from .runs import BoolArray, at_times, step_at
 
-__all__ = ["MotorLimits", "flying_mask", "motor_limits", "motor_signals"]
+__all__ = ["AUTOPILOT_FORMATS", "MotorLimits", "flying_mask", "motor_limits", "motor_signals"]
+
+#: Formats written by (or from) an autopilot that records its arming: without an armed state in
+#: such a log nothing says the vehicle flew. CSV and ROS/MCAP logs (simulators, ground tests)
+#: are taken as armed throughout.
+AUTOPILOT_FORMATS = ("ardupilot-bin", "mavlink-tlog", "ulog")
 
 
 @dataclass(frozen=True)
@@ -63,10 +68,13 @@ def _param(params: dict[str, float], *names: str) -> tuple[float, str] | None:
 def motor_limits(record: LogRecord, motors: list[Signal]) -> MotorLimits | None:
     """The motors' in-flight output range: configured where the log says, else observed.
 
-    PWM: ``MOT_PWM_MIN/MAX`` (ArduCopter 3.4 on), else the throttle channel's ``RCn_MIN/MAX``
+    PWM: ``MOT_PWM_MIN/MAX`` (ArduCopter 3.4 on; a QuadPlane's ``Q_M_PWM_MIN/MAX`` or
+    ``Q_THR_MIN/MAX_PWM``), else the throttle channel's ``RCn_MIN/MAX``
     (``RCMAP_THROTTLE``, default 3: what earlier firmware drove the motors with), else PX4's
     ``PWM_MAIN_MIN/MAX``; the lower limit in flight is raised by the mixer's idle floor
-    (``MOT_SPIN_MIN`` as a fraction, or ``THR_MIN`` in per mille before 3.4). Without any of them
+    (``MOT_SPIN_MIN`` / ``Q_M_SPIN_MIN`` as a fraction, or a Copter's ``THR_MIN`` in per mille
+    before 3.4) and the upper one lowered by ``MOT_THST_MAX`` / ``MOT_SPIN_MAX`` / ``Q_M_SPIN_MAX``.
+    Without any of them
     the observed range of the outputs. Normalised outputs use 0 to 1.
     """
     if not motors:
@@ -76,8 +84,8 @@ def motor_limits(record: LogRecord, motors: list[Signal]) -> MotorLimits | None:
         return MotorLimits(0.0, 1.0, "1", "normalised outputs (0 to 1)", 0.0)
     p = record.parameters
     thr = int(p.get("RCMAP_THROTTLE", 3))
-    lo = _param(p, "MOT_PWM_MIN", f"RC{thr}_MIN", "PWM_MAIN_MIN", "PWM_MIN")
-    hi = _param(p, "MOT_PWM_MAX", f"RC{thr}_MAX", "PWM_MAIN_MAX", "PWM_MAX")
+    lo = _param(p, "MOT_PWM_MIN", "Q_M_PWM_MIN", "Q_THR_MIN_PWM", f"RC{thr}_MIN", "PWM_MAIN_MIN", "PWM_MIN")
+    hi = _param(p, "MOT_PWM_MAX", "Q_M_PWM_MAX", "Q_THR_MAX_PWM", f"RC{thr}_MAX", "PWM_MAIN_MAX", "PWM_MAX")
     values = np.concatenate([m.values[np.isfinite(m.values) & (m.values > 0)] for m in motors])
     if lo is None or hi is None or hi[0] <= lo[0]:
         if values.size == 0:
@@ -86,15 +94,20 @@ def motor_limits(record: LogRecord, motors: list[Signal]) -> MotorLimits | None:
         return MotorLimits(lo_v, hi_v, unit, "observed range of the outputs", lo_v)
     low, high = lo[0], hi[0]
     source = f"{lo[1]} {low:g} us to {hi[1]} {high:g} us"
-    spin = _param(p, "MOT_SPIN_MIN")
+    spin = _param(p, "MOT_SPIN_MIN", "Q_M_SPIN_MIN")
     thr_min = _param(p, "THR_MIN")
     if spin is not None and spin[0] < 1.0:
         low += spin[0] * (high - low)
-        source += f", idle floor MOT_SPIN_MIN {spin[0]:g}"
-    elif thr_min is not None and "MOT_PWM_MIN" not in source and thr_min[0] < 1000:
+        source += f", idle floor {spin[1]} {spin[0]:g}"
+    elif (
+        thr_min is not None
+        and "MOT_PWM_MIN" not in source
+        and "Copter" in record.vehicle
+        and thr_min[0] < 1000
+    ):
         low += thr_min[0] / 1000.0 * (high - low)
         source += f", idle floor THR_MIN {thr_min[0]:g}/1000"
-    thst = _param(p, "MOT_THST_MAX", "MOT_SPIN_MAX")
+    thst = _param(p, "MOT_THST_MAX", "MOT_SPIN_MAX", "Q_M_SPIN_MAX")
     if thst is not None and thst[0] < 1.0:
         high = lo[0] + thst[0] * (high - lo[0])
         source += f", top {thst[1]} {thst[0]:g}"
@@ -114,8 +127,14 @@ def flying_mask(
     armed = record.signals.get("armed")
     if armed is not None and armed.samples:
         mask &= step_at(armed, time_s) > 0.5
+    elif record.format in AUTOPILOT_FORMATS:
+        notes.append(
+            "the log has no armed state although its autopilot records arming: the vehicle is not "
+            "taken as flying, so no tracking or saturation event is made."
+        )
+        mask[:] = False
     else:
-        notes.append("the log has no armed state; every sample is taken as armed.")
+        notes.append("the log has no armed state; every sample is taken as armed (a simulator's log).")
     landed = record.signals.get("landed")
     if landed is not None and landed.samples:
         mask &= step_at(landed, time_s) < 0.5

@@ -114,7 +114,7 @@ def tracking_events(
     for a, b in runs(beyond & flying, broken):
         # the stretch ends at the first sample back inside the threshold (dronekit-la's T_stop)
         end = float(t[min(b + 1, t.size - 1)])
-        if end - float(t[a]) < config.tracking_min_s:
+        if end - float(t[a]) < config.tracking_min_s or _frozen(loop, a, b):
             continue
         k, ev = _peak(loop, a, b)
         fail = float(loop.error[k]) > config.tracking_fail_rad
@@ -207,6 +207,22 @@ def loss_of_control(
             ev,
         )
     return None
+
+
+#: An achieved attitude that moves less than this over a stretch (and a second either side) is
+#: frozen: a stale estimate or a vehicle held on the ground, not one failing to follow. [rad]
+FROZEN_RAD = math.radians(0.2)
+
+
+def _frozen(loop: AttitudeLoop, a: int, b: int) -> bool:
+    t = loop.time_s
+    lo = int(np.searchsorted(t, t[a] - 1.0))
+    hi = int(np.searchsorted(t, t[b] + 1.0, side="right"))
+    for v in (loop.pitch[lo:hi], loop.roll[lo:hi]):
+        v = v[np.isfinite(v)]
+        if v.size and float(np.ptp(v)) > FROZEN_RAD:
+            return False
+    return True
 
 
 def _settled(t: FloatArray, err: FloatArray, b: int, config: EventsConfig) -> int | None:
