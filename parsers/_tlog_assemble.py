@@ -15,10 +15,10 @@ from ._tlog_scan import MessageTable, TlogScan
 from .errors import CorruptLogError, MappingError
 from .mapping import (
     ArduPilotChannels,
-    motor_channels,
     PwmRange,
     SignalMap,
     ardupilot_channels,
+    motor_channels,
     normalise_pwm,
     unit_factor,
 )

@@ -588,7 +588,10 @@ class _Builder:
         ids = msg.column("Id").astype(np.int64)
         t_raw = np.asarray(self._event_times(msg), dtype=np.int64)
         t_s = (t_raw - self.t0_raw).astype(np.float64) * tick
-        for name, on, off in (("armed", _EV_ARMED, _EV_DISARMED), ("landed", _EV_LANDED, _EV_NOT_LANDED)):
+        for name, on, off in (
+            ("armed", _EV_ARMED, _EV_DISARMED),
+            ("landed", _EV_LANDED, _EV_NOT_LANDED),
+        ):
             sel = (ids == on) | (ids == off)
             if name in self.signals or not sel.any():
                 continue

@@ -72,7 +72,16 @@ from scipy.spatial.transform import Rotation
 
 from .errors import CorruptLogError, EmptyLogError, LogNotFoundError, MappingError
 from .mapping import normalise_pwm, unit_factor
-from .record import CANONICAL_SIGNALS, MAX_MOTORS, Diagnostic, Event, FloatArray, LogRecord, Segment, Signal
+from .record import (
+    CANONICAL_SIGNALS,
+    MAX_MOTORS,
+    Diagnostic,
+    Event,
+    FloatArray,
+    LogRecord,
+    Segment,
+    Signal,
+)
 
 if TYPE_CHECKING:
     from . import ReadOptions
@@ -734,8 +743,16 @@ class _Builder:
             self.add("pitch_desired", sp, pitch, "rad", "vehicle_attitude_setpoint.q_d")
             self.add("roll_desired", sp, roll, "rad", "vehicle_attitude_setpoint.q_d")
         elif sp is not None and sp.has("pitch_body") and sp.has("roll_body"):
-            self.add("pitch_desired", sp, sp.values("pitch_body"), "rad", "vehicle_attitude_setpoint.pitch_body")
-            self.add("roll_desired", sp, sp.values("roll_body"), "rad", "vehicle_attitude_setpoint.roll_body")
+            self.add(
+                "pitch_desired",
+                sp,
+                sp.values("pitch_body"),
+                "rad",
+                "vehicle_attitude_setpoint.pitch_body",
+            )
+            self.add(
+                "roll_desired", sp, sp.values("roll_body"), "rad", "vehicle_attitude_setpoint.roll_body"
+            )
         motors = self.topic("actuator_motors")
         if motors is not None:
             for i in range(MAX_MOTORS):

@@ -23,11 +23,11 @@ import numpy.typing as npt
 __all__ = [
     "CANONICAL_SIGNALS",
     "FORMATS",
+    "MAX_MOTORS",
     "Diagnostic",
     "Event",
     "FloatArray",
     "LogFormat",
-    "MAX_MOTORS",
     "LogRecord",
     "Segment",
     "Signal",

@@ -36,7 +36,6 @@ Traps
 from __future__ import annotations
 
 import dataclasses
-
 import sqlite3
 import struct
 from collections.abc import Iterable

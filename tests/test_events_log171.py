@@ -65,7 +65,9 @@ def _windows(expected: dict[str, object], origin: float) -> list[dict[str, objec
     out = []
     for r in tests["Attitude Control"]["results"]:
         ev = r["evidence"]
-        delta = float(next(re.findall(r"Max-Delta=([\d.]+)", e)[0] for e in ev if e.startswith("Max-Delta")))
+        delta = float(
+            next(re.findall(r"Max-Delta=([\d.]+)", e)[0] for e in ev if e.startswith("Max-Delta"))
+        )
         motors = {
             (int(m.group(1)), m.group(2))
             for e in ev
@@ -157,7 +159,8 @@ def test_commanded_large_attitudes_are_not_a_loss_of_control(
         p, r = (math.degrees(att[n].values[i]) for n in ("pitch", "roll"))
         pd, rd = (math.degrees(att[n].values[i]) for n in ("pitch_desired", "roll_desired"))
         assert max(abs(p), abs(r)) > 35.0  # past ANGLE_MAX 3500 cdeg
-        assert abs(p - pd) < 7.0 and abs(r - rd) < 7.0  # as commanded
+        assert abs(p - pd) < 7.0
+        assert abs(r - rd) < 7.0
     loc = events.loss_of_control
     assert loc is not None
     assert loc.start_s + origin > max(times)
@@ -169,7 +172,8 @@ def test_the_loss_of_control_starts_where_achieved_leaves_desired(
     origin = record.time_origin_s
     assert origin is not None
     loc = events.loss_of_control
-    assert loc is not None and loc.severity == "fail"
+    assert loc is not None
+    assert loc.severity == "fail"
     # dronekit-la's last FAIL windows open at 239.079 s of the boot clock
     assert loc.start_s + origin == pytest.approx(239.079, abs=ONE_SAMPLE_S)
     assert loc.evidence["recovered"] is False
@@ -195,12 +199,14 @@ def test_motor_clipping_and_the_pinned_rate_controller(record: LogRecord, events
     assert all(e.evidence["low_limit_us"] == pytest.approx(1117.0) for e in motors)
     # all four motors at the floor as the tumble begins (dronekit-la: motors 1-4 clipping low)
     tumble = [e for e in motors if abs(e.start_s + origin - 239.1) < 0.2]
-    assert tumble and set(tumble[0].evidence["clipping_low"]) == {f"motor {n}" for n in range(1, 5)}  # type: ignore[arg-type]
+    assert tumble
+    assert set(tumble[0].evidence["clipping_low"]) == {f"motor {n}" for n in range(1, 5)}
     rcou = record.signals["motor_1"]
     i = (rcou.time_s > 239.1 - origin) & (rcou.time_s < 239.5 - origin)
     assert np.min(rcou.values[i]) == 1117.0
     pinned = [e for e in sat if str(e.evidence.get("source", "")).endswith("rate controller")]
-    assert pinned and all(e.start_s + origin > 239.0 for e in pinned)
+    assert pinned
+    assert all(e.start_s + origin > 239.0 for e in pinned)
     pout = record.signals["pitch_rate_out"]
     assert np.max(np.abs(pout.values)) == pytest.approx(1.0)  # RATE.POut at its +-5000 limit
 
@@ -208,5 +214,6 @@ def test_motor_clipping_and_the_pinned_rate_controller(record: LogRecord, events
 def test_nothing_counts_before_the_vehicle_flies(record: LogRecord, events: FlightEvents) -> None:
     armed = record.signals["armed"]
     took_off = float(record.signals["landed"].time_s[-1])  # NOT_LANDED
-    assert armed.values[-1] == 1.0 and took_off > float(armed.time_s[-1])
+    assert armed.values[-1] == 1.0
+    assert took_off > float(armed.time_s[-1])
     assert all(e.start_s >= took_off for e in events.events)

@@ -46,7 +46,8 @@ def test_no_event_on_a_flight_that_has_none(rel: str) -> None:
 def test_a_bench_log_without_arming_is_not_a_flight() -> None:
     """test.BIN (ArduPlane on the bench, cut at 64 KiB) has ATT.DesPitch but no arming record."""
     rec = read_log(_need("ardupilot-bin/test.BIN"))
-    assert "pitch_desired" in rec.signals and "armed" not in rec.signals
+    assert "pitch_desired" in rec.signals
+    assert "armed" not in rec.signals
     fe = find_flight_events(rec)
     assert any("no armed state" in n for n in fe.notes)
     assert any("default 30 deg" in n for n in fe.notes)  # the log has no ANGLE_MAX
@@ -85,7 +86,8 @@ def test_tlog_signals_for_the_events() -> None:
     fe = find_flight_events(rec)
     # only motors at the QuadPlane's idle floor (Q_M_SPIN_MIN 0.15) while another runs, in QLAND
     qland = next(e.time_s for e in rec.events if e.kind == "mode" and e.text == "QLAND")
-    assert fe.events and all(
+    assert fe.events
+    assert all(
         e.kind == "control_saturation" and e.severity == "warn" and e.start_s > qland for e in fe.events
     )
     assert all(e.evidence["low_limit_us"] == pytest.approx(1150.0) for e in fe.events)

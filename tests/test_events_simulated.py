@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from parsers import LogRecord, Signal
+from pio_inspect.clock import Clock
 from pio_inspect.config import ActuatorConfig, InputConfig, ModelConfig, PilotConfig, VehicleConfig
 from pio_inspect.detect import Episode
-from pio_inspect.clock import Clock
 from pio_inspect.events import find_flight_events
 from pio_inspect.events.headline import headline
 from pio_inspect.sim import GainSchedule, SimulationResult, simulate
@@ -87,10 +87,13 @@ def test_the_control_run_loses_no_control() -> None:
     assert fe.events == ()
 
 
-def test_a_diverging_pio_past_the_attitude_limit_is_a_loss_of_control(diverging: SimulationResult) -> None:
+def test_a_diverging_pio_past_the_attitude_limit_is_a_loss_of_control(
+    diverging: SimulationResult,
+) -> None:
     fe = find_flight_events(_record(diverging, multirotor=False))
     loc = fe.loss_of_control
-    assert loc is not None and loc.severity == "fail"
+    assert loc is not None
+    assert loc.severity == "fail"
     t, p = diverging.time_s, diverging.pitch_rad
     past_limit = float(t[np.argmax(np.abs(p) > 30 * DEG)])  # the default attitude limit
     # control is lost after the gain was raised and before the attitude passes the limit
@@ -112,7 +115,9 @@ def test_the_verdict_names_the_pio_before_the_loss_of_control(diverging: Simulat
     assert h.level == "danger"
     assert h.text.startswith("PIO at 2.40 rad/s from 31.0 s (log 131.0 s); control lost at ")
     assert f"{loc.start_s:.1f} s (log {loc.start_s + 100.0:.1f} s)" in h.text
-    later = Episode(loc.start_s + 5.0, loc.start_s + 9.0, 2.4, 18.0, -170.0, 0.6, "II", "severe", ("rover",))
+    later = Episode(
+        loc.start_s + 5.0, loc.start_s + 9.0, 2.4, 18.0, -170.0, 0.6, "II", "severe", ("rover",)
+    )
     assert headline((later,), fe, Clock()).text.startswith("control lost at ")
 
 
@@ -129,7 +134,9 @@ def test_saturation_in_the_mixer_shows_as_motor_clipping(mixer: SimulationResult
         covered |= (t >= e.start_s) & (t <= e.end_s)
         assert e.start_s > GAIN_UP_S
         # a pitch pair pinned: one motor at the floor, its opposite at the top
-        assert e.severity == "fail" and e.evidence["clipping_low"] and e.evidence["clipping_high"]
+        assert e.severity == "fail"
+        assert e.evidence["clipping_low"]
+        assert e.evidence["clipping_high"]
         assert e.evidence["limits_from"] == "MOT_PWM_MIN 1100 us to MOT_PWM_MAX 1900 us"
     assert np.count_nonzero(pinned & covered) >= 0.9 * np.count_nonzero(pinned)
     assert np.count_nonzero(pinned[t < GAIN_UP_S]) == 0

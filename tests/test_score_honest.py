@@ -188,9 +188,7 @@ def test_a_loss_of_control_ranks_below_every_pilot_without_one() -> None:
     subs = {"tracking": None, "pilot_model": None, "pio_tendency": 98.0, "aggressiveness": 100.0,
             "rate_saturation": None}  # fmt: skip
     poor = {**subs, "pio_tendency": 10.0, "aggressiveness": 12.0}
-    standings = rank_pilots(
-        [("crashed", 98.4, 3), ("poor", 10.6, 5)], [subs, poor], [227.6, None]
-    )
+    standings = rank_pilots([("crashed", 98.4, 3), ("poor", 10.6, 5)], [subs, poor], [227.6, None])
     assert [p.pilot for p in standings] == ["poor", "crashed"]
     crashed = standings[1]
     assert crashed.losses_of_control == 1

@@ -43,7 +43,11 @@ def verdict_lines(result: AnalysisResult, clock: Clock) -> list[str]:
         count = f"{len(evs)}" + (f" ({len(fails)} fail, {len(warns)} warn)" if fails and warns else "")
         lines.append(f"{label}{kind.replace('_', ' ')}: {count}")
         for e in shown:
-            lines.append(f"            {clock.span(e.start_s, e.end_s)}  {e.severity}  {safe(e.text, 300)}")
+            lines.append(
+                f"            {clock.span(e.start_s, e.end_s)}  {e.severity}  {safe(e.text, 300)}"
+            )
         if len(evs) > len(shown):
-            lines.append(f"            ... {len(evs) - len(shown)} more (the JSON flight_events lists all)")
+            lines.append(
+                f"            ... {len(evs) - len(shown)} more (the JSON flight_events lists all)"
+            )
     return lines

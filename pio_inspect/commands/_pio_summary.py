@@ -126,7 +126,11 @@ def detection_lines(result: AnalysisResult, clock: Clock | None = None) -> list[
                     f"            frequency {e.onset_frequency_rad_s:.2f} -> {e.frequency_rad_s:.2f} rad/s "
                     f"({100 * drift:+.0f}%) from onset to peak, amplitude {growth:.1f} -> "
                     f"{e.amplitude_deg:.1f} deg over {len(e.track)} track points"
-                    + (": the rate-limited (Category II) signature" if e.category == "II" and drift < 0 else "")
+                    + (
+                        ": the rate-limited (Category II) signature"
+                        if e.category == "II" and drift < 0
+                        else ""
+                    )
                 )
             lines.extend(f"            caveat: {safe(n, 300)}" for n in e.notes)
     for r in det.rejected:

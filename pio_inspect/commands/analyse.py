@@ -12,9 +12,9 @@ import numpy as np
 from parsers import LogRecord
 
 from ..analysis import AnalyseOptions, AnalysisResult, analyse_record
+from ..clock import Clock
 from ..errors import PioInspectError
 from . import _output
-from ..clock import Clock
 from ._events_summary import verdict_lines
 from ._pio_summary import add_pio_arguments, detection_lines, parse_pcd, pio_exit_status
 from .info import read_for_command

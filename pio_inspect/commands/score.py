@@ -218,5 +218,7 @@ def format_standings(standings: tuple[PilotStanding, ...]) -> str:
             "rank follows"
         )
     if any(s.losses_of_control for s in standings):
-        lines.append("a pilot with a session in which control was lost ranks below every pilot without one")
+        lines.append(
+            "a pilot with a session in which control was lost ranks below every pilot without one"
+        )
     return "\n".join(lines) + "\n"

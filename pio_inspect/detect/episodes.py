@@ -189,7 +189,9 @@ def episode_track(
         return ()
     a0 = hc_start_s[sel[0 : 2 * n_cycles : 2]]
     b1 = hc_end_s[sel[1 : 2 * n_cycles : 2]]
-    amp = 0.5 * (hc_amplitude_rad[sel[0 : 2 * n_cycles : 2]] + hc_amplitude_rad[sel[1 : 2 * n_cycles : 2]])
+    amp = 0.5 * (
+        hc_amplitude_rad[sel[0 : 2 * n_cycles : 2]] + hc_amplitude_rad[sel[1 : 2 * n_cycles : 2]]
+    )
     groups = np.array_split(np.arange(n_cycles), min(n_cycles, TRACK_POINTS))
     out: list[tuple[float, float, float]] = []
     for g in groups:

@@ -31,7 +31,7 @@ def log_ends_in_flight(
     tail = flying_t >= end - config.end_window_s
     if not bool(np.all(flying[tail])):
         return None
-    ev: dict[str, float | int | str | bool | None | list[str] | list[float]] = {
+    ev: dict[str, float | int | str | bool | list[str] | list[float] | None] = {
         "last_sample_s": round(end, 3),
         "window_s": config.end_window_s,
         "states_used": list(evidence_known),

@@ -18,7 +18,7 @@ EVENT_KINDS: tuple[EventKind, ...] = (
 )
 Severity = Literal["warn", "fail"]
 
-Evidence = dict[str, float | int | str | bool | None | list[str] | list[float]]
+Evidence = dict[str, float | int | str | bool | list[str] | list[float] | None]
 
 
 @dataclass(frozen=True)

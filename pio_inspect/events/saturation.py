@@ -148,8 +148,8 @@ def _merge(events: list[FlightEvent], gap_s: float) -> list[FlightEvent]:
     for e in events:
         if out and e.start_s - out[-1].end_s <= gap_s:
             p = out[-1]
-            lows = sorted(set(p.evidence["clipping_low"]) | set(e.evidence["clipping_low"]))  # type: ignore[arg-type]
-            highs = sorted(set(p.evidence["clipping_high"]) | set(e.evidence["clipping_high"]))  # type: ignore[arg-type]
+            lows = sorted(set(_names(p, "clipping_low")) | set(_names(e, "clipping_low")))
+            highs = sorted(set(_names(p, "clipping_high")) | set(_names(e, "clipping_high")))
             ev = dict(p.evidence)
             ev["clipping_low"], ev["clipping_high"] = lows, highs
             parts = []
@@ -168,6 +168,11 @@ def _merge(events: list[FlightEvent], gap_s: float) -> list[FlightEvent]:
         else:
             out.append(e)
     return out
+
+
+def _names(e: FlightEvent, key: str) -> list[str]:
+    v = e.evidence.get(key)
+    return [str(x) for x in v] if isinstance(v, list) else []
 
 
 def rate_output_pinned(

@@ -54,7 +54,9 @@ class MotorLimits:
 
 def motor_signals(record: LogRecord) -> list[Signal]:
     """The record's ``motor_<n>`` signals in motor order."""
-    return [record.signals[f"motor_{n}"] for n in range(1, MAX_MOTORS + 1) if f"motor_{n}" in record.signals]
+    return [
+        record.signals[f"motor_{n}"] for n in range(1, MAX_MOTORS + 1) if f"motor_{n}" in record.signals
+    ]
 
 
 def _param(params: dict[str, float], *names: str) -> tuple[float, str] | None:
@@ -84,8 +86,12 @@ def motor_limits(record: LogRecord, motors: list[Signal]) -> MotorLimits | None:
         return MotorLimits(0.0, 1.0, "1", "normalised outputs (0 to 1)", 0.0)
     p = record.parameters
     thr = int(p.get("RCMAP_THROTTLE", 3))
-    lo = _param(p, "MOT_PWM_MIN", "Q_M_PWM_MIN", "Q_THR_MIN_PWM", f"RC{thr}_MIN", "PWM_MAIN_MIN", "PWM_MIN")
-    hi = _param(p, "MOT_PWM_MAX", "Q_M_PWM_MAX", "Q_THR_MAX_PWM", f"RC{thr}_MAX", "PWM_MAIN_MAX", "PWM_MAX")
+    lo = _param(
+        p, "MOT_PWM_MIN", "Q_M_PWM_MIN", "Q_THR_MIN_PWM", f"RC{thr}_MIN", "PWM_MAIN_MIN", "PWM_MIN"
+    )
+    hi = _param(
+        p, "MOT_PWM_MAX", "Q_M_PWM_MAX", "Q_THR_MAX_PWM", f"RC{thr}_MAX", "PWM_MAIN_MAX", "PWM_MAX"
+    )
     values = np.concatenate([m.values[np.isfinite(m.values) & (m.values > 0)] for m in motors])
     if lo is None or hi is None or hi[0] <= lo[0]:
         if values.size == 0:

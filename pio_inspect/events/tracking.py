@@ -76,7 +76,9 @@ def attitude_loop(record: LogRecord, notes: list[str]) -> AttitudeLoop | None:
     e_r = np.abs(wrap(r - r_des))
     both = np.vstack([e_p, e_r])
     with np.errstate(invalid="ignore"):
-        err = np.where(np.isnan(e_p) & np.isnan(e_r), np.nan, np.nanmax(np.nan_to_num(both, nan=-1.0), axis=0))
+        err = np.where(
+            np.isnan(e_p) & np.isnan(e_r), np.nan, np.nanmax(np.nan_to_num(both, nan=-1.0), axis=0)
+        )
     series = [pitch.source, pd.source]
     if roll is not None and rd is not None:
         series += [roll.source, rd.source]
@@ -87,7 +89,9 @@ def _deg(x: float) -> float:
     return round(math.degrees(x), 2)
 
 
-def _peak(loop: AttitudeLoop, a: int, b: int) -> tuple[int, dict[str, float | int | str | bool | None | list[str] | list[float]]]:
+def _peak(
+    loop: AttitudeLoop, a: int, b: int
+) -> tuple[int, dict[str, float | int | str | bool | list[str] | list[float] | None]]:
     seg = np.nan_to_num(loop.error[a : b + 1], nan=-1.0)
     k = a + int(np.argmax(seg))
     return k, {
@@ -177,7 +181,7 @@ def loss_of_control(
         settle = _settled(t, err, b, config)
         end = float(t[settle]) if settle is not None else float(t[-1])
         seg = slice(a, b + 1)
-        k, ev = _peak(loop, a, b)
+        _, ev = _peak(loop, a, b)
         why = "error beyond " + f"{_deg(config.departure_rad):g} deg"
         if beyond_limit[seg].any() and not far[seg].any():
             why = f"attitude beyond the {_deg(angle_max_rad):g} deg limit while commanded inside it"

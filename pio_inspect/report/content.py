@@ -382,7 +382,11 @@ def _time_histories(inp: ReportInput, bands: list[Band]) -> tuple[list[Chart], d
         (
             "th-att",
             f"{inp.axis.capitalize()} attitude",
-            [(target, "target", "s3 dash"), (desired, "autopilot's desired", "s4 dash"), (att, inp.axis, "s1")],
+            [
+                (target, "target", "s3 dash"),
+                (desired, "autopilot's desired", "s4 dash"),
+                (att, inp.axis, "s1"),
+            ],
         ),
         ("th-rate", f"{inp.axis.capitalize()} rate", [(rate, f"{inp.axis} rate", "s2")]),
         ("th-surf", "Control surface", [(cmd, "command", "s4"), (pos, "position", "s5 dash")]),
@@ -390,7 +394,11 @@ def _time_histories(inp: ReportInput, bands: list[Band]) -> tuple[list[Chart], d
     if motors:
         styles = ("s0", "s2", "s4", "s5", "s1", "s3", "s0 dash", "s2 dash")
         panels.append(
-            ("th-motors", "Motor outputs", [(m, m.replace("_", " "), styles[i % 8]) for i, m in enumerate(motors)])
+            (
+                "th-motors",
+                "Motor outputs",
+                [(m, m.replace("_", " "), styles[i % 8]) for i, m in enumerate(motors)],
+            )
         )
     loc = [e for e in inp.flight_events or () if e.kind == "loss_of_control"]
     crash_s = loc[0].start_s if loc else None
@@ -529,7 +537,11 @@ def _main_event_rows(inp: ReportInput) -> tuple[dict[str, str], ...]:
     rows = _event_rows(inp) or ()
     order = {"loss of control": 0, "log ends in flight": 1, "control saturation": 2}
     ranked = sorted(
-        (r for r in rows if r["kind"] in ("loss of control", "log ends in flight") or r["severity"] == "fail"),
+        (
+            r
+            for r in rows
+            if r["kind"] in ("loss of control", "log ends in flight") or r["severity"] == "fail"
+        ),
         key=lambda r: order.get(r["kind"], 3),
     )
     return tuple(ranked[:MAX_MAIN_EVENTS])

@@ -428,6 +428,13 @@ def _flight_events(raw: Any) -> tuple[FlightEvent, ...] | None:
             continue
         ev = d.get("evidence")
         out.append(
-            FlightEvent(kind, float(a), float(b), sev, str(d.get("text", "")), dict(ev) if isinstance(ev, Mapping) else {})
+            FlightEvent(
+                kind,
+                float(a),
+                float(b),
+                sev,
+                str(d.get("text", "")),
+                dict(ev) if isinstance(ev, Mapping) else {},
+            )
         )
     return tuple(out)

@@ -32,7 +32,7 @@ from .subscores import (
     tracking_score,
 )
 
-__all__ = ["cap_by_rating", "cap_by_loss_of_control", "composite", "score_session", "why_no_detection"]
+__all__ = ["cap_by_loss_of_control", "cap_by_rating", "composite", "score_session", "why_no_detection"]
 
 _GRID_RATE_HZ = 50.0
 
@@ -69,9 +69,7 @@ def cap_by_rating(score: float, rating: int | None) -> tuple[float, str]:
     )
 
 
-def cap_by_loss_of_control(
-    score: float, lost_at_s: float | None, when: str = ""
-) -> tuple[float, str]:
+def cap_by_loss_of_control(score: float, lost_at_s: float | None, when: str = "") -> tuple[float, str]:
     """The composite held under :data:`LOSS_OF_CONTROL_CAP` when control was lost, and why.
 
     ``when`` is the loss's time as the text shows it (``"227.6 s (log 239.1 s)"``).
@@ -230,7 +228,9 @@ def score_session(
         )
     basis = tuple(n for n in SUBSCORE_NAMES if subs[n].value is not None)
     score, note = cap_by_rating(composite(ordered), rating)
-    when = Clock(result.time_origin_s, result.time_origin_clock).at(lost_at) if lost_at is not None else ""
+    when = (
+        Clock(result.time_origin_s, result.time_origin_clock).at(lost_at) if lost_at is not None else ""
+    )
     score, lost_note = cap_by_loss_of_control(score, lost_at, when)
     return base(
         score=score,
