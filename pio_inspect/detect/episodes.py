@@ -135,7 +135,7 @@ class Episode:
         return self.frequency_rad_s / self.onset_frequency_rad_s - 1.0
 
     def to_dict(self) -> dict[str, object]:
-        """The episode as in interfaces.md ``analyse --json``."""
+        """The episode as in ``analyse --json`` (docs/json.md)."""
         sat = self.rate_saturated_fraction
         return {
             "start_s": round(self.start_s, 2),

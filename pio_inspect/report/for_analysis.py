@@ -24,7 +24,7 @@ def write_analysis_report(
 ) -> Path:
     """Render the report of ``result`` (an :class:`~pio_inspect.analysis.AnalysisResult`) to ``path``.
 
-    The report reads the result's ``to_dict()`` document (interfaces.md names) and, where the
+    The report reads the result's ``to_dict()`` document (docs/json.md names) and, where the
     result carries them, the simulator's what-if runs (``result.whatif.result``, a
     :class:`~pio_inspect.sim.whatif.WhatIfResult`) for the replay plot.
 
