@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from parsers import ChannelMap, LogRecord, ProgressCallback
 
     from .analysis import AnalyseOptions, AnalysisResult
+    from .clock import Clock
 
 __all__ = ["analyse", "check_window", "read_log", "write_report"]
 
