@@ -8,7 +8,7 @@ import numpy.typing as npt
 from parsers import Signal
 from parsers.record import FloatArray
 
-__all__ = ["BoolArray", "at_times", "gaps", "runs", "step_at", "wrap"]
+__all__ = ["BoolArray", "at_times", "gaps", "run_end", "runs", "step_at", "wrap"]
 
 BoolArray = npt.NDArray[np.bool_]
 
@@ -48,6 +48,14 @@ def runs(mask: BoolArray, broken: BoolArray | None = None) -> list[tuple[int, in
         if lo <= b:
             out.append((lo, b))
     return out
+
+
+def run_end(time_s: FloatArray, b: int, broken: BoolArray | None) -> float:
+    """When a run whose last sample is ``b`` ends: at the next sample (the first one back outside,
+    dronekit-la's stop time), but at ``b`` itself where missing data follows it. [s]"""
+    if b + 1 >= time_s.size or (broken is not None and bool(broken[b])):
+        return float(time_s[b])
+    return float(time_s[b + 1])
 
 
 def step_at(sig: Signal, time_s: FloatArray) -> FloatArray:

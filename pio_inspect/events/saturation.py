@@ -15,7 +15,7 @@ from parsers.record import FloatArray
 
 from ..identify.saturation import SaturationReport
 from .model import EventsConfig, FlightEvent
-from .runs import BoolArray, at_times, gaps, runs, step_at
+from .runs import BoolArray, at_times, gaps, run_end, runs, step_at
 from .state import MotorLimits
 
 __all__ = ["motor_clipping", "motors_clipping_between", "rate_output_pinned", "surface_rate_limit"]
@@ -106,7 +106,7 @@ def motor_clipping(
     broken = gaps(t, config.max_gap_s)
     out: list[FlightEvent] = []
     for a, b in runs(any_clip & fly, broken):
-        end = float(t[min(b + 1, t.size - 1)])
+        end = run_end(t, b, broken)
         if end - float(t[a]) < config.saturation_min_s:
             continue
         seg = slice(a, b + 1)
@@ -188,8 +188,9 @@ def rate_output_pinned(
         with np.errstate(invalid="ignore"):
             pinned = np.abs(sig.values) >= config.rate_out_pinned
         fly = _flying_at(t, flying_t, flying)
-        for a, b in runs(pinned & fly, gaps(t, config.max_gap_s)):
-            end = float(t[min(b + 1, t.size - 1)])
+        broken = gaps(t, config.max_gap_s)
+        for a, b in runs(pinned & fly, broken):
+            end = run_end(t, b, broken)
             if end - float(t[a]) < config.saturation_min_s and b - a < 1:
                 continue
             seg = sig.values[a : b + 1]

@@ -15,7 +15,7 @@ from parsers import LogRecord
 from parsers.record import FloatArray
 
 from .model import EventsConfig, FlightEvent
-from .runs import BoolArray, at_times, runs, wrap
+from .runs import BoolArray, at_times, run_end, runs, wrap
 
 __all__ = ["AttitudeLoop", "attitude_loop", "loss_of_control", "tracking_events"]
 
@@ -117,7 +117,7 @@ def tracking_events(
     t = loop.time_s
     for a, b in runs(beyond & flying, broken):
         # the stretch ends at the first sample back inside the threshold (dronekit-la's T_stop)
-        end = float(t[min(b + 1, t.size - 1)])
+        end = run_end(t, b, broken)
         if end - float(t[a]) < config.tracking_min_s or _frozen(loop, a, b):
             continue
         k, ev = _peak(loop, a, b)
@@ -172,7 +172,7 @@ def loss_of_control(
             beyond_limit |= (np.abs(ach) > past) & (np.abs(des) <= angle_max_rad)
     trigger = (far | beyond_limit) & flying
     for a, b in runs(trigger, broken):
-        end_run = float(t[min(b + 1, t.size - 1)])
+        end_run = run_end(t, b, broken)
         if end_run - float(t[a]) < config.departure_min_s:
             continue
         start = a
