@@ -296,8 +296,13 @@ def _episode_rows(inp: ReportInput) -> tuple[dict[str, str], ...] | None:
         rows.append(
             {
                 "n": str(i + 1),
-                "start": f"{e.start_s:.1f}",
-                "end": f"{e.end_s:.1f}",
+                "start": f"{inp.clock.value(e.start_s):.1f}",
+                "end": f"{inp.clock.value(e.end_s):.1f}"
+                + (
+                    f" (log {e.start_s + (inp.clock.origin_s or 0.0):.1f}–{e.end_s + (inp.clock.origin_s or 0.0):.1f})"
+                    if inp.clock.differs and not inp.clock.on_log
+                    else ""
+                ),
                 "duration": f"{e.end_s - e.start_s:.1f}",
                 "frequency": _num(e.frequency_rad_s, ".2f"),
                 "hz": _num(e.frequency_rad_s / (2 * math.pi), ".2f"),
@@ -324,7 +329,7 @@ def _episode_caveats(inp: ReportInput) -> tuple[str, ...]:
 
 def _set_aside_lines(inp: ReportInput) -> tuple[str, ...]:
     return tuple(
-        f"{s.start_s:.1f}–{s.end_s:.1f} s at {_num(s.frequency_rad_s, '.2f')} rad/s: {display_text(s.reason, 300)}"
+        f"{inp.clock.span(s.start_s, s.end_s)} at {_num(s.frequency_rad_s, '.2f')} rad/s: {display_text(s.reason, 300)}"
         for s in inp.set_aside
     )
 
