@@ -146,3 +146,13 @@ def test_evidence_from_the_log_reaches_the_report_escaped() -> None:
     assert "<script>alert(1)</script>" not in html
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in html
     assert 'id="flight-events"' in html
+
+
+def test_a_recovered_departure_and_a_second_one() -> None:
+    desired = np.zeros_like(T)
+    pitch = np.sin(T) + _step(20.0, 22.0, 40.0) + _step(40.0, 43.0, -40.0)
+    fe = find_flight_events(_record(T, pitch, desired, params={"ANGLE_MAX": 3000.0}))
+    locs = fe.of_kind("loss_of_control")
+    assert [round(e.start_s, 1) for e in locs] == [20.0, 40.0]
+    assert locs[0].evidence["recovered"] is True
+    assert locs[0].end_s == pytest.approx(22.0, abs=0.15)

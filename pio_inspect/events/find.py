@@ -110,9 +110,7 @@ def find_flight_events(
                 f"{n_gaps} gap(s) longer than {cfg.max_gap_s:g} s in the attitude (missing or "
                 "damaged samples the reader left out): no event spans them."
             )
-        loc = loss_of_control(loop, flying, broken, cfg, angle_max, angle_src)
-        if loc is not None:
-            events.append(loc)
+        events += loss_of_control(loop, flying, broken, cfg, angle_max, angle_src)
         if loop.desired_kind == "target":
             notes.append(
                 "attitude tracking: not examined, the log has a tracking task's target but no "

@@ -153,8 +153,8 @@ def loss_of_control(
     config: EventsConfig,
     angle_max_rad: float,
     angle_max_source: str,
-) -> FlightEvent | None:
-    """The first departure of the achieved attitude from the commanded one, or None.
+) -> list[FlightEvent]:
+    """Each departure of the achieved attitude from the commanded one (a vehicle may recover).
 
     A departure is a stretch of at least ``departure_min_s`` (flying, motors running) in which the
     error stays beyond ``departure_rad``, or the achieved pitch or roll is beyond the attitude limit
@@ -171,7 +171,11 @@ def loss_of_control(
         with np.errstate(invalid="ignore"):
             beyond_limit |= (np.abs(ach) > past) & (np.abs(des) <= angle_max_rad)
     trigger = (far | beyond_limit) & flying
+    out: list[FlightEvent] = []
+    resume = -1
     for a, b in runs(trigger, broken):
+        if a <= resume:
+            continue
         end_run = run_end(t, b, broken)
         if end_run - float(t[a]) < config.departure_min_s:
             continue
@@ -199,18 +203,21 @@ def loss_of_control(
                 "series": loop.series,
             }
         )
-        return FlightEvent(
-            "loss_of_control",
-            float(t[start]),
-            end,
-            "fail",
-            f"control lost: the achieved attitude left the {loop.desired_kind} one ({why} for "
-            f"{end_run - float(t[a]):.1f} s; up to {ev['max_error_deg']:.0f} deg off, pitch reached "
-            f"{ev['max_abs_pitch_deg']:.0f} deg and roll {ev['max_abs_roll_deg']:.0f} deg)"
-            + ("" if settle is not None else "; not recovered before the log ends"),
-            ev,
+        resume = settle if settle is not None else t.size
+        out.append(
+            FlightEvent(
+                "loss_of_control",
+                float(t[start]),
+                end,
+                "fail",
+                f"control lost: the achieved attitude left the {loop.desired_kind} one ({why} for "
+                f"{end_run - float(t[a]):.1f} s; up to {ev['max_error_deg']:.0f} deg off, pitch reached "
+                f"{ev['max_abs_pitch_deg']:.0f} deg and roll {ev['max_abs_roll_deg']:.0f} deg)"
+                + ("" if settle is not None else "; not recovered before the log ends"),
+                ev,
+            )
         )
-    return None
+    return out
 
 
 #: An achieved attitude that moves less than this over a stretch (and a second either side) is
