@@ -61,6 +61,11 @@ def format_info(record: LogRecord) -> str:
     ]
     if record.vehicle:
         lines.append(f"vehicle   {safe(record.vehicle)}")
+    if record.time_origin_s is not None:
+        lines.append(
+            f"clock     t = 0 is {record.time_origin_s:.3f} s on the log's "
+            f"{safe(record.time_origin_clock or 'clock', 80)}"
+        )
     if len(record.segments) > 1:
         lines.append(f"segments  {len(record.segments)} (clock resets or reboots split the log)")
     lines.append("")
