@@ -266,7 +266,7 @@ def choose_pilot(
     """
     out: list[PilotModelFit] = []
     if episodes and windows:
-        worst = max(episodes, key=lambda e: e.amplitude_deg)
+        worst = max(episodes, key=lambda e: e.overall_amplitude_deg)
 
         def overlap(w: PilotModelFit) -> float:
             a, b = w.window_s
@@ -291,8 +291,10 @@ def _mismatch(prediction: WhatIfPrediction, episode: Episode) -> float:
         amp, f = v.amplitude_deg, v.frequency_rad_s
     if not (amp > 0 and math.isfinite(amp)):
         return math.inf
-    f = f if math.isfinite(f) and f > 0 else episode.frequency_rad_s
-    return abs(math.log(amp / episode.amplitude_deg)) + abs(math.log(f / episode.frequency_rad_s))
+    f = f if math.isfinite(f) and f > 0 else episode.overall_frequency_rad_s
+    return abs(math.log(amp / episode.overall_amplitude_deg)) + abs(
+        math.log(f / episode.overall_frequency_rad_s)
+    )
 
 
 def _rate_limit(
@@ -467,7 +469,7 @@ def episode_pilot(
     t = flown.grid.time_s
     span = (max(episode.start_s, float(t[0])), min(episode.end_s, float(t[-1])))
     try:
-        point = episode_response(t, flown.error, flown.stick, episode.frequency_rad_s, span)
+        point = episode_response(t, flown.error, flown.stick, episode.overall_frequency_rad_s, span)
     except ValueError:
         return None
     params = pin_pilot(base.params, point)
@@ -565,7 +567,7 @@ def _replay_episode(
     if flown is None:
         return None
     t = flown.grid.time_s
-    if t[0] > worst.start_s - 2 * 2 * math.pi / worst.frequency_rad_s or t[-1] < b - 1.0:
+    if t[0] > worst.start_s - 2 * 2 * math.pi / worst.overall_frequency_rad_s or t[-1] < b - 1.0:
         return None  # the stretch the grid found does not hold the lead-in and the episode
     rel = t - t[0]
     t_ep = float(worst.start_s - t[0])
@@ -612,8 +614,8 @@ def _replay_episode(
         with_ = replace(with_, verdict=replace(with_.verdict, amplitude_deg=a1, frequency_rad_s=f1))
     replayed = ReplayedEpisode(
         window_s=(worst.start_s, worst.end_s),
-        observed_amplitude_deg=worst.amplitude_deg,
-        observed_frequency_rad_s=worst.frequency_rad_s,
+        observed_amplitude_deg=worst.overall_amplitude_deg,
+        observed_frequency_rad_s=worst.overall_frequency_rad_s,
         without_pcd_amplitude_deg=a0,
         without_pcd_frequency_rad_s=f0,
         with_pcd_amplitude_deg=a1,
@@ -635,7 +637,7 @@ def _task(
     target = record.signals.get(target_name)
     a, b = window_s
     if episodes:
-        worst = max(episodes, key=lambda e: e.amplitude_deg)
+        worst = max(episodes, key=lambda e: e.overall_amplitude_deg)
         a, b = max(a, worst.start_s - _LEAD_IN_S), min(b, worst.end_s)
     if target is not None:
         sel = (target.time_s >= a) & (target.time_s <= b)
@@ -646,7 +648,7 @@ def _task(
             grid = np.arange(0.0, t[-1] - t[0], _DT_S)
             series = np.interp(grid + t[0], t[ok], v[ok])
             return f"log target {a:.0f}-{b:.0f} s", {"target_rad": series - series[0]}, float(t[0])
-    amp_deg = max((e.amplitude_deg for e in episodes), default=1.0)
+    amp_deg = max((e.overall_amplitude_deg for e in episodes), default=1.0)
     amp_deg = min(max(amp_deg, 0.5), 20.0)
     step = {"target_rad": np.full(round(_STEP_DURATION_S / _DT_S) + 1, math.radians(amp_deg))}
     return f"step {amp_deg:.2g} deg", step, None
@@ -692,7 +694,7 @@ def predict_whatif(
     p = pilot.params
     if pcd is None:
         pcd, pcd_source = PAPER_PCD, "paper"
-    worst = max(episodes, key=lambda e: e.amplitude_deg) if episodes else None
+    worst = max(episodes, key=lambda e: e.overall_amplitude_deg) if episodes else None
     replayed: ReplayedEpisode | None = None
     remnant_std = 0.0
     log_start: float | None = None
@@ -831,7 +833,9 @@ def detect_and_replay(
     if not replay:
         return detection, None, tuple(notes)
     candidates = choose_pilot(pilot, pilot_windows, detection.episodes)
-    worst = max(detection.episodes, key=lambda e: e.amplitude_deg) if detection.episodes else None
+    worst = (
+        max(detection.episodes, key=lambda e: e.overall_amplitude_deg) if detection.episodes else None
+    )
     point: EpisodeResponse | None = None
     pilot_source: PilotSource = "fit"
     stick_sign = 1.0 if sign is None else sign

@@ -103,6 +103,12 @@ class Episode:
         Category II PIO's frequency falls as its amplitude grows. [s, deg, rad/s]
     median_frequency_rad_s
         Median over the half-cycles inside (what the screening used). [rad/s]
+    amplitude_p90_deg
+        The 90th percentile of the band-passed attitude's instantaneous amplitude over the whole
+        episode. [deg]
+
+    ``overall_amplitude_deg`` and ``overall_frequency_rad_s`` are the whole episode's measures
+    (the what-if compares its replay, measured over the episode, with them).
     """
 
     start_s: float
@@ -122,6 +128,18 @@ class Episode:
     onset_frequency_rad_s: float = math.nan
     track: tuple[tuple[float, float, float], ...] = ()
     median_frequency_rad_s: float = math.nan
+    amplitude_p90_deg: float = math.nan
+
+    @property
+    def overall_amplitude_deg(self) -> float:
+        """The whole episode's amplitude (90th percentile), else the peak's. [deg]"""
+        return self.amplitude_p90_deg if math.isfinite(self.amplitude_p90_deg) else self.amplitude_deg
+
+    @property
+    def overall_frequency_rad_s(self) -> float:
+        """The whole episode's frequency (median over its half-cycles), else the peak's. [rad/s]"""
+        w = self.median_frequency_rad_s
+        return w if math.isfinite(w) and w > 0 else self.frequency_rad_s
 
     @property
     def duration_s(self) -> float:
@@ -158,6 +176,9 @@ class Episode:
             "median_frequency_rad_s": None
             if not math.isfinite(self.median_frequency_rad_s)
             else round(self.median_frequency_rad_s, 3),
+            "amplitude_p90_deg": None
+            if not math.isfinite(self.amplitude_p90_deg)
+            else round(self.amplitude_p90_deg, 3),
             "track": [
                 {"time_s": round(t, 2), "amplitude_deg": round(a, 3), "frequency_rad_s": round(w, 3)}
                 for t, a, w in self.track
@@ -350,6 +371,7 @@ def build_episodes(
             rejected.append(Rejection(start, end, freq, why))
             continue
         amp = float(np.percentile(features.response_amplitude_rad[inside], 90))
+        amp_p90 = amp
         track = episode_track(hc.start_s, hc.end_s, hc.response_amplitude_rad, start, end)
         onset = math.nan
         peak_freq = freq
@@ -385,6 +407,7 @@ def build_episodes(
                 onset_frequency_rad_s=onset,
                 track=track,
                 median_frequency_rad_s=freq,
+                amplitude_p90_deg=math.degrees(amp_p90),
             )
         )
     return EpisodeScreen(tuple(episodes), tuple(rejected))
