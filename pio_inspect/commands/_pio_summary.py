@@ -99,6 +99,7 @@ def _verdict(doc: Any, episode: bool, without: Any = None) -> str:
 def detection_lines(result: AnalysisResult, clock: Clock | None = None) -> list[str]:
     """Lines for the summary: what was found, or why detection was not possible."""
     from ..clock import Clock
+    from ..detect.episodes import category_text
 
     clock = clock or Clock()
     lines: list[str] = []
@@ -115,7 +116,7 @@ def detection_lines(result: AnalysisResult, clock: Clock | None = None) -> list[
     else:
         lines.append(f"PIO       {len(det.episodes)} episode(s)")
         for e in det.episodes:
-            cat = "category ?" if e.category is None else f"category {e.category}"
+            cat = f"category {category_text(e.category)}"
             sat = (
                 ""
                 if math.isnan(e.rate_saturated_fraction)

@@ -109,6 +109,12 @@ def run(args: argparse.Namespace) -> int:
     from ..api import analyse, write_report
 
     record = read_for_command(args)
+    if getattr(args, "map", None):
+        from dataclasses import replace
+
+        from parsers import load_channel_map
+
+        options = replace(options, angles_given=load_channel_map(args.map).angles_given)
     result = analyse(record, options)
     if args.json:
         _output.write_json(result.to_dict(), args.json)
@@ -168,7 +174,9 @@ def format_analysis(result: AnalysisResult, clock: Clock | None = None) -> str:
         lines.append("pilot     no fit (see the notes below)")
     else:
         q, s = p.params, p.std
-        unit = result.kp_unit.replace("1/rad", "/rad")
+        from ..report.model import kp_unit_text
+
+        unit = kp_unit_text(result.kp_unit)
         lines.append(
             f"pilot     Kp {q.kp:.3g} ± {s.kp:.2g}{' ' + unit if unit else ''}  TL {q.tl_s:.2f} s  "
             f"TI {q.ti_s:.2f} s  tau {q.tau_s:.3f} ± {s.tau_s:.3f} s  VAF {100 * p.vaf:.0f}%"
