@@ -14,6 +14,7 @@ if [ "$quick" = 1 ]; then
   run benchmarks/bench_freq.py
   run benchmarks/bench_batch.py --logs 4 --duration 30
   run benchmarks/bench_startup.py --hours 0.25 --repeat 1
+  run benchmarks/bench_correctors.py --repeat 1
 else
   run benchmarks/bench_sim.py
   run benchmarks/bench_tlog.py
@@ -23,4 +24,5 @@ else
   run benchmarks/bench_freq.py
   run benchmarks/bench_batch.py
   run benchmarks/bench_startup.py
+  run benchmarks/bench_correctors.py
 fi

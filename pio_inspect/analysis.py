@@ -37,7 +37,8 @@ from .identify.pilot import (
 from .identify.saturation import SaturationReport, autopilot_evidence, saturation_report
 from .identify.vehicle import SurfacePath, VehicleModelFit, fit_actuator, fit_surface_path, fit_vehicle
 from .plausibility import check_plausible
-from .replay import WhatIfPrediction, detect_and_replay
+from .whatif.correctors import CORRECTOR_NAMES
+from .whatif.replay import WhatIfPrediction, detect_and_replay
 
 __all__ = ["AXIS_SIGNALS", "AnalyseOptions", "AnalysisResult", "AxisSignals", "analyse_record"]
 
@@ -100,6 +101,9 @@ class AnalyseOptions:
         ``"deg"``: ``parsers.ChannelMap.angles_given``): an attitude among them lying within
         0..2 pi is a wrapped angle (a heading such as turtlesim's ``theta``), wrapped to +-pi with
         a note rather than refused as degrees (:mod:`pio_inspect.plausibility`).
+    compensators
+        The correctors the what-if replays (``--compensators``; default all four,
+        :data:`pio_inspect.whatif.correctors.CORRECTOR_NAMES`).
     """
 
     axis: Axis = "pitch"
@@ -114,6 +118,7 @@ class AnalyseOptions:
     pcd: PCDConfig | Literal["optimise"] | None = None
     whatif: bool = True
     angles_given: frozenset[str] = frozenset()
+    compensators: tuple[str, ...] = CORRECTOR_NAMES
 
 
 @dataclass(frozen=True)
@@ -669,6 +674,7 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         saturation=sat,
         pcd=opts.pcd,
         replay=opts.whatif,
+        correctors=opts.compensators,
     )
     notes.extend(_note(n) for n in stage_notes)
     events = find_flight_events(record, surface=sat)

@@ -12,7 +12,7 @@ from .. import __version__
 from ..clock import Clock
 from ..errors import PioInspectError
 from ..events.headline import headline
-from ..sim.whatif import WhatIfResult
+from ..whatif.result import WhatIfResult
 from .from_result import report_input_from_result
 from .render import render_report
 
@@ -26,7 +26,7 @@ def write_analysis_report(
 
     The report reads the result's ``to_dict()`` document (docs/json.md names) and, where the
     result carries them, the simulator's what-if runs (``result.whatif.result``, a
-    :class:`~pio_inspect.sim.whatif.WhatIfResult`) for the replay plot.
+    :class:`~pio_inspect.whatif.result.WhatIfResult`) for the replay plot.
 
     Raises
     ------
@@ -43,7 +43,13 @@ def write_analysis_report(
     head = headline(result.episodes, result.flight_events, shown)
     html = render_report(
         report_input_from_result(
-            record, doc, tool_version=__version__, whatif_result=runs, clock=shown, headline=head
+            record,
+            doc,
+            tool_version=__version__,
+            whatif_result=runs,
+            whatif_prediction=prediction,
+            clock=shown,
+            headline=head,
         )
     )
     out = Path(path)
