@@ -950,7 +950,9 @@ def reproduction_refusal(prediction: WhatIfPrediction, episode: Episode) -> str 
         amp, freq = rep.without_pcd_amplitude_deg, rep.without_pcd_frequency_rad_s
     else:
         amp, freq = v.amplitude_deg, v.frequency_rad_s
-    obs_a, obs_f = episode.overall_amplitude_deg, episode.overall_frequency_rad_s
+    # the whole episode's measures (the replay is measured over the episode), where it has them
+    obs_a = float(getattr(episode, "overall_amplitude_deg", episode.amplitude_deg))
+    obs_f = float(getattr(episode, "overall_frequency_rad_s", episode.frequency_rad_s))
     head = f"the replay without a corrector does not reproduce the observed episode ({obs_a:.2g} deg at {obs_f:.2f} rad/s)"
     if v.diverged or math.isinf(amp):
         return f"{head}: it diverges"
