@@ -122,6 +122,9 @@ def test_pcrl_removes_the_plain_limiters_lag_in_the_triangle_regime() -> None:
         assert np.angle(n) == 0.0
         assert np.angle(plain) < -0.5
     assert 1.0 < COMPENSATION_ONSET < math.pi / 2
+    from pio_inspect.loop.rate_limiter import compensated_onset
+
+    assert compensated_onset() == pytest.approx(COMPENSATION_ONSET, abs=1e-12)
 
 
 def test_pcrl_keeps_the_physical_actuator_off_its_limit(paper) -> None:  # type: ignore[no-untyped-def]

@@ -87,7 +87,9 @@ def parse_compensators(text: str | None) -> tuple[str, ...]:
     UsageError
         For an unknown name (the message lists the known ones).
     """
-    names = ("pcd", "pcd_optimised", "phase_compensated_rate_limiter", "command_gain")
+    from ..whatif.correctors import CORRECTOR_NAMES
+
+    names = CORRECTOR_NAMES
     if text is None:
         return names
     items = [s.strip() for s in text.split(",") if s.strip()]

@@ -50,7 +50,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from .compensator import KIND_RATE_LIMITER, CompensatorError
 
@@ -63,6 +62,7 @@ __all__ = [
     "TRIANGLE_ONSET",
     "PCRLCycle",
     "PhaseCompensatedRateLimiter",
+    "compensated_onset",
     "pcrl_df",
     "pcrl_limit_cycle",
     "pcrl_series",
@@ -126,6 +126,8 @@ def _plain_meet(r: float) -> tuple[float, float]:
     ``theta_0 = -arccos(1/r)``; the output then ramps at slope ``1/r`` (per radian) until it meets
     the input again at ``theta_1`` (before ``theta_0 + pi`` in the mixed regime). [rad]
     """
+    from scipy.optimize import brentq
+
     c = 1.0 / r
     start = -math.acos(c)
     s0 = math.sin(start)
@@ -149,13 +151,17 @@ def _mixed_harmonic(r: float, points: int = 4096) -> complex:
     return complex(b1, a1)
 
 
-def _compensated_onset() -> float:
-    """``r`` above which the plain limiter's output meets its input only after the input's peak."""
+def compensated_onset() -> float:
+    """``r`` above which the plain limiter's output meets its input only after the input's peak
+    (the root of the meeting point minus ``pi/2``)."""
+    from scipy.optimize import brentq
+
     return float(brentq(lambda r: _plain_meet(r)[1] - math.pi / 2, 1.0 + 1e-6, TRIANGLE_ONSET - 1e-9))
 
 
-#: ``A w / R`` above which the compensation fires (the output has not met the input by its peak).
-COMPENSATION_ONSET = _compensated_onset()
+#: ``A w / R`` above which the compensation fires (the output has not met the input by its peak):
+#: :func:`compensated_onset`, computed once (tests check the two agree).
+COMPENSATION_ONSET = 1.380050139689301
 
 
 def _simulated_harmonic(r: float, periods: int = 40, steps: int = 4000) -> complex:
@@ -235,6 +241,8 @@ def pcrl_limit_cycle(config: ModelConfig, limiter: PhaseCompensatedRateLimiter) 
     None where there is no such crossover or no limit. (The rate limiter keeps the physical
     actuator off its own limit, so the actuator stays linear.)
     """
+    from scipy.optimize import brentq
+
     from ..freq.loop import open_loop_function, pilot_response
 
     rate = limiter.rate_limit_per_s
