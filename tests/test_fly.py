@@ -185,3 +185,16 @@ def test_cli_bad_output_folder_fails_before_flying(
     assert cap.out == ""
     (line,) = cap.err.strip().splitlines()
     assert "does not exist" in line
+
+
+def test_cli_writes_a_tlog_that_reads_back(tmp_path: Path) -> None:
+    from parsers import read_log
+
+    out = tmp_path / "s.tlog"
+    assert main(["fly", "c172p", "--duration", "10", "--seed", "4", "--out", str(out)]) == 0
+    doc = json.loads((tmp_path / "s.truth.json").read_text())
+    rec = read_log(out)
+    assert rec.format == "mavlink-tlog"
+    pitch = rec.signals["pitch"].values
+    assert pitch[0] / D == pytest.approx(doc["condition"]["start_attitude_deg"], abs=1e-3)
+    assert rec.duration_s == pytest.approx(10.0, abs=0.05)
