@@ -333,7 +333,7 @@ def read_csv(path: str | Path, options: ReadOptions) -> LogRecord:
         segments=segments,
         message_counts={"rows": int(kept_rows.size)},
         time_origin_s=t0,
-        time_origin_clock=f"the {time_name} column",
+        time_origin_clock=f"the {header[time_col].strip()} column",
     )
 
 

@@ -198,3 +198,29 @@ def test_cli_writes_a_tlog_that_reads_back(tmp_path: Path) -> None:
     pitch = rec.signals["pitch"].values
     assert pitch[0] / D == pytest.approx(doc["condition"]["start_attitude_deg"], abs=1e-3)
     assert rec.duration_s == pytest.approx(10.0, abs=0.05)
+
+
+def test_a_departing_session_gets_the_loss_of_control_event(tmp_path: Path) -> None:
+    from parsers import read_log
+    from parsers.writers.csv import write_csv
+    from pio_inspect.analysis import AnalyseOptions, analyse_record
+    from pio_inspect.fly.record import history
+
+    # the A-4 at 250 kt with a high-gain pilot and a 20 deg/s elevator dives into the ground
+    a4 = FlightCondition(speed_m_s=250 * 1852 / 3600, altitude_m=1524.0)
+    s = fly(
+        _spec(
+            aircraft="A4",
+            condition=a4,
+            pilot=PilotConfig(kp=2.4, tl_s=0.49, ti_s=0.6, tau_s=0.18),
+            task=InputConfig(**{**SINES.__dict__, "duration_s": 60.0}),
+        )
+    )
+    assert s.stop is not None
+    assert s.stop.reason == "ground"
+    path = tmp_path / "a4.csv"
+    write_csv(path, history(s))
+    res = analyse_record(read_log(path), AnalyseOptions(whatif=False))
+    assert res.flight_events is not None
+    kinds = [e.kind for e in res.flight_events.events]
+    assert "loss_of_control" in kinds
