@@ -33,6 +33,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq, minimize_scalar
 
 from ..config import ActuatorConfig, ModelConfig, PCDConfig, PilotConfig, VehicleConfig
+from ..loop.compensator import Compensator
+from ..loop.margins import crossover_frequency
+from ..loop.margins import phase_at as _phase_at
+from ..loop.margins import unwrapped_phase as _unwrapped_phase
 from ..loop.pilot import pilot_frequency_response
 from ..loop.response import rational_response
 from .describing import PCDVariant, pcd_df
@@ -135,6 +139,7 @@ def open_loop_function(
     pcd: PCDConfig | None = None,
     pilot: PilotConfig | None = None,
     actuator_gain: Callable[[NDArray[np.float64]], NDArray[np.complex128]] | None = None,
+    compensator: Compensator | None = None,
 ) -> FrequencyFunction:
     """The open loop ``L(j omega)`` of a configuration, as a function of frequency.
 
@@ -151,6 +156,10 @@ def open_loop_function(
     actuator_gain
         Replace the linear actuator by this frequency function (a describing function at a fixed
         amplitude, for instance).
+    compensator
+        A compensator (:mod:`pio_inspect.loop`) in the command path, through its describing
+        function (amplitude independent ones: the PCD, a command gain); in addition to the PCD
+        where ``use_pcd`` asks for it.
     """
     p = pilot if pilot is not None else config.pilot
     c = pcd if pcd is not None else config.pcd
@@ -168,6 +177,8 @@ def open_loop_function(
             out = out * pcd_df(w, c.t1_s, c.t2_s, c.k, pcd_variant)
         if actuator_gain is not None:
             out = out * actuator_gain(w)
+        if compensator is not None:
+            out = out * compensator.describing_function(w)
         return np.asarray(out, dtype=complex)
 
     return fn
@@ -178,37 +189,6 @@ def open_loop_response(
 ) -> NDArray[np.complex128]:
     """``L(j omega)`` of a configuration on given frequencies (see :func:`open_loop_function`)."""
     return open_loop_function(config, use_pcd=use_pcd)(np.asarray(omega, dtype=float))
-
-
-def crossover_frequency(
-    omega: NDArray[np.float64], loop: NDArray[np.complex128], fn: FrequencyFunction | None = None
-) -> float | None:
-    """Lowest frequency where ``|L|`` falls through 1 (refined with ``fn`` when given). [rad/s]"""
-    mag = np.log(np.abs(loop))
-    idx = np.nonzero((mag[:-1] >= 0.0) & (mag[1:] < 0.0))[0]
-    if idx.size == 0:
-        return None
-    i = int(idx[0])
-    lw = np.log(omega[i : i + 2])
-    if fn is None:
-        t = mag[i] / (mag[i] - mag[i + 1])
-        return float(np.exp(lw[0] + t * (lw[1] - lw[0])))
-    return float(
-        math.exp(brentq(lambda x: float(np.log(np.abs(fn(np.array([math.exp(x)]))[0]))), lw[0], lw[1]))
-    )
-
-
-def _unwrapped_phase(loop: NDArray[np.complex128]) -> NDArray[np.float64]:
-    return np.asarray(np.unwrap(np.angle(loop)), dtype=float)
-
-
-def _phase_at(
-    omega: NDArray[np.float64], phase: NDArray[np.float64], w: float, fn: FrequencyFunction
-) -> float:
-    """Unwrapped phase at ``w``, continued from the grid point just below it. [rad]"""
-    i = max(int(np.searchsorted(omega, w)) - 1, 0)
-    z = fn(np.array([w]))[0]
-    return float(phase[i] + np.angle(z * np.exp(-1j * phase[i])))
 
 
 def resonance_peak(

@@ -9,7 +9,9 @@ from typing import Any
 from parsers import LogRecord
 
 from .. import __version__
+from ..clock import Clock
 from ..errors import PioInspectError
+from ..events.headline import headline
 from ..whatif.result import WhatIfResult
 from .from_result import report_input_from_result
 from .render import render_report
@@ -17,7 +19,9 @@ from .render import render_report
 __all__ = ["write_analysis_report"]
 
 
-def write_analysis_report(record: LogRecord, result: Any, path: str | os.PathLike[str]) -> Path:
+def write_analysis_report(
+    record: LogRecord, result: Any, path: str | os.PathLike[str], *, clock: Clock | None = None
+) -> Path:
     """Render the report of ``result`` (an :class:`~pio_inspect.analysis.AnalysisResult`) to ``path``.
 
     The report reads the result's ``to_dict()`` document (docs/json.md names) and, where the
@@ -35,6 +39,8 @@ def write_analysis_report(record: LogRecord, result: Any, path: str | os.PathLik
         None,
     )
     doc = result.to_dict()
+    shown = clock or Clock(result.time_origin_s, result.time_origin_clock)
+    head = headline(result.episodes, result.flight_events, shown)
     html = render_report(
         report_input_from_result(
             record,
@@ -42,6 +48,8 @@ def write_analysis_report(record: LogRecord, result: Any, path: str | os.PathLik
             tool_version=__version__,
             whatif_result=runs,
             whatif_prediction=prediction,
+            clock=shown,
+            headline=head,
         )
     )
     out = Path(path)
