@@ -13,6 +13,7 @@ PIO's attitude lags by close to 180 deg. ``phase_deg = -lag_deg`` elsewhere (int
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -190,9 +191,16 @@ def _on_grid(sig: SampledSignal, grid: FloatArray) -> FloatArray:
     return np.asarray(np.interp(grid, t, v), dtype=float)
 
 
-def _bandpass(x: FloatArray, band_rad_s: tuple[float, float], fs_hz: float) -> FloatArray:
+@functools.lru_cache(maxsize=32)
+def _bandpass_sos(band_rad_s: tuple[float, float], fs_hz: float) -> FloatArray:
     lo_hz, hi_hz = (w / (2.0 * math.pi) for w in band_rad_s)
-    sos = sps.butter(2, [lo_hz, hi_hz], btype="bandpass", fs=fs_hz, output="sos")
+    sos = np.asarray(sps.butter(2, [lo_hz, hi_hz], btype="bandpass", fs=fs_hz, output="sos"))
+    sos.setflags(write=False)
+    return sos
+
+
+def _bandpass(x: FloatArray, band_rad_s: tuple[float, float], fs_hz: float) -> FloatArray:
+    sos = np.array(_bandpass_sos(band_rad_s, fs_hz))  # scipy's sosfilt needs a writable copy
     return np.asarray(sps.sosfiltfilt(sos, x - np.mean(x)), dtype=float)
 
 
@@ -216,19 +224,16 @@ def half_cycles(
     frac = x0 / (x0 - x1)
     tc = time_s[idx] + frac * (time_s[idx + 1] - time_s[idx])
     starts, ends = tc[:-1], tc[1:]
-    n = starts.size
-    peak = np.empty(n)
-    resp = np.empty(n)
-    lag = np.empty(n)
-    tgt = np.full(n, np.nan)
-    for k in range(n):
-        a, b = idx[k] + 1, idx[k + 1] + 1
-        seg = slice(a, max(b, a + 1))
-        peak[k] = float(np.max(np.abs(stick_bp[seg])))
-        resp[k] = float(np.mean(response_amplitude_rad[seg]))
-        lag[k] = circular_mean_deg(lag_deg[seg])
-        if target_amplitude_rad is not None:
-            tgt[k] = float(np.mean(target_amplitude_rad[seg]))
+    # half-cycle k holds samples idx[k] + 1 .. idx[k + 1] (never empty: crossings are distinct)
+    bounds = idx + 1
+    counts = np.diff(bounds).astype(float)
+    peak = np.maximum.reduceat(np.abs(stick_bp), bounds)[:-1]
+    resp = np.add.reduceat(response_amplitude_rad, bounds)[:-1] / counts
+    z = np.add.reduceat(np.exp(1j * np.deg2rad(lag_deg)), bounds)[:-1]
+    lag = np.where(np.abs(z) > 0, wrap_lag_deg(np.degrees(np.angle(z))), math.nan)
+    tgt = np.full(starts.size, np.nan)
+    if target_amplitude_rad is not None:
+        tgt = np.add.reduceat(target_amplitude_rad, bounds)[:-1] / counts
     freq = math.pi / np.maximum(ends - starts, 1e-9)
     return HalfCycles(starts, ends, freq, peak, resp, lag, tgt)
 

@@ -2,7 +2,8 @@
 
 Klyde et al. (2020) plot the time-varying peak pilot-input power against the controlled element's
 phase at the peak-power frequency. Here, in each Hann window of ``window_s`` (a
-:class:`scipy.signal.ShortTimeFFT`, windows lying wholly inside the data), at the frequency in the
+:class:`scipy.signal.ShortTimeFFT` layout, windows lying wholly inside the data, evaluated as a
+direct DFT at the band's bins only of an ``mfft``-point zero-padded transform), at the frequency in the
 band where the stick's power peaks: the stick's and the attitude's sinusoid-equivalent amplitudes
 (``2 |X| / sum(w)``), the attitude's lag behind the stick (cross-spectral phase), how much of the
 stick's band power sits in that peak, and (where the target is logged) the target's amplitude there. A window passes when all reach their thresholds; a detection is
@@ -12,10 +13,12 @@ oscillation (``task_ratio_max``) is the task, not a PIO. Thresholds are ours (se
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+import numpy.typing as npt
 from scipy import signal as sps
 
 from .config import DetectConfig
@@ -58,6 +61,21 @@ class Scalogram:
     target_amplitude_rad: FloatArray | None = None
 
 
+@functools.lru_cache(maxsize=16)
+def _dft_basis(m: int, mfft: int, k0: int, k1: int) -> FloatArray:
+    """``[cos | sin](2 pi n k / mfft)`` for ``n < m`` (rows) and bins ``k0 <= k < k1`` (columns).
+
+    Real, so that a frame matrix times it is one real matrix product; the DFT at bin k is
+    ``cos part - 1j * sin part``.
+    """
+    n = np.arange(m)[:, None]
+    k = np.arange(k0, k1)[None, :]
+    angle = 2.0 * math.pi * (n * k % mfft) / mfft
+    basis = np.ascontiguousarray(np.hstack([np.cos(angle), np.sin(angle)]))
+    basis.setflags(write=False)
+    return basis
+
+
 def scalogram(features: Features, config: DetectConfig) -> Scalogram:
     """Compute the per-window metrics on the features' grid (band-passed signals)."""
     sc = config.scalogram
@@ -70,17 +88,30 @@ def scalogram(features: Features, config: DetectConfig) -> Scalogram:
         return Scalogram(empty, empty, empty, empty, empty, empty, np.zeros(0, dtype=bool))
     win = sps.windows.hann(m, sym=False)
     mfft = max(2048, 1 << math.ceil(math.log2(4 * m)))
-    sft = sps.ShortTimeFFT(win, hop=hop, fs=fs, mfft=mfft, fft_mode="onesided")
-    p0 = math.ceil(sft.m_num_mid / hop)
-    p1 = math.floor((n - m + sft.m_num_mid) / hop) + 1
+    mid = m // 2
+    p0 = math.ceil(mid / hop)
+    p1 = math.floor((n - m + mid) / hop) + 1
     if p1 <= p0:
         return Scalogram(empty, empty, empty, empty, empty, empty, np.zeros(0, dtype=bool))
-    X = sft.stft(features.stick_bp, p0=p0, p1=p1)
-    Y = sft.stft(features.response_bp, p0=p0, p1=p1)
-    w_rad = 2.0 * math.pi * sft.f
     lo, hi = features.band_rad_s
-    band = np.flatnonzero((w_rad >= lo) & (w_rad <= hi))
-    power = np.abs(X[band, :]) ** 2
+    bins = np.arange(mfft // 2 + 1)
+    w_all = 2.0 * math.pi * fs * bins / mfft
+    band = bins[(w_all >= lo) & (w_all <= hi)]
+    basis = _dft_basis(m, mfft, int(band[0]), int(band[-1]) + 1) if band.size else None
+    if basis is None:
+        return Scalogram(empty, empty, empty, empty, empty, empty, np.zeros(0, dtype=bool))
+    starts = np.arange(p0, p1) * hop - mid
+
+    def spectrum(x: FloatArray) -> npt.NDArray[np.complex128]:
+        frames = np.lib.stride_tricks.sliding_window_view(x, m)[starts] * win
+        prod = frames @ basis
+        nb = prod.shape[1] // 2
+        return np.asarray(prod[:, :nb] - 1j * prod[:, nb:], dtype=np.complex128).T
+
+    X = spectrum(features.stick_bp)
+    Y = spectrum(features.response_bp)
+    w_rad = w_all[band]
+    power = np.abs(X) ** 2
     k = np.argmax(power, axis=0)
     cols = np.arange(power.shape[1])
     total = np.sum(power, axis=0)
@@ -89,20 +120,20 @@ def scalogram(features: Features, config: DetectConfig) -> Scalogram:
     offsets = np.arange(band.size)[:, None] - k[None, :]
     near = np.sum(np.where(np.abs(offsets) <= half_width, power, 0.0), axis=0)
     frac = np.divide(near, total, out=np.zeros_like(total), where=total > 0)
-    xs = X[band[k], cols]
-    ys = Y[band[k], cols]
+    xs = X[k, cols]
+    ys = Y[k, cols]
     scale = 2.0 / float(np.sum(win))
     amp_x = np.abs(xs) * scale
     amp_y = np.abs(ys) * scale
     lag = wrap_lag_deg(np.degrees(np.angle(xs * np.conj(ys))))
     amp_t: FloatArray | None = None
     if features.target_bp is not None:
-        Z = sft.stft(features.target_bp, p0=p0, p1=p1)
-        amp_t = np.asarray(np.abs(Z[band[k], cols]) * scale, dtype=float)
-    t = features.time_s[0] + sft.t(n, p0=p0, p1=p1)
+        Z = spectrum(features.target_bp)
+        amp_t = np.asarray(np.abs(Z[k, cols]) * scale, dtype=float)
+    t = features.time_s[0] + np.arange(p0, p1) * hop / fs
     metrics = Scalogram(
         time_s=np.asarray(t, dtype=float),
-        peak_frequency_rad_s=np.asarray(w_rad[band[k]], dtype=float),
+        peak_frequency_rad_s=np.asarray(w_rad[k], dtype=float),
         stick_amplitude_rad=np.asarray(amp_x, dtype=float),
         response_amplitude_rad=np.asarray(amp_y, dtype=float),
         lag_deg=lag,
