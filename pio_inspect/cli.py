@@ -36,6 +36,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "score",
     "history",
     "batch",
+    "watch",
 )
 
 

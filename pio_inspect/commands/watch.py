@@ -1,0 +1,236 @@
+"""``pio-inspect watch CONNECTION``: live PIO warning from a MAVLink link (or a replayed log)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from typing import Any
+
+__all__ = ["register", "run"]
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
+def _speed(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a factor such as 10, got {text!r}") from None
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected 0 (as fast as possible) or a positive factor, got {text!r}")
+    return value
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "watch",
+        help="live PIO warning from a MAVLink link (udpin/udpout/tcp/serial) or a replayed log",
+        description="Watch a MAVLink link and warn of a PIO while it happens. CONNECTION is "
+        "udpin:HOST:PORT (listen, e.g. udpin:0.0.0.0:14550), udpout:HOST:PORT, tcp:HOST:PORT or "
+        "serial:DEVICE:BAUD; or give --replay LOG instead.",
+    )
+    p.add_argument("connection", metavar="CONNECTION", nargs="?", help="the link to watch")
+    p.add_argument("--replay", metavar="LOG", help="play a log as if it were live (instead of CONNECTION)")
+    p.add_argument("--speed", type=_speed, default=1.0, metavar="X",
+                   help="replay speed factor (default 1; 0: as fast as possible)")
+    p.add_argument("--json", metavar="PATH|-", help="write the events as JSON lines (- for stdout)")
+    p.add_argument("--axis", choices=("pitch", "roll"), default="pitch", help="axis to watch (default pitch)")
+    p.add_argument("--system-id", type=int, help="MAVLink system id of the vehicle (default: the one sending ATTITUDE)")
+    p.add_argument("--idle-exit", type=_positive, metavar="S", help="stop after S seconds without data")
+    p.add_argument("--heartbeat-timeout", type=_positive, default=5.0, metavar="S",
+                   help="report a missing HEARTBEAT or ATTITUDE after S seconds (default 5)")
+    p.add_argument("--record", metavar="PATH.tlog", help="write the received frames as a tlog")
+    p.add_argument("--report", metavar="PATH.html", help="on exit, write the offline report of what was received")
+    p.add_argument("--quiet", action="store_true", help="no terminal view (events and the summary only)")
+    p.add_argument("--bell", action="store_true", help="ring the terminal bell at each PIO onset")
+    p.add_argument("--notify", action="store_true",
+                   help="send a MAVLink STATUSTEXT warning back over the link at each PIO onset")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    # one core: a multi-threaded BLAS on a busy ground-station machine is slower, not faster
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    import tempfile
+    from pathlib import Path
+
+    from ..watch import WatchError, WatchOptions, WatchSession, open_link, parse_connection
+    from ..watch.replay import ReplayLink
+    from . import _output
+
+    if (args.connection is None) == (args.replay is None):
+        raise _output.UsageError("give either CONNECTION (e.g. udpin:0.0.0.0:14550) or --replay LOG, not both.")
+    if args.system_id is not None and not 1 <= args.system_id <= 255:
+        raise _output.UsageError(f"--system-id must be a MAVLink system id, 1-255, got {args.system_id}.")
+    for opt, suffix in (("record", ".tlog"), ("report", ".html")):
+        value = getattr(args, opt)
+        if value is not None and Path(value).is_dir():
+            raise _output.UsageError(f"--{opt} {value}: is a directory; give a file name ending in {suffix}.")
+    link = ReplayLink(args.replay, args.speed) if args.replay else open_link(parse_connection(args.connection))
+    json_out: Any = None
+    record_path = Path(args.record) if args.record else None
+    tmpdir: tempfile.TemporaryDirectory[str] | None = None
+    if args.report and record_path is None:
+        tmpdir = tempfile.TemporaryDirectory(prefix="pio-inspect-watch-")
+        record_path = Path(tmpdir.name) / "session.tlog"
+    record_fh: Any = None
+    try:
+        if args.json == "-":
+            json_out = sys.stdout
+        elif args.json:
+            try:
+                json_out = open(args.json, "w", encoding="utf-8")  # noqa: SIM115
+            except OSError as exc:
+                raise WatchError(f"{args.json}: cannot write the events ({exc.strerror}).") from exc
+        if record_path is not None:
+            try:
+                record_fh = record_path.open("wb")
+            except OSError as exc:
+                raise WatchError(f"{record_path}: cannot write the recording ({exc.strerror}).") from exc
+        status = _watch(args, link, json_out, record_fh, WatchSession, WatchOptions)
+        if record_fh is not None:
+            record_fh.close()
+            record_fh = None
+        if args.report and record_path is not None:
+            _report(record_path, args, _output)
+        return status
+    finally:
+        link.close()
+        if record_fh is not None:
+            record_fh.close()
+        if json_out is not None and json_out is not sys.stdout:
+            json_out.close()
+        if tmpdir is not None:
+            tmpdir.cleanup()
+
+
+def _watch(args: argparse.Namespace, link: Any, json_out: Any, record_fh: Any, session_cls: Any, options_cls: Any) -> int:
+    import json
+
+    from ..watch.events import WatchEvent
+
+    view: Any = None
+    show_view = not args.quiet and args.json != "-" and sys.stderr.isatty()
+    if show_view:
+        from rich.console import Console
+
+        from ..watch.view import TerminalView
+
+        view = TerminalView(Console(stderr=True), bell=args.bell)
+
+    def on_event(event: WatchEvent) -> None:
+        if json_out is not None:
+            json_out.write(json.dumps(event.to_dict(), ensure_ascii=False, allow_nan=False) + "\n")
+            json_out.flush()
+        if view is not None:
+            view.on_event(event)
+        elif not args.quiet and args.json != "-":
+            line = _event_line(event)
+            if line:
+                sys.stderr.write(line + "\n")
+                if args.bell and event.event == "pio_onset":
+                    sys.stderr.write("\a")
+                sys.stderr.flush()
+
+    options = options_cls(
+        axis=args.axis,
+        system_id=args.system_id,
+        idle_exit_s=args.idle_exit,
+        heartbeat_timeout_s=args.heartbeat_timeout,
+        notify=args.notify,
+    )
+    session = session_cls(link, options, on_event=on_event, record=record_fh,
+                          flight_events=_flight_event_hook(args.axis),
+                          on_tick=(lambda: view.refresh(session)) if view is not None else None)
+    try:
+        if view is not None:
+            with view:
+                summary = session.run()
+                view.refresh(session, force=True)
+        else:
+            summary = session.run()
+    except KeyboardInterrupt:
+        summary = session.events[-1] if session.events and session.events[-1].event == "summary" else None
+        if summary is None:
+            from ..watch.events import WatchEvent as _E
+
+            summary = _E("summary", session.stream.last_time_s, session.summary())
+            on_event(summary)
+    if args.json != "-":
+        sys.stdout.write(format_summary(summary.to_dict()))
+    return 0
+
+
+def _flight_event_hook(axis: str) -> Any:
+    """The flight-event finder of :mod:`pio_inspect.events` where that package is installed."""
+    try:
+        from ..watch.flight_events import flight_event_hook
+    except ImportError:
+        return None
+    return flight_event_hook(axis)
+
+
+def _event_line(event: Any) -> str:
+    from ._output import terminal_safe
+
+    d = event.to_dict()
+    at = d.get("detected_at_s")
+    when = f"[{at:8.1f} s]" if isinstance(at, float) else "[       - ]"
+    if event.event == "pio_onset":
+        return (f"{when} PIO WARNING: oscillation since {d['start_s']:.1f} s at {d['frequency_rad_s']:.2f} rad/s, "
+                f"{d['amplitude_deg']:.1f} deg ({d['severity']})")
+    if event.event == "pio_end":
+        return f"{when} PIO over: {d['start_s']:.1f}-{d['end_s']:.1f} s, {d['frequency_rad_s']:.2f} rad/s"
+    if event.event == "link":
+        return f"{when} link {d['state']}: {terminal_safe(str(d.get('text', '')), 200)}"
+    if event.event == "flight_event":
+        return f"{when} {terminal_safe(str(d.get('kind', 'flight event')))}: {terminal_safe(str(d.get('text', '')), 200)}"
+    return ""
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """The text printed on exit."""
+    eps = summary.get("episodes") or []
+    frames = summary.get("frames") or {}
+    dur = summary.get("duration_s")
+    lines = [
+        "watch summary",
+        f"  watched    {dur:.1f} s of stream time" if isinstance(dur, float) else "  watched    no attitude received",
+        f"  vehicle    system {summary.get('system_id')}" if summary.get("system_id") is not None else "  vehicle    none seen",
+        f"  frames     {frames.get('frames', 0)} valid, {frames.get('bad_checksum', 0)} bad checksums, "
+        f"{frames.get('garbage_bytes', 0)} garbage bytes, {frames.get('truncated', 0)} truncated",
+        f"  late/dup   {summary.get('late_or_duplicate', 0)} samples dropped",
+        f"  PIO        {'yes' if eps else 'no'} ({len(eps)} episode{'' if len(eps) == 1 else 's'})",
+    ]
+    for e in eps:
+        lines.append(
+            f"    #{e['episode']}  {e['start_s']:.1f}-{e['end_s']:.1f} s  {e['frequency_rad_s']:.2f} rad/s  "
+            f"{e['amplitude_deg']:.1f} deg  {e['severity']}  (warned {e['latency_s']:.1f} s after its start)"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _report(path: Any, args: argparse.Namespace, output: Any) -> None:
+    from parsers import ReadOptions, read_log
+
+    from ..analysis import AnalyseOptions, analyse_record
+    from ..report import write_analysis_report
+
+    if not path.is_file() or path.stat().st_size == 0:
+        output.warn("watch: nothing was received; no report written.")
+        return
+    record = read_log(path, ReadOptions(system_id=args.system_id))
+    result = analyse_record(record, AnalyseOptions(axis=args.axis))
+    write_analysis_report(record, result, args.report)
+    sys.stderr.write(f"pio-inspect: report written to {output.terminal_safe(args.report, 300)}\n")

@@ -1,0 +1,222 @@
+"""MAVLink frames out of a byte stream: framing, checksum, and decoding of the messages watched.
+
+:class:`FrameSplitter` takes bytes as they arrive (a socket's reads or datagrams, a serial port's
+bursts) and returns the complete frames, MAVLink 1 (``0xFE``) or 2 (``0xFD``, signed or not), whose
+X.25 checksum (with the dialect's ``crc_extra``, :func:`x25`) is right.
+Bytes that are not a valid frame are skipped one at a time until the next start marker and counted
+(:class:`FrameCounts`); a frame of a message id the dialect does not know cannot be checked and is
+skipped whole. On a datagram link, a frame cut off at the end of a datagram is dropped (counted as
+truncated) rather than joined to the next datagram.
+
+:func:`decode` unpacks the payload of a message the watcher reads with pymavlink's own ``struct``
+layout of the ardupilotmega dialect (MAVLink 2 payloads lose their trailing zero bytes and MAVLink 1
+frames lack the extension fields: both are zero-padded first).
+"""
+
+from __future__ import annotations
+
+import functools
+import struct
+from dataclasses import dataclass
+
+import binascii
+
+from parsers._mavlink_dialect import crc_extra_table, dialect
+
+__all__ = ["WATCHED", "Frame", "FrameCounts", "FrameSplitter", "decode", "x25"]
+
+#: Messages :func:`decode` unpacks.
+WATCHED: tuple[str, ...] = (
+    "HEARTBEAT",
+    "ATTITUDE",
+    "RC_CHANNELS",
+    "RC_CHANNELS_RAW",
+    "PARAM_VALUE",
+    "STATUSTEXT",
+)
+_V1, _V2 = 0xFE, 0xFD
+_BUFFER_LIMIT = 1 << 20  # bytes kept waiting for the rest of a frame on a byte stream
+
+
+#: Each byte with its bits reversed.
+_REVERSED = bytes(int(f"{i:08b}"[::-1], 2) for i in range(256))
+
+
+def x25(data: bytes, extra: int = -1) -> int:
+    """MAVLink's X.25 checksum of ``data`` (then ``extra`` when >= 0).
+
+    The reflected CRC-16 (polynomial 0x8408, start 0xFFFF) is the standard library's CCITT CRC
+    (:func:`binascii.crc_hqx`, polynomial 0x1021, most significant bit first) of the bit-reversed
+    bytes, read back bit-reversed; in C, so a frame costs about a microsecond. (The file reader's
+    compiled :func:`parsers._mavlink_fast.x25_crc` computes the same; a test holds them equal.)
+    """
+    crc = binascii.crc_hqx(data.translate(_REVERSED), 0xFFFF)
+    if extra >= 0:
+        crc = binascii.crc_hqx(_REVERSED[extra : extra + 1], crc)
+    return (_REVERSED[crc & 0xFF] << 8) | _REVERSED[crc >> 8]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One checked frame.
+
+    Attributes
+    ----------
+    msgid, sysid, compid, seq
+        Header fields.
+    version
+        1 or 2.
+    payload
+        The payload as sent (MAVLink 2 may have trimmed trailing zeros).
+    raw
+        The whole frame, for recording.
+    """
+
+    msgid: int
+    sysid: int
+    compid: int
+    seq: int
+    version: int
+    payload: bytes
+    raw: bytes
+
+
+@dataclass
+class FrameCounts:
+    """What the splitter has seen so far (a running tally, not frozen).
+
+    Attributes
+    ----------
+    frames
+        Frames with a valid checksum.
+    garbage_bytes
+        Bytes skipped because no valid frame started there.
+    bad_checksum
+        Candidate frames whose checksum was wrong (each also skipped as garbage).
+    unknown_id
+        Frames of message ids the dialect does not know (skipped whole, unchecked).
+    truncated
+        Frames cut off at the end of a datagram.
+    """
+
+    frames: int = 0
+    garbage_bytes: int = 0
+    bad_checksum: int = 0
+    unknown_id: int = 0
+    truncated: int = 0
+
+    @property
+    def damaged(self) -> int:
+        """Candidate frames rejected (bad checksum, unknown id, truncated)."""
+        return self.bad_checksum + self.unknown_id + self.truncated
+
+    def to_dict(self) -> dict[str, int]:
+        return {
+            "frames": self.frames,
+            "garbage_bytes": self.garbage_bytes,
+            "bad_checksum": self.bad_checksum,
+            "unknown_id": self.unknown_id,
+            "truncated": self.truncated,
+        }
+
+
+class FrameSplitter:
+    """Incremental MAVLink framing (see module docstring)."""
+
+    def __init__(self) -> None:
+        self._buf = bytearray()
+        self._extra = crc_extra_table().tolist()
+        self.counts = FrameCounts()
+
+    def feed(self, data: bytes, *, datagram: bool = False) -> list[Frame]:
+        """Add ``data``; return the frames completed by it, in order.
+
+        Parameters
+        ----------
+        data
+            The bytes received.
+        datagram
+            True when ``data`` is one whole datagram: a frame cut off at its end is dropped.
+        """
+        buf = self._buf
+        buf += data
+        out: list[Frame] = []
+        pos = 0
+        n = len(buf)
+        counts = self.counts
+        while True:
+            a = buf.find(b"\xfe", pos)
+            b = buf.find(b"\xfd", pos)
+            start = min(x for x in (a, b, n) if x >= 0)
+            counts.garbage_bytes += start - pos
+            pos = start
+            if pos >= n:
+                break
+            marker = buf[pos]
+            head = 6 if marker == _V1 else 10
+            if n - pos < head:
+                break
+            plen = buf[pos + 1]
+            if marker == _V1:
+                msgid = buf[pos + 5]
+                length = head + plen + 2
+            else:
+                msgid = buf[pos + 7] | (buf[pos + 8] << 8) | (buf[pos + 9] << 16)
+                length = head + plen + 2 + (13 if buf[pos + 2] & 1 else 0)
+            if n - pos < length:
+                break
+            extra = self._extra[msgid] if msgid < len(self._extra) else -1
+            if extra < 0:
+                counts.unknown_id += 1
+                pos += length
+                continue
+            crc_end = pos + head + plen
+            crc = buf[crc_end] | (buf[crc_end + 1] << 8)
+            if x25(bytes(buf[pos + 1 : crc_end]), extra) != crc:
+                counts.bad_checksum += 1
+                counts.garbage_bytes += 1
+                pos += 1
+                continue
+            raw = bytes(buf[pos : pos + length])
+            if marker == _V1:
+                out.append(Frame(msgid, raw[3], raw[4], raw[2], 1, raw[6 : 6 + plen], raw))
+            else:
+                out.append(Frame(msgid, raw[5], raw[6], raw[4], 2, raw[10 : 10 + plen], raw))
+            counts.frames += 1
+            pos += length
+        rest = n - pos
+        if datagram and rest:
+            counts.truncated += 1
+            counts.garbage_bytes += rest
+            pos = n
+        elif rest > _BUFFER_LIMIT:
+            counts.garbage_bytes += rest
+            pos = n
+        del buf[:pos]
+        return out
+
+
+@functools.cache
+def _layout(msgid: int) -> tuple[struct.Struct, dict[str, int]] | None:
+    cls = dialect().mavlink_map.get(msgid)
+    if cls is None:
+        return None
+    return cls.unpacker, {name: i for i, name in enumerate(cls.ordered_fieldnames)}
+
+
+@functools.cache
+def watched_ids() -> dict[int, str]:
+    """Message id -> name of :data:`WATCHED`."""
+    mav = dialect()
+    return {int(getattr(mav, f"MAVLINK_MSG_ID_{name}")): name for name in WATCHED}
+
+
+def decode(frame: Frame) -> dict[str, object] | None:
+    """The fields of a frame's payload by name (None for a message id the dialect lacks)."""
+    layout = _layout(frame.msgid)
+    if layout is None:
+        return None
+    unpacker, index = layout
+    payload = frame.payload[: unpacker.size].ljust(unpacker.size, b"\0")
+    values = unpacker.unpack(payload)
+    return {name: values[i] for name, i in index.items()}

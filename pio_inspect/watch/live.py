@@ -1,0 +1,412 @@
+"""Streaming PIO detection: the offline detector, run on a bounded sliding window as samples arrive.
+
+Every ``hop_s`` of stream time, the last ``window_s`` of the vehicle's stick and attitude become a
+small :class:`parsers.LogRecord` and go through :func:`pio_inspect.detect.detect_in_record`, the
+function the offline analysis uses: the same features, the same two detectors, the same episode
+rules and screens. Nothing is re-implemented, so a live episode is an offline episode of the data
+received so far. Memory is bounded (the window, plus a decimated stick/attitude history of
+``sign_history_s`` for the stick's sense); the work per hop is bounded by the window, so the work
+per sample is constant.
+
+Tracking turns the windows' episodes into decisions:
+
+- **onset**: an episode appears that overlaps no episode already reported: ``pio_onset`` with its
+  start, frequency, amplitude and phase on the window seen so far;
+- **update**: while it is still growing (its end within ``close_delay`` of the newest sample),
+  ``pio_update`` at most every ``update_interval_s``;
+- **end**: when its end has stayed more than ``close_delay`` behind the newest sample (long enough
+  that no later detection could still merge into it: the merge gap plus the time the rule detector
+  needs to declare a new run at the episode's frequency), ``pio_end`` with the episode measured on
+  the last window that held all of it (or, for an episode longer than the window, its latest
+  part, with a note).
+
+The stick's sense comes from :func:`pio_inspect.detect.estimate_stick_sign` on the decimated
+history (offline it is estimated on the whole log); until it can be told, positive stick is taken
+to raise the attitude.
+
+Flight events: a :class:`FlightEventHook` gets the same window record and returns events in the
+``analyse --json`` ``flight_events`` form; each is emitted once, when first seen.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Protocol
+
+import numpy as np
+
+from parsers import LogRecord, Signal
+
+from ..detect import DetectConfig, Episode, SampledSignal, detect_in_record, estimate_stick_sign
+from .events import WatchEvent
+from .vehicle import VehicleStream
+
+__all__ = ["FlightEventHook", "LiveConfig", "LiveDetector", "LiveEpisode"]
+
+
+@dataclass(frozen=True)
+class LiveConfig:
+    """The streaming detector's settings (the detection thresholds are ``detect``'s).
+
+    Attributes
+    ----------
+    window_s
+        Length of the sliding window analysed. [s]
+    hop_s
+        Stream time between two analyses (the scalogram's hop by default). [s]
+    update_interval_s
+        Shortest time between two ``pio_update`` events of one episode. [s]
+    end_margin_s
+        Added to the merge gap and the rule detector's declaration time in ``close_delay``. [s]
+    sign_history_s
+        How much decimated history the stick's sense is estimated on. [s]
+    sign_every_s
+        How often the stick's sense is re-estimated. [s]
+    detect
+        The offline detector's thresholds.
+    """
+
+    window_s: float = 30.0
+    hop_s: float = 0.5
+    update_interval_s: float = 1.0
+    end_margin_s: float = 2.0
+    sign_history_s: float = 300.0
+    sign_every_s: float = 10.0
+    detect: DetectConfig = field(default_factory=DetectConfig)
+
+    def close_delay_s(self, frequency_rad_s: float) -> float:
+        """How far an episode's end must lie behind the newest sample before it is over. [s]"""
+        half_cycle = math.pi / max(frequency_rad_s, self.detect.band_rad_s[0])
+        return (
+            self.detect.merge_gap_s + self.detect.rover.min_half_cycles * half_cycle + self.end_margin_s
+        )
+
+
+class FlightEventHook(Protocol):
+    """Finds flight events (loss of control, control saturation) in a window of the stream.
+
+    Called after every analysis with the window's record and the newest stream time; returns
+    events as ``{"kind", "start_s", "end_s", "severity", "text", "evidence"}`` (the ``analyse
+    --json`` ``flight_events`` form), times on the stream clock.
+    """
+
+    def __call__(self, window: LogRecord, now_s: float) -> Sequence[Mapping[str, object]]: ...
+
+
+@dataclass
+class LiveEpisode:
+    """An episode as the watcher tracks it (mutable while it lasts).
+
+    Attributes
+    ----------
+    number
+        1, 2, ... in order of onset.
+    start_s
+        The earliest start any window gave it. [s]
+    detected_at_s
+        Stream time of the onset decision. [s]
+    latest
+        The episode as last measured.
+    end_s
+        The latest end any window gave it. [s]
+    ended_at_s
+        Stream time of the end decision (NaN while open). [s]
+    truncated
+        True when the episode outgrew the window (its measurement covers its latest part).
+    """
+
+    number: int
+    start_s: float
+    detected_at_s: float
+    latest: Episode
+    end_s: float
+    ended_at_s: float = math.nan
+    truncated: bool = False
+    last_update_s: float = -math.inf
+
+    @property
+    def open(self) -> bool:
+        return math.isnan(self.ended_at_s)
+
+    def to_dict(self) -> dict[str, object]:
+        out = self.latest.to_dict()
+        out.update(
+            {
+                "episode": self.number,
+                "start_s": round(self.start_s, 2),
+                "end_s": round(self.end_s, 2),
+                "onset_detected_at_s": round(self.detected_at_s, 2),
+                "latency_s": round(self.detected_at_s - self.start_s, 2),
+                "rate_saturated_fraction": None,
+                "category": None,
+            }
+        )
+        if self.truncated:
+            out["notes"] = [*self.latest.notes, "longer than the watch window: measured on its latest part"]
+        return out
+
+
+class _Ring:
+    """Time-stamped samples, oldest dropped: amortised O(1) append, a contiguous view."""
+
+    def __init__(self, capacity: int) -> None:
+        self._t = np.empty(2 * capacity)
+        self._v = np.empty(2 * capacity)
+        self._a = 0
+        self._b = 0
+
+    def extend(self, samples: list[tuple[float, float]]) -> None:
+        if not samples:
+            return
+        arr = np.asarray(samples, dtype=float)
+        k = arr.shape[0]
+        if self._b + k > self._t.size:
+            live = self._b - self._a
+            grow = max(self._t.size, 2 * (live + k))
+            t, v = np.empty(grow), np.empty(grow)
+            t[:live], v[:live] = self._t[self._a : self._b], self._v[self._a : self._b]
+            self._t, self._v, self._a, self._b = t, v, 0, live
+        self._t[self._b : self._b + k] = arr[:, 0]
+        self._v[self._b : self._b + k] = arr[:, 1]
+        self._b += k
+
+    def drop_before(self, t_min: float) -> None:
+        view = self._t[self._a : self._b]
+        self._a += int(np.searchsorted(view, t_min, side="left"))
+        if self._a == self._b:
+            self._a = self._b = 0
+
+    def compact(self, capacity: int) -> None:
+        """Move the live samples to the front when the buffer is larger than needed."""
+        live = self._b - self._a
+        if self._a > capacity:
+            self._t[:live] = self._t[self._a : self._b]
+            self._v[:live] = self._v[self._a : self._b]
+            self._a, self._b = 0, live
+
+    @property
+    def time_s(self) -> np.ndarray:  # type: ignore[type-arg]
+        return self._t[self._a : self._b]
+
+    @property
+    def values(self) -> np.ndarray:  # type: ignore[type-arg]
+        return self._v[self._a : self._b]
+
+    def __len__(self) -> int:
+        return self._b - self._a
+
+
+class LiveDetector:
+    """Streaming detection on one vehicle stream (see module docstring).
+
+    Parameters
+    ----------
+    stream
+        The vehicle's samples and calibration.
+    config
+        Window, hop and the detector's thresholds.
+    flight_events
+        Optional hook for flight events.
+    """
+
+    def __init__(
+        self,
+        stream: VehicleStream,
+        config: LiveConfig | None = None,
+        flight_events: FlightEventHook | None = None,
+    ) -> None:
+        self.stream = stream
+        self.config = LiveConfig() if config is None else config
+        self.flight_events = flight_events
+        cap = int(self.config.window_s * 200) + 16
+        self._att = _Ring(cap)
+        self._stick = _Ring(cap)
+        self._hist_att = _Ring(int(self.config.sign_history_s * 10) + 16)
+        self._hist_stick = _Ring(int(self.config.sign_history_s * 10) + 16)
+        self._decimate = 0
+        self._next_step_s = math.nan
+        self._next_sign_s = math.nan
+        self.stick_sign: float | None = None
+        self.episodes: list[LiveEpisode] = []
+        self._seen_flight_events: set[tuple[str, float]] = set()
+        self.analyses = 0
+        self.now_s = math.nan
+        self.state = "waiting"
+        self.reason = ""
+        self.last_result_episodes: tuple[Episode, ...] = ()
+
+    # -- samples ---------------------------------------------------------------------------
+    def push(self, attitude: list[tuple[float, float]], stick_pwm: list[tuple[float, float]]) -> None:
+        """Add the samples the stream decoded (times on the stream clock)."""
+        self._att.extend(attitude)
+        self._stick.extend(stick_pwm)
+        # every 5th sample kept for the stick's sense (50 Hz in: 10 Hz kept)
+        self._hist_att.extend(attitude[self._decimate % 5 :: 5])
+        self._hist_stick.extend(stick_pwm[::5])
+        self._decimate += len(attitude)
+        if attitude:
+            self.now_s = attitude[-1][0]
+
+    def window_record(self) -> LogRecord:
+        """The last ``window_s`` as a log record (stick normalised, attitude in rad)."""
+        axis = self.stream.axis
+        ch = self.stream.channels.pitch_rc if axis == "pitch" else self.stream.channels.roll_rc
+        signals = {
+            axis: Signal(axis, self._att.time_s.copy(), self._att.values.copy(), "rad", f"ATTITUDE.{axis}"),
+            f"stick_{axis}": Signal(
+                f"stick_{axis}",
+                self._stick.time_s.copy(),
+                self.stream.normalise(self._stick.values),
+                "1",
+                f"RC_CHANNELS.chan{ch}_raw",
+            ),
+        }
+        return LogRecord(file="<stream>", format="tlog", signals=signals, parameters=dict(self.stream.params))
+
+    def _update_sign(self, now: float) -> None:
+        if not (now >= self._next_sign_s) and not math.isnan(self._next_sign_s):
+            return
+        self._next_sign_s = now + self.config.sign_every_s
+        if len(self._hist_att) < 16 or len(self._hist_stick) < 16:
+            return
+        full = self.config.detect.stick_full_scale_rad
+        stick = SampledSignal(
+            self._hist_stick.time_s.copy(), self.stream.normalise(self._hist_stick.values) * full
+        )
+        att = SampledSignal(self._hist_att.time_s.copy(), self._hist_att.values.copy())
+        sign = estimate_stick_sign(stick, att)
+        if sign is not None:
+            self.stick_sign = sign
+
+    # -- decisions ---------------------------------------------------------------------------
+    def step(self) -> list[WatchEvent]:
+        """Analyse the window when a hop of stream time has passed; return the decisions."""
+        now = self.now_s
+        if math.isnan(now):
+            return []
+        if math.isnan(self._next_step_s):
+            self._next_step_s = math.floor(now / self.config.hop_s) * self.config.hop_s
+        if now < self._next_step_s:
+            return []
+        self._next_step_s = (math.floor(now / self.config.hop_s) + 1) * self.config.hop_s
+        lo = now - self.config.window_s
+        self._att.drop_before(lo)
+        self._stick.drop_before(lo)
+        self._att.compact(int(self.config.window_s * 200))
+        self._stick.compact(int(self.config.window_s * 200))
+        hist_lo = now - self.config.sign_history_s
+        self._hist_att.drop_before(hist_lo)
+        self._hist_stick.drop_before(hist_lo)
+        self._hist_att.compact(int(self.config.sign_history_s * 10))
+        self._hist_stick.compact(int(self.config.sign_history_s * 10))
+        self._update_sign(now)
+        if len(self._att) < 4 or len(self._stick) < 4:
+            self.state = "waiting"
+            self.reason = "waiting for ATTITUDE and RC_CHANNELS samples"
+            return self._close(now, ())
+        window = self.window_record()
+        result = detect_in_record(
+            window,
+            axis=self.stream.axis,
+            config=self.config.detect,
+            stick_sign=1.0 if self.stick_sign is None else self.stick_sign,
+        )
+        self.analyses += 1
+        events: list[WatchEvent] = []
+        if not result.supported:
+            self.state = "waiting"
+            self.reason = result.reason
+            self.last_result_episodes = ()
+            events += self._close(now, ())
+        else:
+            self.reason = result.reason
+            self.last_result_episodes = result.episodes
+            events += self._track(now, lo, result.episodes)
+            self.state = "pio" if any(e.open for e in self.episodes) else "calm"
+        if self.flight_events is not None:
+            events += self._flight_events(window, now)
+        return events
+
+    def _flight_events(self, window: LogRecord, now: float) -> list[WatchEvent]:
+        out: list[WatchEvent] = []
+        assert self.flight_events is not None
+        for fe in self.flight_events(window, now):
+            start = fe.get("start_s")
+            key = (str(fe.get("kind")), round(float(start), 1) if isinstance(start, (int, float)) else math.nan)
+            if key in self._seen_flight_events:
+                continue
+            self._seen_flight_events.add(key)
+            out.append(WatchEvent("flight_event", now, dict(fe)))
+        return out
+
+    def _track(self, now: float, window_start: float, found: tuple[Episode, ...]) -> list[WatchEvent]:
+        cfg = self.config
+        gap = cfg.detect.merge_gap_s
+        events: list[WatchEvent] = []
+        matched: set[int] = set()
+        for ep in found:
+            owner = None
+            for tr in self.episodes:
+                if ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap:
+                    owner = tr
+                    break
+            if owner is None:
+                tr = LiveEpisode(len(self.episodes) + 1, ep.start_s, now, ep, ep.end_s, last_update_s=now)
+                self.episodes.append(tr)
+                matched.add(tr.number)
+                events.append(WatchEvent("pio_onset", now, self._fields(tr)))
+                continue
+            if not owner.open or owner.number in matched:
+                continue  # over already, or a second piece of one the window has split
+            matched.add(owner.number)
+            whole = ep.start_s > window_start + 0.5 * cfg.hop_s
+            owner.latest = replace(ep, start_s=min(ep.start_s, owner.start_s))
+            owner.truncated = owner.truncated or not whole
+            # the newest window's view of the end: an end the window's edge had stretched retracts
+            owner.end_s = ep.end_s
+            if now - owner.last_update_s >= cfg.update_interval_s and owner.end_s >= now - cfg.close_delay_s(
+                owner.latest.frequency_rad_s
+            ):
+                owner.last_update_s = now
+                events.append(WatchEvent("pio_update", now, self._fields(owner)))
+        return events + self._close(now, tuple(matched))
+
+    def _close(self, now: float, matched: tuple[int, ...] | set[int]) -> list[WatchEvent]:
+        events: list[WatchEvent] = []
+        for tr in self.episodes:
+            if not tr.open:
+                continue
+            if tr.end_s < now - self.config.close_delay_s(tr.latest.frequency_rad_s):
+                tr.ended_at_s = now
+                events.append(WatchEvent("pio_end", now, tr.to_dict()))
+        return events
+
+    def finish(self) -> list[WatchEvent]:
+        """End of the stream: close the open episodes (their end is the last sample's time)."""
+        events: list[WatchEvent] = []
+        now = self.now_s
+        for tr in self.episodes:
+            if tr.open:
+                tr.ended_at_s = now
+                d = tr.to_dict()
+                d["notes"] = [*list(d.get("notes") or []), "still open when the stream ended"]  # type: ignore[call-overload]
+                events.append(WatchEvent("pio_end", now, d))
+        return events
+
+    @staticmethod
+    def _fields(tr: LiveEpisode) -> dict[str, object]:
+        ep = tr.latest
+        return {
+            "episode": tr.number,
+            "start_s": tr.start_s,
+            "latency_s": tr.detected_at_s - tr.start_s,
+            "duration_s": tr.end_s - tr.start_s,
+            "frequency_rad_s": ep.frequency_rad_s,
+            "amplitude_deg": ep.amplitude_deg,
+            "phase_deg": ep.phase_deg,
+            "severity": ep.severity,
+            "detectors": list(ep.detectors),
+            "rate_saturated_fraction": None,
+        }

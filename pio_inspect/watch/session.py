@@ -1,0 +1,286 @@
+"""One watch session: read the link, check and decode frames, detect, decide, record, report.
+
+:class:`WatchSession` ties the parts together and owns the link-level decisions (``link`` events):
+
+- ``listening``: the link is open (before any byte);
+- ``vehicle``: the vehicle's system id is known (its first ATTITUDE), with the stream clock's
+  origin on the vehicle clock (``time_origin_s``);
+- ``missing``: after ``heartbeat_timeout_s`` without ATTITUDE (or without a stick message), what
+  is missing and what did arrive; repeated every ``missing_repeat_s`` while it lasts; the
+  session keeps waiting;
+- ``heartbeat_timeout`` / ``heartbeat``: the vehicle's HEARTBEAT stopped / came back;
+- ``lost`` / ``recovered``: no byte for ``link_timeout_s`` / bytes again (with the silence);
+- ``damaged``: garbage, bad checksums, unknown ids or truncated frames since the last report
+  (at most one such event every ``damage_every_s``).
+
+Timeouts are measured on the wall clock (the link's silence), decisions on the stream clock.
+Library code: nothing is printed; events go to the ``on_event`` callback.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import BinaryIO
+
+from parsers._mavlink_dialect import dialect
+
+from .connection import Link
+from .events import WatchEvent
+from .frames import FrameSplitter, watched_ids
+from .live import FlightEventHook, LiveConfig, LiveDetector
+from .vehicle import VehicleStream
+
+__all__ = ["WatchOptions", "WatchSession"]
+
+_GCS_SYSTEM, _GCS_COMPONENT = 255, 190
+_READ_TIMEOUT_S = 0.1
+
+
+@dataclass(frozen=True)
+class WatchOptions:
+    """How a session watches.
+
+    Attributes
+    ----------
+    axis
+        ``"pitch"`` or ``"roll"``.
+    system_id
+        The vehicle's MAVLink system id (None: the first system sending ATTITUDE).
+    idle_exit_s
+        End the session after this much silence (None: never, until stopped). [s]
+    link_timeout_s
+        Silence after which the link is reported lost. [s]
+    heartbeat_timeout_s
+        Time without the vehicle's HEARTBEAT (or, from the start, without ATTITUDE) before it is
+        reported. [s]
+    missing_repeat_s
+        How often a ``missing`` report repeats while it lasts. [s]
+    damage_every_s
+        Shortest time between two ``damaged`` reports. [s]
+    notify
+        Send a MAVLink STATUSTEXT warning back over the link at each PIO onset.
+    live
+        The streaming detector's settings.
+    """
+
+    axis: str = "pitch"
+    system_id: int | None = None
+    idle_exit_s: float | None = None
+    link_timeout_s: float = 2.0
+    heartbeat_timeout_s: float = 5.0
+    missing_repeat_s: float = 30.0
+    damage_every_s: float = 5.0
+    notify: bool = False
+    live: LiveConfig = field(default_factory=LiveConfig)
+
+
+class WatchSession:
+    """A watch session over one link (see module docstring).
+
+    Parameters
+    ----------
+    link
+        The open link (a socket, serial port or replay).
+    options
+        Timeouts, axis, system id, notification.
+    on_event
+        Called with every event, in order.
+    record
+        A binary file to write the received frames to as a tlog (8-byte big-endian microsecond
+        receive time, then the frame), or None.
+    flight_events
+        Optional flight-event hook for the detector.
+    on_tick
+        Called after every read (a view's refresh).
+    """
+
+    def __init__(
+        self,
+        link: Link,
+        options: WatchOptions | None = None,
+        on_event: Callable[[WatchEvent], None] | None = None,
+        record: BinaryIO | None = None,
+        flight_events: FlightEventHook | None = None,
+        on_tick: Callable[[], None] | None = None,
+    ) -> None:
+        self.link = link
+        self.on_tick = on_tick
+        self.options = WatchOptions() if options is None else options
+        self.on_event = on_event or (lambda _e: None)
+        self.record = record
+        self.splitter = FrameSplitter()
+        self.stream = VehicleStream(self.options.axis, self.options.system_id)
+        self.detector = LiveDetector(self.stream, self.options.live, flight_events)
+        self.events: list[WatchEvent] = []
+        self.link_state = "listening"
+        self.recorded_frames = 0
+        self._ids = watched_ids()
+        self._hb_id = next(k for k, v in self._ids.items() if v == "HEARTBEAT")
+        self._start = time.monotonic()
+        self._last_rx = self._start
+        self._last_hb = math.nan
+        self._hb_lost = False
+        self._missing_at = -math.inf
+        self._damage_seen = 0
+        self._damage_at = -math.inf
+        self._vehicle_announced = False
+        self._notify_seq = 0
+
+    # -- events --------------------------------------------------------------------------------
+    def _emit(self, event: WatchEvent) -> None:
+        self.events.append(event)
+        self.on_event(event)
+        if event.event == "pio_onset" and self.options.notify:
+            self._notify(event)
+
+    def _link(self, state: str, text: str, **extra: object) -> None:
+        self.link_state = state if state in ("listening", "up", "lost") else self.link_state
+        data: dict[str, object] = {"state": state, "text": text, "wall_s": time.monotonic() - self._start}
+        data.update(extra)
+        self._emit(WatchEvent("link", self.stream.last_time_s, data))
+
+    def _notify(self, event: WatchEvent) -> None:
+        mav = dialect().MAVLink(None, srcSystem=_GCS_SYSTEM, srcComponent=_GCS_COMPONENT)
+        freq = event.data.get("frequency_rad_s")
+        text = f"PIO warning {freq:.1f} rad/s" if isinstance(freq, float) else "PIO warning"
+        msg = mav.statustext_encode(4, text.encode("ascii")[:50])  # 4: MAV_SEVERITY_WARNING
+        self.link.write(msg.pack(mav))
+
+    # -- the loop ------------------------------------------------------------------------------
+    def run(self, stop: threading.Event | None = None) -> WatchEvent:
+        """Watch until the link ends (a replay), ``idle_exit_s`` of silence or ``stop``; return the summary."""
+        self._link("listening", f"listening on {self.link.connection}")
+        try:
+            while stop is None or not stop.is_set():
+                data = self.link.read(_READ_TIMEOUT_S)
+                now = time.monotonic()
+                if data:
+                    self._receive(data, now)
+                elif getattr(self.link, "finished", False):
+                    break
+                if self.on_tick is not None:
+                    self.on_tick()
+                if self._timeouts(now):
+                    break
+        finally:
+            for event in self.detector.finish():
+                self._emit(event)
+        summary = WatchEvent("summary", self.stream.last_time_s, self.summary())
+        self._emit(summary)
+        return summary
+
+    def _receive(self, data: bytes, now: float) -> None:
+        if self.link_state == "lost":
+            self._link("recovered", f"bytes again after {now - self._last_rx:.1f} s of silence",
+                       silence_s=now - self._last_rx)
+        self.link_state = "up"
+        self._last_rx = now
+        frames = self.splitter.feed(data, datagram=self.link.datagram)
+        stamp = getattr(self.link, "last_stamp_us", 0) or round(time.time() * 1e6)
+        for frame in frames:
+            if self.record is not None:
+                self.record.write(struct.pack(">Q", stamp) + frame.raw)
+                self.recorded_frames += 1
+            self.stream.handle(frame)
+            if frame.msgid == self._hb_id and frame.sysid == self.stream.system_id:
+                if self._hb_lost:
+                    self._hb_lost = False
+                    self._link("heartbeat", "the vehicle's HEARTBEAT is back")
+                self._last_hb = now
+        if not self._vehicle_announced and self.stream.origin_ms is not None:
+            self._vehicle_announced = True
+            self._last_hb = now if math.isnan(self._last_hb) else self._last_hb
+            self._link(
+                "vehicle",
+                f"vehicle is system {self.stream.system_id} (sending ATTITUDE)",
+                system_id=self.stream.system_id,
+                time_origin_s=self.stream.origin_ms / 1000.0,
+            )
+        att, stick = self.stream.take()
+        if att or stick:
+            self.detector.push(att, stick)
+            for event in self.detector.step():
+                self._emit(event)
+        damaged = self.splitter.counts.damaged + self.splitter.counts.garbage_bytes
+        if damaged > self._damage_seen and now - self._damage_at >= self.options.damage_every_s:
+            c = self.splitter.counts
+            self._link(
+                "damaged",
+                f"skipped {c.garbage_bytes} garbage bytes, {c.bad_checksum} bad checksums, "
+                f"{c.unknown_id} unknown message ids, {c.truncated} truncated frames so far",
+                **c.to_dict(),
+            )
+            self._damage_seen = damaged
+            self._damage_at = now
+
+    def _timeouts(self, now: float) -> bool:
+        opt = self.options
+        silence = now - self._last_rx
+        if self.link_state == "up" and silence > opt.link_timeout_s:
+            self._link("lost", f"no data for {silence:.1f} s", silence_s=silence)
+        if (
+            self._vehicle_announced
+            and not self._hb_lost
+            and not math.isnan(self._last_hb)
+            and now - self._last_hb > opt.heartbeat_timeout_s
+        ):
+            self._hb_lost = True
+            self._link("heartbeat_timeout", f"no HEARTBEAT from system {self.stream.system_id} for "
+                       f"{now - self._last_hb:.1f} s")
+        waited = now - self._start
+        if waited > opt.heartbeat_timeout_s and now - self._missing_at >= opt.missing_repeat_s:
+            missing = self._missing()
+            if missing:
+                self._missing_at = now
+                self._link("missing", missing, waited_s=waited)
+        return opt.idle_exit_s is not None and silence > opt.idle_exit_s
+
+    def _missing(self) -> str:
+        seen = self.stream.counts.messages
+        others = self.stream.counts.other_systems
+        if self.stream.origin_ms is None:
+            got = ", ".join(f"{k} x{v}" for k, v in sorted(self.splitter_types().items())) or "no MAVLink frame"
+            who = f" from system {self.options.system_id}" if self.options.system_id is not None else ""
+            return f"no ATTITUDE{who} yet (received: {got}); still waiting"
+        if not seen.get("RC_CHANNELS") and not seen.get("RC_CHANNELS_RAW"):
+            extra = f"; frames from other systems {sorted(others)}" if others else ""
+            return (
+                f"no RC_CHANNELS or RC_CHANNELS_RAW from system {self.stream.system_id}: the stick is "
+                f"missing, no PIO can be detected{extra}; still waiting"
+            )
+        return ""
+
+    def splitter_types(self) -> dict[str, int]:
+        """Frames per message name and system (before the vehicle is known)."""
+        out = {f"frames from system {k}": v for k, v in self.stream.counts.other_systems.items()}
+        out.update(self.stream.pre_vehicle)
+        out.update({f"{k} from system {self.stream.system_id}": v for k, v in self.stream.counts.messages.items()})
+        return out
+
+    def summary(self) -> dict[str, object]:
+        """The ``summary`` event's fields."""
+        eps = [e.to_dict() for e in self.detector.episodes]
+        sc = self.stream.counts
+        return {
+            "pio": bool(eps),
+            "episodes": eps,
+            "duration_s": self.stream.last_time_s if self.stream.origin_ms is not None else 0.0,
+            "wall_s": time.monotonic() - self._start,
+            "system_id": self.stream.system_id,
+            "time_origin_s": None if self.stream.origin_ms is None else self.stream.origin_ms / 1000.0,
+            "axis": self.options.axis,
+            "stick_sign": self.detector.stick_sign,
+            "analyses": self.detector.analyses,
+            "frames": self.splitter.counts.to_dict(),
+            "messages": dict(sc.messages),
+            "other_systems": {str(k): v for k, v in sc.other_systems.items()},
+            "late_or_duplicate": sc.late_or_duplicate,
+            "clock_resets": sc.clock_resets,
+            "recorded_frames": self.recorded_frames,
+            "rate_saturation": "not measured live; the offline report (--report) has it",
+        }

@@ -1,0 +1,219 @@
+"""From checked frames to the vehicle's samples: system id, clock, stick calibration, ordering.
+
+:class:`VehicleStream` follows one vehicle, chosen as the file reader chooses it: ``system_id``
+when given, else the first system that sends ATTITUDE (other systems' frames, a ground station or
+a second vehicle, are counted and ignored). Its samples are laid on the *stream clock*: the
+vehicle's own ``time_boot_ms`` counted from its first ATTITUDE, which is the time axis the offline
+analysis of the recorded tlog uses; a vehicle clock that steps back by more than a second (a
+reboot) continues the stream clock from where it was. Within each stream (attitude, stick) a
+sample that is not later than the previous one (a late or duplicated frame) is dropped and
+counted.
+
+The stick is RC_CHANNELS ``chanN_raw`` (RC_CHANNELS_RAW port 0 until an RC_CHANNELS arrives) with
+``N`` from RCMAP_PITCH / RCMAP_ROLL, kept as raw PWM: the window is normalised when it is analysed,
+with the RCn_MIN / TRIM / MAX / REVERSED parameters received so far (PARAM_VALUE; ArduPilot's
+defaults until then), by :func:`parsers.mapping.normalise_pwm`, the file reader's own rule.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from parsers._mavlink_dialect import mode_name
+from parsers.mapping import ArduPilotChannels, ardupilot_channels, normalise_pwm
+
+from .frames import Frame, decode, watched_ids
+
+__all__ = ["StreamCounts", "VehicleStream"]
+
+_STEP_BACK_MS = 1000.0
+_RC_UNUSED = 65535
+_GCS_TYPE = 6
+
+
+@dataclass
+class StreamCounts:
+    """Running tallies of the vehicle stream (not frozen).
+
+    Attributes
+    ----------
+    messages
+        Frames per message name from the vehicle.
+    other_systems
+        Frames from other system ids, per id.
+    late_or_duplicate
+        Samples dropped because they were not later than the previous one of their stream.
+    clock_resets
+        Times the vehicle clock stepped back by more than a second.
+    """
+
+    messages: dict[str, int] = field(default_factory=dict)
+    other_systems: dict[int, int] = field(default_factory=dict)
+    late_or_duplicate: int = 0
+    clock_resets: int = 0
+
+
+class VehicleStream:
+    """One vehicle's attitude and stick samples out of a frame stream (see module docstring).
+
+    Parameters
+    ----------
+    axis
+        ``"pitch"`` or ``"roll"``.
+    system_id
+        The vehicle's system id, or None to take the first system sending ATTITUDE.
+    """
+
+    def __init__(self, axis: str = "pitch", system_id: int | None = None) -> None:
+        if axis not in ("pitch", "roll"):
+            raise ValueError(f"axis must be 'pitch' or 'roll', got {axis!r}")
+        self.axis = axis
+        self.system_id = system_id
+        self.counts = StreamCounts()
+        self.params: dict[str, float] = {}
+        self._params_by_sys: dict[int, dict[str, float]] = {}
+        self.channels: ArduPilotChannels = ardupilot_channels({})
+        self.mode: str | None = None
+        self.texts: list[tuple[float, str]] = []
+        self.heartbeat_count = 0
+        self.origin_ms: float | None = None
+        self.last_time_s = math.nan
+        self._offset_s = 0.0
+        self._last_att_ms = math.nan
+        self._last_att_t = -math.inf
+        self._last_stick_t = -math.inf
+        self._have_rc_channels = False
+        self._unwrap = 0.0
+        self._last_att_raw = math.nan
+        self._ids = watched_ids()
+        self.attitude: list[tuple[float, float]] = []
+        self.stick_pwm: list[tuple[float, float]] = []
+        self.statustext: list[tuple[float, str]] = []
+        #: Frames per "MESSAGE from system N" before the vehicle is known.
+        self.pre_vehicle: dict[str, int] = {}
+
+    def take(self) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+        """The (time [s], attitude [rad]) and (time [s], stick PWM [us]) samples since the last call."""
+        att, stick = self.attitude, self.stick_pwm
+        self.attitude, self.stick_pwm = [], []
+        return att, stick
+
+    def normalise(self, pwm_us: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
+        """Stick PWM to [-1, 1] with the calibration received so far (0 becomes NaN)."""
+        rc = self.channels.pitch_rc if self.axis == "pitch" else self.channels.roll_rc
+        out = normalise_pwm(np.asarray(pwm_us, dtype=float), self.channels.rc_range(rc))
+        out[np.asarray(pwm_us) == _RC_UNUSED] = np.nan
+        return out
+
+    def _channel(self) -> int:
+        return self.channels.pitch_rc if self.axis == "pitch" else self.channels.roll_rc
+
+    def handle(self, frame: Frame) -> None:
+        """Take one checked frame."""
+        name = self._ids.get(frame.msgid)
+        if self.system_id is None and name == "ATTITUDE":
+            self.system_id = frame.sysid
+            self.params = self._params_by_sys.get(frame.sysid, {})
+            self.channels = ardupilot_channels(self.params)
+        if name == "PARAM_VALUE":
+            fields = decode(frame)
+            if fields is not None:
+                key = bytes(fields["param_id"]).split(b"\0", 1)[0].decode("ascii", "replace")  # type: ignore[arg-type]
+                store = self._params_by_sys.setdefault(frame.sysid, {})
+                store[key] = float(fields["param_value"])  # type: ignore[arg-type]
+                if frame.sysid == self.system_id and (key.startswith("RC") or key.startswith("SERVO")):
+                    self.params = store
+                    self.channels = ardupilot_channels(store)
+        if self.system_id is None:
+            label = f"{name or frame.msgid} from system {frame.sysid}"
+            self.pre_vehicle[label] = self.pre_vehicle.get(label, 0) + 1
+            return
+        if frame.sysid != self.system_id:
+            self.counts.other_systems[frame.sysid] = self.counts.other_systems.get(frame.sysid, 0) + 1
+            return
+        label = name or str(frame.msgid)
+        self.counts.messages[label] = self.counts.messages.get(label, 0) + 1
+        if name == "ATTITUDE":
+            self._attitude(frame)
+        elif name in ("RC_CHANNELS", "RC_CHANNELS_RAW"):
+            self._rc(frame, name)
+        elif name == "HEARTBEAT":
+            self._heartbeat(frame)
+        elif name == "STATUSTEXT":
+            fields = decode(frame)
+            if fields is not None:
+                raw = bytes(fields["text"]).split(b"\0", 1)[0]  # type: ignore[arg-type]
+                self.statustext.append((self.last_time_s, raw.decode("utf-8", "replace")))
+
+    def _clock(self, ms: float) -> float:
+        return (ms - (self.origin_ms or 0.0)) / 1000.0 + self._offset_s
+
+    def _attitude(self, frame: Frame) -> None:
+        fields = decode(frame)
+        if fields is None:
+            return
+        ms = float(fields["time_boot_ms"])  # type: ignore[arg-type]
+        if self.origin_ms is None:
+            self.origin_ms = ms
+        elif ms < self._last_att_ms - _STEP_BACK_MS:
+            self.counts.clock_resets += 1
+            self._offset_s = self._last_att_t + 0.02
+            self.origin_ms = ms
+            self._last_stick_t = -math.inf if self._last_stick_t < self._offset_s else self._last_stick_t
+        t = self._clock(ms)
+        if not t > self._last_att_t:
+            self.counts.late_or_duplicate += 1
+            return
+        self._last_att_ms = ms
+        self._last_att_t = t
+        self.last_time_s = t
+        raw = float(fields[self.axis])  # type: ignore[arg-type]
+        if not math.isfinite(raw):
+            return
+        if math.isfinite(self._last_att_raw):
+            jump = raw - self._last_att_raw
+            if jump > math.pi:
+                self._unwrap -= 2.0 * math.pi
+            elif jump < -math.pi:
+                self._unwrap += 2.0 * math.pi
+        self._last_att_raw = raw
+        self.attitude.append((t, raw + self._unwrap))
+
+    def _rc(self, frame: Frame, name: str) -> None:
+        if name == "RC_CHANNELS":
+            self._have_rc_channels = True
+        elif self._have_rc_channels:
+            return
+        fields = decode(frame)
+        if fields is None or self.origin_ms is None:
+            return
+        if name == "RC_CHANNELS_RAW" and fields.get("port", 0) != 0:
+            return
+        ch = self._channel()
+        key = f"chan{ch}_raw"
+        if key not in fields:
+            return
+        t = self._clock(float(fields["time_boot_ms"]))  # type: ignore[arg-type]
+        if not t > self._last_stick_t:
+            self.counts.late_or_duplicate += 1
+            return
+        self._last_stick_t = t
+        self.stick_pwm.append((t, float(fields[key])))  # type: ignore[arg-type]
+
+    def _heartbeat(self, frame: Frame) -> None:
+        fields = decode(frame)
+        if fields is None or fields["type"] == _GCS_TYPE:
+            return
+        self.heartbeat_count += 1
+        try:
+            self.mode = mode_name(
+                int(fields["type"]),  # type: ignore[call-overload]
+                int(fields["autopilot"]),  # type: ignore[call-overload]
+                int(fields["base_mode"]),  # type: ignore[call-overload]
+                int(fields["custom_mode"]),  # type: ignore[call-overload]
+            )
+        except (KeyError, ValueError):
+            self.mode = None
