@@ -17,8 +17,10 @@ Tracking turns the windows' episodes into decisions:
 - **end**: when its end has stayed more than ``close_delay`` behind the newest sample (long enough
   that no later detection could still merge into it: the merge gap plus the time the rule detector
   needs to declare a new run at the episode's frequency), ``pio_end`` with the episode measured on
-  the last window that held all of it (or, for an episode longer than the window, its latest
-  part, with a note).
+  the data kept (or, for an episode longer than ``summary_window_s``, its latest
+  part, with a note). That measurement is one more run of the offline detector on the last
+  ``summary_window_s`` (bounded), so the ended episode is the one the offline analysis of the
+  same data gives.
 
 The stick's sense comes from :func:`pio_inspect.detect.estimate_stick_sign` on the decimated
 history (offline it is estimated on the whole log); until it can be told, positive stick is taken
@@ -64,6 +66,9 @@ class LiveConfig:
         How much decimated history the stick's sense is estimated on. [s]
     sign_every_s
         How often the stick's sense is re-estimated. [s]
+    summary_window_s
+        How much is kept for the measurement of an episode when it ends (an episode longer
+        than this is measured on its latest part). [s]
     detect
         The offline detector's thresholds.
     """
@@ -74,6 +79,7 @@ class LiveConfig:
     end_margin_s: float = 2.0
     sign_history_s: float = 300.0
     sign_every_s: float = 10.0
+    summary_window_s: float = 120.0
     detect: DetectConfig = field(default_factory=DetectConfig)
 
     def close_delay_s(self, frequency_rad_s: float) -> float:
@@ -114,7 +120,9 @@ class LiveEpisode:
     ended_at_s
         Stream time of the end decision (NaN while open). [s]
     truncated
-        True when the episode outgrew the window (its measurement covers its latest part).
+        True when the episode outgrew the data kept (its measurement covers its latest part).
+    onset_start_s
+        The start reported at the onset, when the final measurement moved it (else NaN). [s]
     """
 
     number: int
@@ -125,6 +133,7 @@ class LiveEpisode:
     ended_at_s: float = math.nan
     truncated: bool = False
     last_update_s: float = -math.inf
+    onset_start_s: float = math.nan
 
     @property
     def open(self) -> bool:
@@ -139,12 +148,13 @@ class LiveEpisode:
                 "end_s": round(self.end_s, 2),
                 "onset_detected_at_s": round(self.detected_at_s, 2),
                 "latency_s": round(self.detected_at_s - self.start_s, 2),
+                "onset_start_s": None if math.isnan(self.onset_start_s) else round(self.onset_start_s, 2),
                 "rate_saturated_fraction": None,
                 "category": None,
             }
         )
         if self.truncated:
-            out["notes"] = [*self.latest.notes, "longer than the watch window: measured on its latest part"]
+            out["notes"] = [*self.latest.notes, "longer than the data kept: measured on its latest part"]
         return out
 
 
@@ -220,7 +230,8 @@ class LiveDetector:
         self.stream = stream
         self.config = LiveConfig() if config is None else config
         self.flight_events = flight_events
-        cap = int(self.config.window_s * 200) + 16
+        self._keep_s = max(self.config.window_s, self.config.summary_window_s)
+        cap = int(self._keep_s * 200) + 16
         self._att = _Ring(cap)
         self._stick = _Ring(cap)
         self._hist_att = _Ring(int(self.config.sign_history_s * 10) + 16)
@@ -249,21 +260,31 @@ class LiveDetector:
         if attitude:
             self.now_s = attitude[-1][0]
 
-    def window_record(self) -> LogRecord:
-        """The last ``window_s`` as a log record (stick normalised, attitude in rad)."""
+    def window_record(self, start_s: float = -math.inf) -> LogRecord:
+        """The samples from ``start_s`` on as a log record (stick normalised, attitude in rad)."""
         axis = self.stream.axis
         ch = self.stream.channels.pitch_rc if axis == "pitch" else self.stream.channels.roll_rc
+        ta, va = self._att.time_s, self._att.values
+        ts, vs = self._stick.time_s, self._stick.values
+        a = int(np.searchsorted(ta, start_s))
+        b = int(np.searchsorted(ts, start_s))
         signals = {
-            axis: Signal(axis, self._att.time_s.copy(), self._att.values.copy(), "rad", f"ATTITUDE.{axis}"),
+            axis: Signal(axis, ta[a:].copy(), va[a:].copy(), "rad", f"ATTITUDE.{axis}"),
             f"stick_{axis}": Signal(
                 f"stick_{axis}",
-                self._stick.time_s.copy(),
-                self.stream.normalise(self._stick.values),
+                ts[b:].copy(),
+                self.stream.normalise(vs[b:]),
                 "1",
                 f"RC_CHANNELS.chan{ch}_raw",
             ),
         }
-        return LogRecord(file="<stream>", format="tlog", signals=signals, parameters=dict(self.stream.params))
+        return LogRecord(
+            file="<stream>",
+            format="tlog",
+            signals=signals,
+            events=tuple(self.stream.mode_changes),
+            parameters=dict(self.stream.params),
+        )
 
     def _update_sign(self, now: float) -> None:
         if not (now >= self._next_sign_s) and not math.isnan(self._next_sign_s):
@@ -292,10 +313,11 @@ class LiveDetector:
             return []
         self._next_step_s = (math.floor(now / self.config.hop_s) + 1) * self.config.hop_s
         lo = now - self.config.window_s
-        self._att.drop_before(lo)
-        self._stick.drop_before(lo)
-        self._att.compact(int(self.config.window_s * 200))
-        self._stick.compact(int(self.config.window_s * 200))
+        keep = now - self._keep_s
+        self._att.drop_before(keep)
+        self._stick.drop_before(keep)
+        self._att.compact(int(self._keep_s * 200))
+        self._stick.compact(int(self._keep_s * 200))
         hist_lo = now - self.config.sign_history_s
         self._hist_att.drop_before(hist_lo)
         self._hist_stick.drop_before(hist_lo)
@@ -306,7 +328,7 @@ class LiveDetector:
             self.state = "waiting"
             self.reason = "waiting for ATTITUDE and RC_CHANNELS samples"
             return self._close(now, ())
-        window = self.window_record()
+        window = self.window_record(lo)
         result = detect_in_record(
             window,
             axis=self.stream.axis,
@@ -361,9 +383,7 @@ class LiveDetector:
             if not owner.open or owner.number in matched:
                 continue  # over already, or a second piece of one the window has split
             matched.add(owner.number)
-            whole = ep.start_s > window_start + 0.5 * cfg.hop_s
             owner.latest = replace(ep, start_s=min(ep.start_s, owner.start_s))
-            owner.truncated = owner.truncated or not whole
             # the newest window's view of the end: an end the window's edge had stretched retracts
             owner.end_s = ep.end_s
             if now - owner.last_update_s >= cfg.update_interval_s and owner.end_s >= now - cfg.close_delay_s(
@@ -380,8 +400,29 @@ class LiveDetector:
                 continue
             if tr.end_s < now - self.config.close_delay_s(tr.latest.frequency_rad_s):
                 tr.ended_at_s = now
+                self._measure(tr)
                 events.append(WatchEvent("pio_end", now, tr.to_dict()))
         return events
+
+    def _measure(self, tr: LiveEpisode) -> None:
+        """Measure an ended episode on all the data kept (one more offline run, bounded)."""
+        if len(self._att) < 4 or len(self._stick) < 4:
+            return
+        result = detect_in_record(
+            self.window_record(),
+            axis=self.stream.axis,
+            config=self.config.detect,
+            stick_sign=1.0 if self.stick_sign is None else self.stick_sign,
+        )
+        kept_from = float(self._att.time_s[0])
+        for ep in result.episodes:
+            if ep.start_s <= tr.end_s and ep.end_s >= tr.start_s:
+                tr.onset_start_s = tr.start_s
+                tr.latest = ep
+                tr.start_s = ep.start_s
+                tr.end_s = ep.end_s
+                tr.truncated = ep.start_s <= kept_from + 0.5 * self.config.hop_s
+                return
 
     def finish(self) -> list[WatchEvent]:
         """End of the stream: close the open episodes (their end is the last sample's time)."""
@@ -390,6 +431,7 @@ class LiveDetector:
         for tr in self.episodes:
             if tr.open:
                 tr.ended_at_s = now
+                self._measure(tr)
                 d = tr.to_dict()
                 d["notes"] = [*list(d.get("notes") or []), "still open when the stream ended"]  # type: ignore[call-overload]
                 events.append(WatchEvent("pio_end", now, d))

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from parsers._mavlink_dialect import mode_name
+from parsers import Event
 from parsers.mapping import ArduPilotChannels, ardupilot_channels, normalise_pwm
 
 from .frames import Frame, decode, watched_ids
@@ -32,6 +33,7 @@ __all__ = ["StreamCounts", "VehicleStream"]
 _STEP_BACK_MS = 1000.0
 _RC_UNUSED = 65535
 _GCS_TYPE = 6
+_MODE_CHANGES_KEPT = 256
 
 
 @dataclass
@@ -92,6 +94,8 @@ class VehicleStream:
         self.attitude: list[tuple[float, float]] = []
         self.stick_pwm: list[tuple[float, float]] = []
         self.statustext: list[tuple[float, str]] = []
+        #: The latest mode changes (as the file reader's ``mode`` events), at most a few hundred.
+        self.mode_changes: list[Event] = []
         #: Frames per "MESSAGE from system N" before the vehicle is known.
         self.pre_vehicle: dict[str, int] = {}
 
@@ -208,6 +212,7 @@ class VehicleStream:
         if fields is None or fields["type"] == _GCS_TYPE:
             return
         self.heartbeat_count += 1
+        before = self.mode
         try:
             self.mode = mode_name(
                 int(fields["type"]),  # type: ignore[call-overload]
@@ -217,3 +222,7 @@ class VehicleStream:
             )
         except (KeyError, ValueError):
             self.mode = None
+        if self.mode is not None and self.mode != before:
+            t = self.last_time_s if math.isfinite(self.last_time_s) else 0.0
+            self.mode_changes.append(Event(t, "mode", self.mode, "HEARTBEAT.custom_mode"))
+            del self.mode_changes[:-_MODE_CHANGES_KEPT]
