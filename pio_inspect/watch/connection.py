@@ -28,6 +28,7 @@ Kind = Literal["udpin", "udpout", "tcp", "serial"]
 KINDS: tuple[Kind, ...] = ("udpin", "udpout", "tcp", "serial")
 _READ_BYTES = 65536
 _TCP_CONNECT_TIMEOUT_S = 5.0
+_UDP_RECEIVE_BUFFER = 4 << 20
 
 
 @dataclass(frozen=True)
@@ -169,6 +170,10 @@ def _udp(connection: Connection) -> _SocketLink:
         raise WatchError(f"{connection}: the host {connection.host!r} cannot be resolved ({exc.strerror}).") from exc
     family, _, _, _, addr = infos[0]
     sock = socket.socket(family, socket.SOCK_DGRAM)
+    try:  # room for a few seconds of a busy link while an analysis runs
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _UDP_RECEIVE_BUFFER)
+    except OSError:
+        pass
     if connection.kind == "udpin":
         try:
             sock.bind(addr)

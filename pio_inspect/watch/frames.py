@@ -4,8 +4,9 @@
 bursts) and returns the complete frames, MAVLink 1 (``0xFE``) or 2 (``0xFD``, signed or not), whose
 X.25 checksum (with the dialect's ``crc_extra``, :func:`x25`) is right.
 Bytes that are not a valid frame are skipped one at a time until the next start marker and counted
-(:class:`FrameCounts`); a frame of a message id the dialect does not know cannot be checked and is
-skipped whole. On a datagram link, a frame cut off at the end of a datagram is dropped (counted as
+(:class:`FrameCounts`); a candidate frame of a message id the dialect does not know cannot be
+checked and is treated the same way (its start byte skipped), so that noise which happens to look
+like a header never swallows the real frame behind it. On a datagram link, a frame cut off at the end of a datagram is dropped (counted as
 truncated) rather than joined to the next datagram.
 
 :func:`decode` unpacks the payload of a message the watcher reads with pymavlink's own ``struct``
@@ -94,7 +95,8 @@ class FrameCounts:
     bad_checksum
         Candidate frames whose checksum was wrong (each also skipped as garbage).
     unknown_id
-        Frames of message ids the dialect does not know (skipped whole, unchecked).
+        Candidate frames of message ids the dialect does not know (unchecked; their start byte
+        skipped as garbage).
     truncated
         Frames cut off at the end of a datagram.
     """
@@ -166,9 +168,10 @@ class FrameSplitter:
             if n - pos < length:
                 break
             extra = self._extra[msgid] if msgid < len(self._extra) else -1
-            if extra < 0:
+            if extra < 0:  # cannot be checked: most likely noise that looks like a header
                 counts.unknown_id += 1
-                pos += length
+                counts.garbage_bytes += 1
+                pos += 1
                 continue
             crc_end = pos + head + plen
             crc = buf[crc_end] | (buf[crc_end + 1] << 8)

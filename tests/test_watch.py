@@ -1,0 +1,425 @@
+"""pio-inspect watch: connections, framing, the live detector against the offline one, bad links.
+
+The reference for every detection here is the offline analysis of the same frames
+(:func:`pio_inspect.detect.detect_in_record` on the file), and the shipped sample's simulated truth
+(a PIO between about 50 and 90 s, none in the calm session). Only loopback addresses are used;
+every socket read has a timeout and every test a bound.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from parsers import read_log
+from parsers._mavlink_dialect import dialect
+from parsers._mavlink_fast import x25_crc
+from parsers.writers import FlightHistory
+from parsers.writers.tlog import write_tlog
+from pio_inspect.detect import detect_in_record
+from pio_inspect.watch import (
+    Connection,
+    FrameSplitter,
+    ReplayLink,
+    WatchError,
+    WatchEvent,
+    WatchOptions,
+    WatchSession,
+    open_link,
+    parse_connection,
+    tlog_entries,
+    x25,
+)
+from pio_inspect.watch.view import TerminalView, sparkline
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "sample_logs" / "pio_flight.tlog"
+CALM = ROOT / "sample_logs" / "calm_flight.csv"
+TEST_TIMEOUT_S = 240
+
+
+@pytest.fixture(autouse=True)
+def _time_limit():  # type: ignore[no-untyped-def]
+    """Every test here is bounded: SIGALRM fails it after TEST_TIMEOUT_S."""
+    import signal
+
+    def expired(signum: int, frame: object) -> None:
+        raise TimeoutError(f"test exceeded {TEST_TIMEOUT_S} s")
+
+    old = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(TEST_TIMEOUT_S)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+class ListLink:
+    """A link that hands out prepared datagrams, then reports the end (for in-process tests)."""
+
+    datagram = True
+
+    def __init__(self, datagrams: list[bytes]) -> None:
+        self.connection = Connection("udpin", host="test", port=1)
+        self._items = iter(datagrams)
+        self.finished = False
+        self.sent: list[bytes] = []
+
+    def read(self, timeout_s: float) -> bytes:
+        try:
+            return next(self._items)
+        except StopIteration:
+            self.finished = True
+            return b""
+
+    def write(self, data: bytes) -> None:
+        self.sent.append(data)
+
+    def close(self) -> None:
+        pass
+
+
+def _frames(path: Path) -> list[bytes]:
+    return [frame for _, frame in tlog_entries(path)]
+
+
+def _run(datagrams: list[bytes], **options: object) -> tuple[list[dict[str, object]], WatchSession]:
+    events: list[dict[str, object]] = []
+    link = ListLink(datagrams)
+    session = WatchSession(link, WatchOptions(**options), on_event=lambda e: events.append(e.to_dict()))  # type: ignore[arg-type]
+    session.run()
+    return events, session
+
+
+def _offline(path: Path) -> list[tuple[float, float, float]]:
+    return [(e.start_s, e.end_s, e.frequency_rad_s) for e in detect_in_record(read_log(path)).episodes]
+
+
+def _by_kind(events: list[dict[str, object]], kind: str) -> list[dict[str, object]]:
+    return [e for e in events if e["event"] == kind]
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _assert_consistent(events: list[dict[str, object]], offline: list[tuple[float, float, float]]) -> None:
+    """The live episodes are the offline ones: same count, same bounds, warned no earlier."""
+    ends = _by_kind(events, "pio_end")
+    onsets = _by_kind(events, "pio_onset")
+    assert len(ends) == len(onsets) == len(offline), (ends, offline)
+    for onset, end, (a, b, w) in zip(onsets, ends, offline, strict=True):
+        assert float(end["start_s"]) == pytest.approx(a, abs=0.5)  # type: ignore[arg-type]
+        assert float(end["end_s"]) == pytest.approx(b, abs=0.5)  # type: ignore[arg-type]
+        assert float(end["frequency_rad_s"]) == pytest.approx(w, rel=0.03)  # type: ignore[arg-type]
+        # no clairvoyance: the warning comes after the offline start, and within 4 cycles of it
+        at = float(onset["detected_at_s"])  # type: ignore[arg-type]
+        assert a <= at <= a + 4 * 2 * np.pi / w
+        assert float(onset["start_s"]) >= a - 0.5  # type: ignore[arg-type]
+
+
+# ----------------------------------------------------------------------------- connections
+@pytest.mark.parametrize(
+    ("text", "want"),
+    [
+        ("udpin:0.0.0.0:14550", Connection("udpin", host="0.0.0.0", port=14550)),
+        ("udpout:127.0.0.1:14551", Connection("udpout", host="127.0.0.1", port=14551)),
+        ("tcp:localhost:5760", Connection("tcp", host="localhost", port=5760)),
+        ("tcp:[::1]:5760", Connection("tcp", host="::1", port=5760)),
+        ("serial:/dev/ttyUSB0:57600", Connection("serial", device="/dev/ttyUSB0", baud=57600)),
+    ],
+)
+def test_connection_strings(text: str, want: Connection) -> None:
+    assert parse_connection(text) == want
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["/etc/passwd", "sample_logs/pio_flight.tlog", "udp:1.2.3.4:1", "udpin:0.0.0.0:0", "tcp:host:99999",
+     "tcp:host:http", "udpin::14550", "serial:/dev/ttyS0", "echo hi|sh", ""],
+)
+def test_a_connection_string_is_never_a_file_or_a_program(text: str) -> None:
+    with pytest.raises(WatchError) as err:
+        parse_connection(text)
+    assert "\n" not in str(err.value)
+
+
+def test_port_in_use_is_one_clear_error() -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as holder:
+        holder.bind(("127.0.0.1", 0))
+        port = holder.getsockname()[1]
+        with pytest.raises(WatchError, match=f"port {port} is already in use"):
+            open_link(parse_connection(f"udpin:127.0.0.1:{port}"))
+        cli = subprocess.run(
+            [sys.executable, "-m", "pio_inspect.cli", "watch", f"udpin:127.0.0.1:{port}"],
+            capture_output=True, text=True, timeout=60, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
+    assert cli.returncode == 1
+    assert cli.stderr.count("\n") == 1 and cli.stderr.startswith("pio-inspect: error: udpin:127.0.0.1:")
+
+
+def test_missing_serial_device_is_one_clear_error() -> None:
+    with pytest.raises(WatchError, match="/dev/pio-inspect-no-such-device"):
+        open_link(parse_connection("serial:/dev/pio-inspect-no-such-device:57600"))
+
+
+def test_refused_tcp_is_one_clear_error() -> None:
+    port = _free_port()
+    with pytest.raises(WatchError, match="cannot connect"):
+        open_link(parse_connection(f"tcp:127.0.0.1:{port}"))
+
+
+# ----------------------------------------------------------------------------- framing
+def test_checksum_equals_the_file_readers() -> None:
+    rng = np.random.default_rng(5)
+    for n in (0, 1, 7, 31, 255):
+        data = rng.integers(0, 256, n, dtype=np.uint8).tobytes()
+        for extra in (-1, 0, 50, 255):
+            assert x25(data, extra) == x25_crc(data, extra)
+
+
+def test_frames_survive_garbage_split_reads_and_bad_checksums() -> None:
+    frames = _frames(SAMPLE)[:200]
+    junk = bytes(range(256)) * 2  # holds both start markers
+    bad = bytearray(frames[10])
+    bad[-3] ^= 0xFF  # payload byte: checksum no longer matches
+    stream = b"".join(frames[:10]) + junk + bytes(bad) + b"".join(frames[11:])
+    sp = FrameSplitter()
+    got = []
+    for i in range(0, len(stream), 37):  # a byte stream in arbitrary pieces
+        got += sp.feed(stream[i : i + 37])
+    assert [f.raw for f in got] == frames[:10] + frames[11:]
+    assert sp.counts.frames == 199 and sp.counts.bad_checksum >= 1
+    assert sp.counts.garbage_bytes >= len(junk)
+
+
+def test_a_frame_cut_off_at_a_datagram_end_is_dropped_and_counted() -> None:
+    frames = _frames(SAMPLE)[:3]
+    sp = FrameSplitter()
+    got = sp.feed(frames[0] + frames[1][:-5], datagram=True) + sp.feed(frames[2], datagram=True)
+    assert [f.raw for f in got] == [frames[0], frames[2]]
+    assert sp.counts.truncated == 1
+
+
+# ----------------------------------------------------------------------------- live vs offline
+@pytest.fixture(scope="module")
+def sample_events() -> list[dict[str, object]]:
+    events, _ = _run(_frames(SAMPLE))
+    return events
+
+
+def test_replayed_sample_gives_the_offline_episodes(sample_events: list[dict[str, object]]) -> None:
+    offline = _offline(SAMPLE)
+    assert len(offline) == 2 and 45 < offline[0][0] < 55  # the sample's PIO (its truth: ~50-90 s)
+    _assert_consistent(sample_events, offline)
+    kinds = [e["event"] for e in sample_events]
+    assert kinds[0] == "link" and kinds[-1] == "summary"
+    summary = sample_events[-1]
+    assert summary["pio"] is True and summary["system_id"] == 1 and summary["time_origin_s"] == 10.0
+
+
+def test_updates_at_most_once_a_second(sample_events: list[dict[str, object]]) -> None:
+    for n in (1, 2):
+        times = [float(e["detected_at_s"]) for e in _by_kind(sample_events, "pio_update") if e["episode"] == n]  # type: ignore[arg-type]
+        assert times and min(np.diff(times), default=1.0) >= 1.0 - 1e-9
+
+
+def test_calm_session_never_warns() -> None:
+    link = ReplayLink(CALM, speed=0)
+    events: list[WatchEvent] = []
+    WatchSession(link, on_event=events.append).run()
+    link.close()
+    assert not [e for e in events if e.event.startswith("pio")]
+    assert events[-1].data["pio"] is False and events[-1].data["analyses"] > 150  # type: ignore[operator]
+
+
+def _history_of(path: Path) -> FlightHistory:
+    rec = read_log(path)
+    t = rec.signals["pitch"].time_s
+    sig = {n: np.interp(t, rec.signals[n].time_s, rec.signals[n].values) for n in ("pitch", "stick_pitch")}
+    return FlightHistory(t - t[0], sig)
+
+
+def test_mavlink1_stream(tmp_path: Path) -> None:
+    v1 = tmp_path / "v1.tlog"
+    write_tlog(v1, _history_of(ROOT / "sample_logs" / "pio_flight.csv"), mavlink2=False)
+    assert {f[0] for f in _frames(v1)} == {0xFE}
+    events, _ = _run(_frames(v1))
+    _assert_consistent(events, _offline(v1))
+
+
+def test_second_system_duplicates_out_of_order_and_garbage(tmp_path: Path) -> None:
+    frames = _frames(SAMPLE)
+    # a second vehicle (system 7) sending its own calm ATTITUDE, interleaved
+    mav = dialect().MAVLink(None, srcSystem=7, srcComponent=1)
+    other = [mav.attitude_encode(10_000 + 20 * k, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0).pack(mav) for k in range(len(frames))]
+    rng = np.random.default_rng(3)
+    mixed: list[bytes] = []
+    for k, f in enumerate(frames):
+        if k > 100:
+            mixed.append(other[k])  # after the vehicle is known
+        mixed.append(f)
+        if k % 50 == 0:
+            mixed.append(f)  # duplicated
+        if k % 97 == 0:
+            mixed.append(rng.integers(0, 256, int(rng.integers(1, 300)), dtype=np.uint8).tobytes())
+    for k in range(500, len(mixed) - 1, 400):  # a late delivery
+        mixed[k], mixed[k + 1] = mixed[k + 1], mixed[k]
+    events, session = _run(mixed)
+    _assert_consistent(events, _offline(SAMPLE))
+    summary = events[-1]
+    assert summary["system_id"] == 1
+    assert summary["other_systems"]["7"] > 10_000  # type: ignore[index]
+    assert summary["late_or_duplicate"] > 100  # type: ignore[operator]
+    assert _by_kind(events, "link") and any(e["state"] == "damaged" for e in _by_kind(events, "link"))
+
+
+def test_system_id_option_follows_the_named_vehicle() -> None:
+    events, _ = _run(_frames(SAMPLE), system_id=9)
+    assert not _by_kind(events, "pio_onset") and events[-1]["system_id"] == 9
+
+
+def test_no_attitude_says_what_is_missing_and_keeps_waiting() -> None:
+    mav = dialect().MAVLink(None, srcSystem=1, srcComponent=1)
+    hb = mav.heartbeat_encode(1, 3, 129, 0, 4).pack(mav)
+
+    class Slow(ListLink):
+        def read(self, timeout_s: float) -> bytes:
+            time.sleep(0.02)
+            return super().read(timeout_s)
+
+    link = Slow([hb] * 60)  # 1.2 s of heartbeats and nothing else
+    events: list[WatchEvent] = []
+    WatchSession(link, WatchOptions(heartbeat_timeout_s=0.3, missing_repeat_s=0.5), on_event=events.append).run()
+    missing = [e for e in events if e.event == "link" and e.data["state"] == "missing"]
+    assert len(missing) >= 2  # reported, then again while it waits
+    assert "no ATTITUDE" in str(missing[0].data["text"]) and "HEARTBEAT" in str(missing[0].data["text"])
+
+
+# ----------------------------------------------------------------------------- over UDP
+def _send(frames: list[bytes], port: int, speed: float, pause: tuple[int, float] | None = None) -> None:
+    stamps = [s for s, _ in tlog_entries(SAMPLE)]
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+        t0 = time.monotonic()
+        shift = 0.0
+        for k, f in enumerate(frames):
+            if pause is not None and k == pause[0]:
+                time.sleep(pause[1])
+                shift += pause[1]
+            due = t0 + shift + (stamps[k] - stamps[0]) / 1e6 / speed
+            while (wait := due - time.monotonic()) > 0:
+                time.sleep(min(wait, 0.05))
+            tx.sendto(f, ("127.0.0.1", port))
+
+
+def _udp_session(tmp_path: Path, speed: float, pause: tuple[int, float] | None = None):  # type: ignore[no-untyped-def]
+    port = _free_port()
+    link = open_link(parse_connection(f"udpin:127.0.0.1:{port}"))
+    events: list[dict[str, object]] = []
+    rec = tmp_path / "rec.tlog"
+    with rec.open("wb") as fh:
+        session = WatchSession(
+            link, WatchOptions(idle_exit_s=2.5, link_timeout_s=1.0), on_event=lambda e: events.append(e.to_dict()), record=fh
+        )
+        sender = threading.Thread(target=_send, args=(_frames(SAMPLE), port, speed, pause), daemon=True)
+        sender.start()
+        session.run()
+        sender.join(timeout=5)
+    link.close()
+    return events, rec
+
+
+def test_udp_stream_at_ten_times_real_time_and_the_recording(tmp_path: Path) -> None:
+    events, rec = _udp_session(tmp_path, speed=10.0)
+    offline = _offline(SAMPLE)
+    _assert_consistent(events, offline)
+    summary = events[-1]
+    assert summary["frames"]["frames"] == len(_frames(SAMPLE))  # type: ignore[index]
+    # the recording is a standard tlog: 8-byte big-endian microseconds, then the frame
+    data = rec.read_bytes()
+    (first,) = struct.unpack(">Q", data[:8])
+    assert abs(first / 1e6 - time.time()) < 600
+    assert [f for _, f in tlog_entries(rec)] == _frames(SAMPLE)
+    again = _offline(rec)
+    assert len(again) == len(offline)
+    for (a, b, w), (a2, b2, w2) in zip(offline, again, strict=True):
+        assert (a2, b2, w2) == pytest.approx((a, b, w), abs=0.05)
+
+
+def test_stream_killed_mid_session(tmp_path: Path) -> None:
+    events, _ = _udp_session(tmp_path, speed=20.0, pause=(4000, 2.0))
+    states = [e["state"] for e in _by_kind(events, "link")]
+    assert "lost" in states and "recovered" in states
+    assert states.index("lost") < states.index("recovered")
+    assert events[-1]["event"] == "summary"
+    _assert_consistent(events, _offline(SAMPLE))
+
+
+# ----------------------------------------------------------------------------- the command
+def test_cli_replay_json_lines_and_report(tmp_path: Path) -> None:
+    report = tmp_path / "r.html"
+    out = subprocess.run(
+        [sys.executable, "-m", "pio_inspect.cli", "watch", "--replay", str(SAMPLE), "--speed", "0",
+         "--json", "-", "--report", str(report)],
+        capture_output=True, text=True, timeout=170, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    assert out.returncode == 0, out.stderr
+    lines = [json.loads(x) for x in out.stdout.splitlines()]
+    assert lines[-1]["event"] == "summary" and len(lines[-1]["episodes"]) == 2
+    assert all(isinstance(x["detected_at_s"], (float, int, type(None))) for x in lines)
+    assert report.is_file() and "PIO" in report.read_text(encoding="utf-8")
+
+
+def test_cli_needs_one_source() -> None:
+    from pio_inspect.cli import main
+
+    assert main(["watch"]) == 2
+    assert main(["watch", "udpin:127.0.0.1:1", "--replay", str(SAMPLE)]) == 2
+
+
+def test_notify_sends_a_statustext_back() -> None:
+    link = ListLink(_frames(SAMPLE))
+    WatchSession(link, WatchOptions(notify=True)).run()
+    sp = FrameSplitter()
+    sent = [f for d in link.sent for f in sp.feed(d, datagram=True)]
+    assert len(sent) == 2 and all(f.msgid == dialect().MAVLINK_MSG_ID_STATUSTEXT for f in sent)
+    assert b"PIO warning" in sent[0].payload
+
+
+# ----------------------------------------------------------------------------- the view
+def test_sparkline() -> None:
+    assert sparkline(np.array([0.0, 1.0, 2.0])) == "▁▅█"
+    assert len(sparkline(np.sin(np.linspace(0, 9, 1000)), 40)) == 40
+    assert sparkline(np.array([])) == ""
+
+
+def test_view_shows_the_warning() -> None:
+    import io
+
+    from rich.console import Console
+
+    buf = io.StringIO()
+    console = Console(file=buf, force_terminal=True, width=120)
+    view = TerminalView(console)
+    frames = _frames(SAMPLE)
+    cut = next(i for i, (s, _) in enumerate(tlog_entries(SAMPLE)) if (s - 1_699_999_999_999_000) / 1e6 > 65)
+    link = ListLink(frames[:cut])
+    session = WatchSession(link, on_event=view.on_event)
+    session.run = session.run  # noqa: PLW0127
+    with view:
+        session.run()
+        session.detector.episodes[-1].ended_at_s = float("nan")  # show it as still open
+        view.refresh(session, force=True)
+    text = buf.getvalue()
+    assert "PIO" in text and "rad/s" in text and "episodes" in text
