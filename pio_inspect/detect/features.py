@@ -56,7 +56,7 @@ class SampledSignal:
     time_s: FloatArray
     values: FloatArray
 
-    @property
+    @functools.cached_property
     def rate_hz(self) -> float:
         """Median sample rate. [Hz] (0.0 when it cannot be told)."""
         dt = np.diff(self.time_s)
@@ -192,16 +192,30 @@ def _on_grid(sig: SampledSignal, grid: FloatArray) -> FloatArray:
 
 
 @functools.lru_cache(maxsize=32)
-def _bandpass_sos(band_rad_s: tuple[float, float], fs_hz: float) -> FloatArray:
+def _bandpass_design(band_rad_s: tuple[float, float], fs_hz: float) -> tuple[FloatArray, FloatArray]:
+    """The band-pass's second-order sections and their step-response initial state (cached)."""
     lo_hz, hi_hz = (w / (2.0 * math.pi) for w in band_rad_s)
     sos = np.asarray(sps.butter(2, [lo_hz, hi_hz], btype="bandpass", fs=fs_hz, output="sos"))
+    zi = np.asarray(sps.sosfilt_zi(sos))
     sos.setflags(write=False)
-    return sos
+    zi.setflags(write=False)
+    return sos, zi
 
 
 def _bandpass(x: FloatArray, band_rad_s: tuple[float, float], fs_hz: float) -> FloatArray:
-    sos = np.array(_bandpass_sos(band_rad_s, fs_hz))  # scipy's sosfilt needs a writable copy
-    return np.asarray(sps.sosfiltfilt(sos, x - np.mean(x)), dtype=float)
+    """Zero-phase band-pass: :func:`scipy.signal.sosfiltfilt` with its defaults (odd extension of
+    three times the filter's taps), its initial state designed once per band and rate."""
+    sos_ro, zi = _bandpass_design(band_rad_s, fs_hz)
+    sos = np.array(sos_ro)  # scipy's sosfilt needs a writable array
+    x = x - np.mean(x)
+    taps = 2 * sos.shape[0] + 1 - min(int(np.sum(sos[:, 2] == 0)), int(np.sum(sos[:, 5] == 0)))
+    edge = 3 * taps
+    if x.size <= edge:
+        return np.asarray(sps.sosfiltfilt(sos, x), dtype=float)
+    ext = np.concatenate((2 * x[0] - x[edge:0:-1], x, 2 * x[-1] - x[-2 : -(edge + 2) : -1]))
+    y, _ = sps.sosfilt(sos, ext, zi=zi * ext[0])
+    y, _ = sps.sosfilt(sos, y[::-1], zi=zi * y[-1])
+    return np.asarray(y[::-1][edge:-edge], dtype=float)
 
 
 def half_cycles(

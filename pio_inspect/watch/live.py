@@ -302,6 +302,10 @@ class LiveDetector:
             self.stick_sign = sign
 
     # -- decisions ---------------------------------------------------------------------------
+    def due(self, time_s: float) -> bool:
+        """True when stream time ``time_s`` has reached the next analysis."""
+        return bool(time_s >= self._next_step_s) or (math.isnan(self._next_step_s) and math.isfinite(time_s))
+
     def step(self) -> list[WatchEvent]:
         """Analyse the window when a hop of stream time has passed; return the decisions."""
         now = self.now_s

@@ -31,6 +31,8 @@ __all__ = ["ReplayLink", "tlog_entries"]
 
 _CHUNK = 1 << 20
 _MAX_ENTRY = 8 + 10 + 255 + 2 + 13
+#: Most bytes one read returns (the frames that are due, joined).
+_BATCH_BYTES = 4096
 
 
 def tlog_entries(path: Path) -> Iterator[tuple[int, bytes]]:
@@ -106,7 +108,7 @@ def _as_tlog(path: Path, workdir: Path) -> Path:
 
 
 class ReplayLink:
-    """A log played as a link (see module docstring); ``read`` returns one frame at a time.
+    """A log played as a link (see module docstring); ``read`` returns the frames that are due.
 
     Parameters
     ----------
@@ -139,26 +141,56 @@ class ReplayLink:
         self._wall0 = 0.0
         self.finished = False
         self.last_stamp_us = 0
+        self._pending: tuple[int, bytes] | None = None
+        #: The receive time of each frame of the last read (the log's own). [us]
+        self.last_stamps: list[int] = []
 
     def __str__(self) -> str:
         return f"replay of {self.path}"
 
     def read(self, timeout_s: float) -> bytes:
-        """The next frame, after waiting until its time comes (b"" and ``finished`` at the end)."""
-        try:
-            stamp, frame = next(self._entries)
-        except StopIteration:
-            self.finished = True
-            return b""
+        """The frames whose time has come, after waiting for the first of them.
+
+        At most :data:`_BATCH_BYTES` at once; b"" and ``finished`` at the end of the log.
+        ``last_stamps`` holds each frame's receive time (the log's), for a recording.
+        """
+        out: list[bytes] = []
+        size = 0
+        if self._pending is not None:
+            stamp, frame = self._pending
+            self._pending = None
+        else:
+            try:
+                stamp, frame = next(self._entries)
+            except StopIteration:
+                self.finished = True
+                return b""
         if self._t0_us is None:
             self._t0_us = stamp
             self._wall0 = time.monotonic()
-        self.last_stamp_us = stamp
         if self.speed > 0:
-            due = self._wall0 + (stamp - self._t0_us) / 1e6 / self.speed
-            while (wait := due - time.monotonic()) > 0:
+            while (wait := self._due(stamp) - time.monotonic()) > 0:
                 time.sleep(min(wait, 0.5))
-        return frame
+        self.last_stamps = []
+        while True:
+            out.append(frame)
+            size += len(frame)
+            self.last_stamp_us = stamp
+            self.last_stamps.append(stamp)
+            if size >= _BATCH_BYTES:
+                break
+            try:
+                stamp, frame = next(self._entries)
+            except StopIteration:
+                break
+            if self.speed > 0 and self._due(stamp) > time.monotonic():
+                self._pending = (stamp, frame)
+                break
+        return b"".join(out)
+
+    def _due(self, stamp_us: int) -> float:
+        assert self._t0_us is not None
+        return self._wall0 + (stamp_us - self._t0_us) / 1e6 / self.speed
 
     def write(self, data: bytes) -> None:
         """A replay has no one to send to."""

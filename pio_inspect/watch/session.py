@@ -181,31 +181,25 @@ class WatchSession:
         self.link_state = "up"
         self._last_rx = now
         frames = self.splitter.feed(data, datagram=self.link.datagram)
-        stamp = getattr(self.link, "last_stamp_us", 0) or round(time.time() * 1e6)
-        for frame in frames:
+        stamps: list[int] = list(getattr(self.link, "last_stamps", ()))
+        if len(stamps) != len(frames):
+            stamps = [round(time.time() * 1e6)] * len(frames)
+        stream, detector = self.stream, self.detector
+        for frame, stamp in zip(frames, stamps, strict=True):
             if self.record is not None:
                 self.record.write(struct.pack(">Q", stamp) + frame.raw)
                 self.recorded_frames += 1
-            self.stream.handle(frame)
-            if frame.msgid == self._hb_id and frame.sysid == self.stream.system_id:
+            stream.handle(frame)
+            if frame.msgid == self._hb_id and frame.sysid == stream.system_id:
                 if self._hb_lost:
                     self._hb_lost = False
                     self._link("heartbeat", "the vehicle's HEARTBEAT is back")
                 self._last_hb = now
-        if not self._vehicle_announced and self.stream.origin_ms is not None:
-            self._vehicle_announced = True
-            self._last_hb = now if math.isnan(self._last_hb) else self._last_hb
-            self._link(
-                "vehicle",
-                f"vehicle is system {self.stream.system_id} (sending ATTITUDE)",
-                system_id=self.stream.system_id,
-                time_origin_s=self.stream.origin_ms / 1000.0,
-            )
-        att, stick = self.stream.take()
-        if att or stick:
-            self.detector.push(att, stick)
-            for event in self.detector.step():
-                self._emit(event)
+            if not self._vehicle_announced and stream.origin_ms is not None:
+                self._announce(now)
+            if detector.due(stream.last_time_s):
+                self._analyse()
+        self._analyse()
         damaged = self.splitter.counts.damaged + self.splitter.counts.garbage_bytes
         if damaged > self._damage_seen and now - self._damage_at >= self.options.damage_every_s:
             c = self.splitter.counts
@@ -217,6 +211,24 @@ class WatchSession:
             )
             self._damage_seen = damaged
             self._damage_at = now
+
+    def _announce(self, now: float) -> None:
+        self._vehicle_announced = True
+        self._last_hb = now if math.isnan(self._last_hb) else self._last_hb
+        assert self.stream.origin_ms is not None
+        self._link(
+            "vehicle",
+            f"vehicle is system {self.stream.system_id} (sending ATTITUDE)",
+            system_id=self.stream.system_id,
+            time_origin_s=self.stream.origin_ms / 1000.0,
+        )
+
+    def _analyse(self) -> None:
+        att, stick = self.stream.take()
+        if att or stick:
+            self.detector.push(att, stick)
+        for event in self.detector.step():
+            self._emit(event)
 
     def _timeouts(self, now: float) -> bool:
         opt = self.options
