@@ -1,0 +1,189 @@
+"""Live against offline: the watcher's warnings on the sample and on simulated benchmark sessions.
+
+    python benchmarks/eval_watch.py [--sessions 60] [--write-docs]
+
+For each input the same tlog is analysed twice: offline (:func:`pio_inspect.detect.detect_in_record`
+on the whole file, the reference) and live (:class:`pio_inspect.watch.WatchSession` on a replay at
+full speed, which sees each frame once, in order, as a link delivers it). Inputs:
+
+- the shipped ``sample_logs/pio_flight.tlog`` and ``calm_flight.csv`` (replayed as a tlog);
+- simulated sessions of the detection benchmark (``benchmarks/eval_detection.py``: random vehicles,
+  pilots, actuators, tasks and log rates 10-250 Hz, seed 2026), the **held-out** (odd) indices
+  only; nothing here was tuned on them. Each is written as a tlog (ATTITUDE and RC_CHANNELS on
+  every sample, the stick quantised to 1 us of PWM as in that benchmark).
+
+Reported: for every offline episode, whether a live episode matches it (overlap), the warning's
+latency (the live onset's ``detected_at_s`` minus the offline start) in seconds and in cycles of
+the episode's frequency, and the difference of the ended episode's start; live episodes without
+an offline one (false warnings against the offline reference); warnings in sessions offline calls
+calm. ``--write-docs`` puts the table into docs/watch.md between its ``eval-watch`` markers.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import io  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from eval_detection import DEG, DT_S, _decimate, _run, make_session  # noqa: E402
+
+from parsers import read_log  # noqa: E402
+from parsers.writers import FlightHistory  # noqa: E402
+from parsers.writers.tlog import write_tlog  # noqa: E402
+from pio_inspect.detect import DetectConfig, detect_in_record  # noqa: E402
+from pio_inspect.watch import ReplayLink, WatchEvent, WatchSession  # noqa: E402
+
+
+@dataclass(frozen=True)
+class Match:
+    name: str
+    offline_start_s: float
+    frequency_rad_s: float
+    matched: bool
+    latency_s: float
+    start_shift_s: float
+
+    @property
+    def latency_cycles(self) -> float:
+        return self.latency_s * self.frequency_rad_s / (2 * math.pi)
+
+
+@dataclass(frozen=True)
+class Compared:
+    name: str
+    matches: tuple[Match, ...]
+    live_only: int
+    offline_episodes: int
+    live_episodes: int
+    early: int  # onsets decided before the offline start (must be 0)
+
+
+def compare(name: str, tlog: Path) -> Compared:
+    offline = detect_in_record(read_log(tlog)).episodes
+    link = ReplayLink(tlog, speed=0)
+    events: list[WatchEvent] = []
+    WatchSession(link, on_event=events.append).run()
+    link.close()
+    onsets = [e for e in events if e.event == "pio_onset"]
+    ends = {int(e.data["episode"]): e for e in events if e.event == "pio_end"}  # type: ignore[call-overload]
+    used: set[int] = set()
+    matches: list[Match] = []
+    early = 0
+    for ep in offline:
+        hit = None
+        for on in onsets:
+            n = int(on.data["episode"])  # type: ignore[call-overload]
+            end = ends.get(n)
+            a = float(end.data["start_s"]) if end else float(on.data["start_s"])  # type: ignore[arg-type]
+            b = float(end.data["end_s"]) if end else math.inf  # type: ignore[arg-type]
+            if n not in used and a <= ep.end_s and b >= ep.start_s:
+                hit = (n, on, a)
+                break
+        if hit is None:
+            matches.append(Match(name, ep.start_s, ep.frequency_rad_s, False, math.nan, math.nan))
+            continue
+        n, on, a = hit
+        used.add(n)
+        early += on.detected_at_s < ep.start_s
+        matches.append(Match(name, ep.start_s, ep.frequency_rad_s, True, on.detected_at_s - ep.start_s, a - ep.start_s))
+    return Compared(name, tuple(matches), len(onsets) - len(used), len(offline), len(onsets), early)
+
+
+def session_tlog(index: int, seed: int, out: Path) -> Path:
+    s = make_session(index, seed)
+    r = _run(s, None)
+    cfg = DetectConfig()
+    rng = np.random.default_rng(s.index + 7)
+    pitch = np.nan_to_num(r.pitch_rad) + rng.normal(0, 0.05 * DEG, r.pitch_rad.size)
+    stick = np.round(np.nan_to_num(r.pilot_out_rad) / cfg.stick_full_scale_rad * 500.0) / 500.0
+    st = _decimate(r.time_s, np.clip(stick, -1, 1), s.log_rate_hz, s.cut_s)
+    at = _decimate(r.time_s, pitch, s.log_rate_hz, s.cut_s)
+    path = out / f"session_{index}.tlog"
+    write_tlog(path, FlightHistory(at.time_s, {"pitch": at.values, "stick_pitch": st.values}), rc_every=1)
+    return path
+
+
+def _q(x: list[float], p: float) -> str:
+    return f"{np.percentile(x, p):.2f}" if x else "-"
+
+
+def table(results: list[Compared]) -> str:
+    ms = [m for r in results for m in r.matches]
+    hit = [m for m in ms if m.matched]
+    lat_s = [m.latency_s for m in hit]
+    lat_c = [m.latency_cycles for m in hit]
+    shift = [m.start_shift_s for m in hit]
+    calm = [r for r in results if r.offline_episodes == 0]
+    out = io.StringIO()
+    p = out.write
+    p("| inputs | offline episodes | matched live | live-only episodes | warnings before the offline start | calm inputs (offline) with a live warning |\n")
+    p("| --- | --- | --- | --- | --- | --- |\n")
+    p(f"| {len(results)} | {len(ms)} | {len(hit)} | {sum(r.live_only for r in results)} | "
+      f"{sum(r.early for r in results)} | {sum(r.live_episodes > 0 for r in calm)} of {len(calm)} |\n\n")
+    p("| warning latency after the offline start | median | 10 % | 90 % | max |\n")
+    p("| --- | --- | --- | --- | --- |\n")
+    p(f"| seconds | {_q(lat_s, 50)} | {_q(lat_s, 10)} | {_q(lat_s, 90)} | {_q(lat_s, 100)} |\n")
+    p(f"| cycles of the episode's frequency | {_q(lat_c, 50)} | {_q(lat_c, 10)} | {_q(lat_c, 90)} | {_q(lat_c, 100)} |\n")
+    p(f"| ended episode's start minus the offline start [s] | {_q(shift, 50)} | {_q(shift, 10)} | {_q(shift, 90)} | {_q(shift, 100)} |\n")
+    return out.getvalue()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sessions", type=int, default=60, help="held-out benchmark sessions (odd indices)")
+    ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--write-docs", action="store_true")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    results: list[Compared] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        results.append(compare("pio_flight.tlog", ROOT / "sample_logs" / "pio_flight.tlog"))
+        results.append(compare("calm_flight.csv", ROOT / "sample_logs" / "calm_flight.csv"))
+        samples = list(results)
+        for k in range(args.sessions):
+            index = 2 * k + 1
+            results.append(compare(f"session {index}", session_tlog(index, args.seed, work)))
+            if (k + 1) % 10 == 0:
+                print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    text = io.StringIO()
+    text.write("The shipped samples:\n\n")
+    for r in samples:
+        for m in r.matches:
+            text.write(f"- {r.name}: offline episode from {m.offline_start_s:.2f} s at {m.frequency_rad_s:.2f} rad/s; "
+                       f"warned {m.latency_s:.2f} s ({m.latency_cycles:.2f} cycles) after it\n")
+        if not r.matches:
+            text.write(f"- {r.name}: no offline episode; {r.live_episodes} live warnings\n")
+    text.write(f"\nSimulated held-out sessions ({args.sessions}, seed {args.seed}) and the two samples:\n\n")
+    text.write(table(results))
+    body = text.getvalue()
+    sys.stdout.write(body)
+    print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    if args.write_docs:
+        doc = ROOT / "docs" / "watch.md"
+        page = doc.read_text(encoding="utf-8")
+        a, b = "<!-- eval-watch -->", "<!-- /eval-watch -->"
+        head, rest = page.split(a, 1)
+        _, tail = rest.split(b, 1)
+        doc.write_text(f"{head}{a}\n{body}{b}{tail}", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
