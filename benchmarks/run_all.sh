@@ -13,6 +13,7 @@ if [ "$quick" = 1 ]; then
   run benchmarks/bench_mcap.py --minutes 10 --skip-mcap-ros2
   run benchmarks/bench_freq.py
   run benchmarks/bench_batch.py --logs 4 --duration 30
+  run benchmarks/bench_watch.py --hours 0.25
 else
   run benchmarks/bench_sim.py
   run benchmarks/bench_tlog.py
@@ -21,4 +22,5 @@ else
   run benchmarks/bench_mcap.py
   run benchmarks/bench_freq.py
   run benchmarks/bench_batch.py
+  run benchmarks/bench_watch.py
 fi

@@ -423,3 +423,54 @@ def test_view_shows_the_warning() -> None:
         view.refresh(session, force=True)
     text = buf.getvalue()
     assert "PIO" in text and "rad/s" in text and "episodes" in text
+
+
+def test_udpout_announces_itself_and_reads_the_replies() -> None:
+    """A vehicle listening on a port learns the watcher's address from its HEARTBEAT and answers."""
+    frames = _frames(SAMPLE)[:600]  # 10 s of flight
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as vehicle:
+        vehicle.bind(("127.0.0.1", 0))
+        vehicle.settimeout(10.0)
+        port = vehicle.getsockname()[1]
+        link = open_link(parse_connection(f"udpout:127.0.0.1:{port}"))
+        events: list[WatchEvent] = []
+        session = WatchSession(link, WatchOptions(idle_exit_s=1.5), on_event=events.append)
+        runner = threading.Thread(target=session.run, daemon=True)
+        runner.start()
+        hello, peer = vehicle.recvfrom(1024)
+        (hb,) = FrameSplitter().feed(hello, datagram=True)
+        assert hb.sysid == 255 and hb.msgid == dialect().MAVLINK_MSG_ID_HEARTBEAT
+        for f in frames:
+            vehicle.sendto(f, peer)
+        runner.join(timeout=30)
+        link.close()
+    assert not runner.is_alive()
+    summary = events[-1]
+    assert summary.event == "summary" and summary.data["system_id"] == 1
+    assert summary.data["messages"]["ATTITUDE"] > 250  # type: ignore[index]
+
+
+def test_tcp_stream() -> None:
+    frames = _frames(SAMPLE)[:600]
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(1)
+        server.settimeout(10.0)
+        port = server.getsockname()[1]
+
+        def serve() -> None:
+            conn, _ = server.accept()
+            with conn:
+                conn.sendall(b"".join(frames))
+                time.sleep(0.5)
+
+        t = threading.Thread(target=serve, daemon=True)
+        t.start()
+        link = open_link(parse_connection(f"tcp:127.0.0.1:{port}"))
+        events: list[WatchEvent] = []
+        WatchSession(link, WatchOptions(idle_exit_s=5.0), on_event=events.append).run()
+        link.close()
+        t.join(timeout=10)
+    states = [e.data["state"] for e in events if e.event == "link"]
+    assert "vehicle" in states and states[-1] == "ended"  # the server closed: the session ends
+    assert events[-1].event == "summary" and events[-1].data["frames"]["frames"] == 600  # type: ignore[index]

@@ -106,6 +106,8 @@ class _SocketLink:
         self.connection = connection
         self.datagram = datagram
         self._sock = sock
+        #: True once a TCP peer has closed the connection.
+        self.finished = False
         self._peer: Any = None
         if connection.kind == "udpout":
             self._peer = (connection.host, connection.port)
@@ -123,8 +125,8 @@ class _SocketLink:
             data = self._sock.recv(_READ_BYTES)
         except (ConnectionRefusedError, ConnectionResetError):
             return b""
-        if not data:  # the TCP peer closed the connection
-            raise WatchError(f"{self.connection}: the other end closed the connection.")
+        if not data:  # the TCP peer closed the connection: the link has ended
+            self.finished = True
         return data
 
     def write(self, data: bytes) -> None:

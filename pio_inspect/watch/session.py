@@ -10,8 +10,13 @@
   session keeps waiting;
 - ``heartbeat_timeout`` / ``heartbeat``: the vehicle's HEARTBEAT stopped / came back;
 - ``lost`` / ``recovered``: no byte for ``link_timeout_s`` / bytes again (with the silence);
+- ``ended``: the replay is over, or the TCP peer closed the connection (the session ends);
 - ``damaged``: garbage, bad checksums, unknown ids or truncated frames since the last report
   (at most one such event every ``damage_every_s``).
+
+On a ``udpout`` link the session sends a ground station's HEARTBEAT (system 255) once a second,
+as ground stations do, so that the other end learns where to send; it sends nothing on the others
+(except the ``notify`` warnings).
 
 Timeouts are measured on the wall clock (the link's silence), decisions on the stream clock.
 Library code: nothing is printed; events go to the ``on_event`` callback.
@@ -129,7 +134,10 @@ class WatchSession:
         self._damage_seen = 0
         self._damage_at = -math.inf
         self._vehicle_announced = False
-        self._notify_seq = 0
+        self._gcs_hb_at = -math.inf
+        mav = dialect().MAVLink(None, srcSystem=_GCS_SYSTEM, srcComponent=_GCS_COMPONENT)
+        # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID: how a ground station tells a udpout peer where it is
+        self._gcs_heartbeat: bytes = mav.heartbeat_encode(6, 8, 0, 0, 4).pack(mav)
 
     # -- events --------------------------------------------------------------------------------
     def _emit(self, event: WatchEvent) -> None:
@@ -159,9 +167,14 @@ class WatchSession:
             while stop is None or not stop.is_set():
                 data = self.link.read(_READ_TIMEOUT_S)
                 now = time.monotonic()
+                if self.link.connection.kind == "udpout" and now - self._gcs_hb_at >= 1.0:
+                    self._gcs_hb_at = now
+                    self.link.write(self._gcs_heartbeat)
                 if data:
                     self._receive(data, now)
                 elif getattr(self.link, "finished", False):
+                    self._link("ended", "the replay is over" if self.link.connection.host == "replay"
+                               else "the other end closed the connection")
                     break
                 if self.on_tick is not None:
                     self.on_tick()
