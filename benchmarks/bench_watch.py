@@ -105,9 +105,12 @@ def main() -> int:
     d = summary.to_dict()
     stream_s = float(d["duration_s"])  # type: ignore[arg-type]
     print(f"pio-inspect watch (everything):  {cpu:7.1f} s CPU  ({wall:.1f} s wall)")
-    print(f"stream time {stream_s:.0f} s, {d['analyses']} window analyses, "
-          f"{len(d['episodes'])} episodes")  # type: ignore[arg-type]
-    print(f"real-time factor: {stream_s / cpu:.0f}x on the CPU clock ({stream_s / wall:.0f}x wall); target >= 50x")
+    print(
+        f"stream time {stream_s:.0f} s, {d['analyses']} window analyses, {len(d['episodes'])} episodes"
+    )  # type: ignore[arg-type]
+    print(
+        f"real-time factor: {stream_s / cpu:.0f}x on the CPU clock ({stream_s / wall:.0f}x wall); target >= 50x"
+    )
     print(f"watcher / pymavlink-parse-only CPU: {cpu / base_cpu:.2f}")
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak resident memory: {rss_mb:.0f} MB")

@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from eval_detection import DEG, DT_S, _decimate, _run, make_session  # noqa: E402
+from eval_detection import DEG, _decimate, _run, make_session  # noqa: E402
 
 from parsers import read_log  # noqa: E402
 from parsers.writers import FlightHistory  # noqa: E402
@@ -101,7 +101,11 @@ def compare(name: str, tlog: Path) -> Compared:
         n, on, a = hit
         used.add(n)
         early += on.detected_at_s < ep.start_s
-        matches.append(Match(name, ep.start_s, ep.frequency_rad_s, True, on.detected_at_s - ep.start_s, a - ep.start_s))
+        matches.append(
+            Match(
+                name, ep.start_s, ep.frequency_rad_s, True, on.detected_at_s - ep.start_s, a - ep.start_s
+            )
+        )
     return Compared(name, tuple(matches), len(onsets) - len(used), len(offline), len(onsets), early)
 
 
@@ -115,7 +119,9 @@ def session_tlog(index: int, seed: int, out: Path) -> Path:
     st = _decimate(r.time_s, np.clip(stick, -1, 1), s.log_rate_hz, s.cut_s)
     at = _decimate(r.time_s, pitch, s.log_rate_hz, s.cut_s)
     path = out / f"session_{index}.tlog"
-    write_tlog(path, FlightHistory(at.time_s, {"pitch": at.values, "stick_pitch": st.values}), rc_every=1)
+    write_tlog(
+        path, FlightHistory(at.time_s, {"pitch": at.values, "stick_pitch": st.values}), rc_every=1
+    )
     return path
 
 
@@ -132,15 +138,23 @@ def table(results: list[Compared]) -> str:
     calm = [r for r in results if r.offline_episodes == 0]
     out = io.StringIO()
     p = out.write
-    p("| inputs | offline episodes | matched live | live-only episodes | warnings before the offline start | calm inputs (offline) with a live warning |\n")
+    p(
+        "| inputs | offline episodes | matched live | live-only episodes | warnings before the offline start | calm inputs (offline) with a live warning |\n"
+    )
     p("| --- | --- | --- | --- | --- | --- |\n")
-    p(f"| {len(results)} | {len(ms)} | {len(hit)} | {sum(r.live_only for r in results)} | "
-      f"{sum(r.early for r in results)} | {sum(r.live_episodes > 0 for r in calm)} of {len(calm)} |\n\n")
+    p(
+        f"| {len(results)} | {len(ms)} | {len(hit)} | {sum(r.live_only for r in results)} | "
+        f"{sum(r.early for r in results)} | {sum(r.live_episodes > 0 for r in calm)} of {len(calm)} |\n\n"
+    )
     p("| warning latency after the offline start | median | 10 % | 90 % | max |\n")
     p("| --- | --- | --- | --- | --- |\n")
     p(f"| seconds | {_q(lat_s, 50)} | {_q(lat_s, 10)} | {_q(lat_s, 90)} | {_q(lat_s, 100)} |\n")
-    p(f"| cycles of the episode's frequency | {_q(lat_c, 50)} | {_q(lat_c, 10)} | {_q(lat_c, 90)} | {_q(lat_c, 100)} |\n")
-    p(f"| ended episode's start minus the offline start [s] | {_q(shift, 50)} | {_q(shift, 10)} | {_q(shift, 90)} | {_q(shift, 100)} |\n")
+    p(
+        f"| cycles of the episode's frequency | {_q(lat_c, 50)} | {_q(lat_c, 10)} | {_q(lat_c, 90)} | {_q(lat_c, 100)} |\n"
+    )
+    p(
+        f"| ended episode's start minus the offline start [s] | {_q(shift, 50)} | {_q(shift, 10)} | {_q(shift, 90)} | {_q(shift, 100)} |\n"
+    )
     return out.getvalue()
 
 
@@ -166,11 +180,15 @@ def main(argv: list[str] | None = None) -> int:
     text.write("The shipped samples:\n\n")
     for r in samples:
         for m in r.matches:
-            text.write(f"- {r.name}: offline episode from {m.offline_start_s:.2f} s at {m.frequency_rad_s:.2f} rad/s; "
-                       f"warned {m.latency_s:.2f} s ({m.latency_cycles:.2f} cycles) after it\n")
+            text.write(
+                f"- {r.name}: offline episode from {m.offline_start_s:.2f} s at {m.frequency_rad_s:.2f} rad/s; "
+                f"warned {m.latency_s:.2f} s ({m.latency_cycles:.2f} cycles) after it\n"
+            )
         if not r.matches:
             text.write(f"- {r.name}: no offline episode; {r.live_episodes} live warnings\n")
-    text.write(f"\nSimulated held-out sessions ({args.sessions}, seed {args.seed}) and the two samples:\n\n")
+    text.write(
+        f"\nSimulated held-out sessions ({args.sessions}, seed {args.seed}) and the two samples:\n\n"
+    )
     text.write(table(results))
     body = text.getvalue()
     sys.stdout.write(body)

@@ -114,7 +114,9 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _assert_consistent(events: list[dict[str, object]], offline: list[tuple[float, float, float]]) -> None:
+def _assert_consistent(
+    events: list[dict[str, object]], offline: list[tuple[float, float, float]]
+) -> None:
     """The live episodes are the offline ones: same count, same bounds, warned no earlier."""
     ends = _by_kind(events, "pio_end")
     onsets = _by_kind(events, "pio_onset")
@@ -146,8 +148,18 @@ def test_connection_strings(text: str, want: Connection) -> None:
 
 @pytest.mark.parametrize(
     "text",
-    ["/etc/passwd", "sample_logs/pio_flight.tlog", "udp:1.2.3.4:1", "udpin:0.0.0.0:0", "tcp:host:99999",
-     "tcp:host:http", "udpin::14550", "serial:/dev/ttyS0", "echo hi|sh", ""],
+    [
+        "/etc/passwd",
+        "sample_logs/pio_flight.tlog",
+        "udp:1.2.3.4:1",
+        "udpin:0.0.0.0:0",
+        "tcp:host:99999",
+        "tcp:host:http",
+        "udpin::14550",
+        "serial:/dev/ttyS0",
+        "echo hi|sh",
+        "",
+    ],
 )
 def test_a_connection_string_is_never_a_file_or_a_program(text: str) -> None:
     with pytest.raises(WatchError) as err:
@@ -163,10 +175,15 @@ def test_port_in_use_is_one_clear_error() -> None:
             open_link(parse_connection(f"udpin:127.0.0.1:{port}"))
         cli = subprocess.run(
             [sys.executable, "-m", "pio_inspect.cli", "watch", f"udpin:127.0.0.1:{port}"],
-            capture_output=True, text=True, timeout=60, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
+            capture_output=True,
+            text=True,
+            timeout=60,
+            cwd=ROOT,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
         )
     assert cli.returncode == 1
-    assert cli.stderr.count("\n") == 1 and cli.stderr.startswith("pio-inspect: error: udpin:127.0.0.1:")
+    assert cli.stderr.count("\n") == 1
+    assert cli.stderr.startswith("pio-inspect: error: udpin:127.0.0.1:")
 
 
 def test_missing_serial_device_is_one_clear_error() -> None:
@@ -200,7 +217,8 @@ def test_frames_survive_garbage_split_reads_and_bad_checksums() -> None:
     for i in range(0, len(stream), 37):  # a byte stream in arbitrary pieces
         got += sp.feed(stream[i : i + 37])
     assert [f.raw for f in got] == frames[:10] + frames[11:]
-    assert sp.counts.frames == 199 and sp.counts.bad_checksum >= 1
+    assert sp.counts.frames == 199
+    assert sp.counts.bad_checksum >= 1
     assert sp.counts.garbage_bytes >= len(junk)
 
 
@@ -221,18 +239,25 @@ def sample_events() -> list[dict[str, object]]:
 
 def test_replayed_sample_gives_the_offline_episodes(sample_events: list[dict[str, object]]) -> None:
     offline = _offline(SAMPLE)
-    assert len(offline) == 2 and 45 < offline[0][0] < 55  # the sample's PIO (its truth: ~50-90 s)
+    assert len(offline) == 2
+    assert 45 < offline[0][0] < 55
     _assert_consistent(sample_events, offline)
     kinds = [e["event"] for e in sample_events]
-    assert kinds[0] == "link" and kinds[-1] == "summary"
+    assert kinds[0] == "link"
+    assert kinds[-1] == "summary"
     summary = sample_events[-1]
-    assert summary["pio"] is True and summary["system_id"] == 1 and summary["time_origin_s"] == 10.0
+    assert summary["pio"] is True
+    assert summary["system_id"] == 1
+    assert summary["time_origin_s"] == 10.0
 
 
 def test_updates_at_most_once_a_second(sample_events: list[dict[str, object]]) -> None:
     for n in (1, 2):
-        times = [float(e["detected_at_s"]) for e in _by_kind(sample_events, "pio_update") if e["episode"] == n]  # type: ignore[arg-type]
-        assert times and min(np.diff(times), default=1.0) >= 1.0 - 1e-9
+        times = [
+            float(e["detected_at_s"]) for e in _by_kind(sample_events, "pio_update") if e["episode"] == n
+        ]  # type: ignore[arg-type]
+        assert times
+        assert min(np.diff(times), default=1.0) >= 1.0 - 1e-9
 
 
 def test_calm_session_never_warns() -> None:
@@ -241,13 +266,16 @@ def test_calm_session_never_warns() -> None:
     WatchSession(link, on_event=events.append).run()
     link.close()
     assert not [e for e in events if e.event.startswith("pio")]
-    assert events[-1].data["pio"] is False and events[-1].data["analyses"] > 150  # type: ignore[operator]
+    assert events[-1].data["pio"] is False
+    assert events[-1].data["analyses"] > 150
 
 
 def _history_of(path: Path) -> FlightHistory:
     rec = read_log(path)
     t = rec.signals["pitch"].time_s
-    sig = {n: np.interp(t, rec.signals[n].time_s, rec.signals[n].values) for n in ("pitch", "stick_pitch")}
+    sig = {
+        n: np.interp(t, rec.signals[n].time_s, rec.signals[n].values) for n in ("pitch", "stick_pitch")
+    }
     return FlightHistory(t - t[0], sig)
 
 
@@ -263,7 +291,10 @@ def test_second_system_duplicates_out_of_order_and_garbage(tmp_path: Path) -> No
     frames = _frames(SAMPLE)
     # a second vehicle (system 7) sending its own calm ATTITUDE, interleaved
     mav = dialect().MAVLink(None, srcSystem=7, srcComponent=1)
-    other = [mav.attitude_encode(10_000 + 20 * k, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0).pack(mav) for k in range(len(frames))]
+    other = [
+        mav.attitude_encode(10_000 + 20 * k, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0).pack(mav)
+        for k in range(len(frames))
+    ]
     rng = np.random.default_rng(3)
     mixed: list[bytes] = []
     for k, f in enumerate(frames):
@@ -276,18 +307,20 @@ def test_second_system_duplicates_out_of_order_and_garbage(tmp_path: Path) -> No
             mixed.append(rng.integers(0, 256, int(rng.integers(1, 300)), dtype=np.uint8).tobytes())
     for k in range(500, len(mixed) - 1, 400):  # a late delivery
         mixed[k], mixed[k + 1] = mixed[k + 1], mixed[k]
-    events, session = _run(mixed)
+    events, _session = _run(mixed)
     _assert_consistent(events, _offline(SAMPLE))
     summary = events[-1]
     assert summary["system_id"] == 1
     assert summary["other_systems"]["7"] > 10_000  # type: ignore[index]
     assert summary["late_or_duplicate"] > 100  # type: ignore[operator]
-    assert _by_kind(events, "link") and any(e["state"] == "damaged" for e in _by_kind(events, "link"))
+    assert _by_kind(events, "link")
+    assert any(e["state"] == "damaged" for e in _by_kind(events, "link"))
 
 
 def test_system_id_option_follows_the_named_vehicle() -> None:
     events, _ = _run(_frames(SAMPLE), system_id=9)
-    assert not _by_kind(events, "pio_onset") and events[-1]["system_id"] == 9
+    assert not _by_kind(events, "pio_onset")
+    assert events[-1]["system_id"] == 9
 
 
 def test_no_attitude_says_what_is_missing_and_keeps_waiting() -> None:
@@ -301,10 +334,13 @@ def test_no_attitude_says_what_is_missing_and_keeps_waiting() -> None:
 
     link = Slow([hb] * 60)  # 1.2 s of heartbeats and nothing else
     events: list[WatchEvent] = []
-    WatchSession(link, WatchOptions(heartbeat_timeout_s=0.3, missing_repeat_s=0.5), on_event=events.append).run()
+    WatchSession(
+        link, WatchOptions(heartbeat_timeout_s=0.3, missing_repeat_s=0.5), on_event=events.append
+    ).run()
     missing = [e for e in events if e.event == "link" and e.data["state"] == "missing"]
     assert len(missing) >= 2  # reported, then again while it waits
-    assert "no ATTITUDE" in str(missing[0].data["text"]) and "HEARTBEAT" in str(missing[0].data["text"])
+    assert "no ATTITUDE" in str(missing[0].data["text"])
+    assert "HEARTBEAT" in str(missing[0].data["text"])
 
 
 # ----------------------------------------------------------------------------- over UDP
@@ -330,7 +366,10 @@ def _udp_session(tmp_path: Path, speed: float, pause: tuple[int, float] | None =
     rec = tmp_path / "rec.tlog"
     with rec.open("wb") as fh:
         session = WatchSession(
-            link, WatchOptions(idle_exit_s=2.5, link_timeout_s=1.0), on_event=lambda e: events.append(e.to_dict()), record=fh
+            link,
+            WatchOptions(idle_exit_s=2.5, link_timeout_s=1.0),
+            on_event=lambda e: events.append(e.to_dict()),
+            record=fh,
         )
         sender = threading.Thread(target=_send, args=(_frames(SAMPLE), port, speed, pause), daemon=True)
         sender.start()
@@ -360,7 +399,8 @@ def test_udp_stream_at_ten_times_real_time_and_the_recording(tmp_path: Path) -> 
 def test_stream_killed_mid_session(tmp_path: Path) -> None:
     events, _ = _udp_session(tmp_path, speed=20.0, pause=(4000, 2.0))
     states = [e["state"] for e in _by_kind(events, "link")]
-    assert "lost" in states and "recovered" in states
+    assert "lost" in states
+    assert "recovered" in states
     assert states.index("lost") < states.index("recovered")
     assert events[-1]["event"] == "summary"
     _assert_consistent(events, _offline(SAMPLE))
@@ -370,15 +410,33 @@ def test_stream_killed_mid_session(tmp_path: Path) -> None:
 def test_cli_replay_json_lines_and_report(tmp_path: Path) -> None:
     report = tmp_path / "r.html"
     out = subprocess.run(
-        [sys.executable, "-m", "pio_inspect.cli", "watch", "--replay", str(SAMPLE), "--speed", "0",
-         "--json", "-", "--report", str(report)],
-        capture_output=True, text=True, timeout=170, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
+        [
+            sys.executable,
+            "-m",
+            "pio_inspect.cli",
+            "watch",
+            "--replay",
+            str(SAMPLE),
+            "--speed",
+            "0",
+            "--json",
+            "-",
+            "--report",
+            str(report),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=170,
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
     )
     assert out.returncode == 0, out.stderr
     lines = [json.loads(x) for x in out.stdout.splitlines()]
-    assert lines[-1]["event"] == "summary" and len(lines[-1]["episodes"]) == 2
+    assert lines[-1]["event"] == "summary"
+    assert len(lines[-1]["episodes"]) == 2
     assert all(isinstance(x["detected_at_s"], (float, int, type(None))) for x in lines)
-    assert report.is_file() and "PIO" in report.read_text(encoding="utf-8")
+    assert report.is_file()
+    assert "PIO" in report.read_text(encoding="utf-8")
 
 
 def test_cli_needs_one_source() -> None:
@@ -393,7 +451,8 @@ def test_notify_sends_a_statustext_back() -> None:
     WatchSession(link, WatchOptions(notify=True)).run()
     sp = FrameSplitter()
     sent = [f for d in link.sent for f in sp.feed(d, datagram=True)]
-    assert len(sent) == 2 and all(f.msgid == dialect().MAVLINK_MSG_ID_STATUSTEXT for f in sent)
+    assert len(sent) == 2
+    assert all(f.msgid == dialect().MAVLINK_MSG_ID_STATUSTEXT for f in sent)
     assert b"PIO warning" in sent[0].payload
 
 
@@ -413,16 +472,20 @@ def test_view_shows_the_warning() -> None:
     console = Console(file=buf, force_terminal=True, width=120)
     view = TerminalView(console)
     frames = _frames(SAMPLE)
-    cut = next(i for i, (s, _) in enumerate(tlog_entries(SAMPLE)) if (s - 1_699_999_999_999_000) / 1e6 > 65)
+    cut = next(
+        i for i, (s, _) in enumerate(tlog_entries(SAMPLE)) if (s - 1_699_999_999_999_000) / 1e6 > 65
+    )
     link = ListLink(frames[:cut])
     session = WatchSession(link, on_event=view.on_event)
-    session.run = session.run  # noqa: PLW0127
+    session.run = session.run
     with view:
         session.run()
         session.detector.episodes[-1].ended_at_s = float("nan")  # show it as still open
         view.refresh(session, force=True)
     text = buf.getvalue()
-    assert "PIO" in text and "rad/s" in text and "episodes" in text
+    assert "PIO" in text
+    assert "rad/s" in text
+    assert "episodes" in text
 
 
 def test_udpout_announces_itself_and_reads_the_replies() -> None:
@@ -439,14 +502,16 @@ def test_udpout_announces_itself_and_reads_the_replies() -> None:
         runner.start()
         hello, peer = vehicle.recvfrom(1024)
         (hb,) = FrameSplitter().feed(hello, datagram=True)
-        assert hb.sysid == 255 and hb.msgid == dialect().MAVLINK_MSG_ID_HEARTBEAT
+        assert hb.sysid == 255
+        assert hb.msgid == dialect().MAVLINK_MSG_ID_HEARTBEAT
         for f in frames:
             vehicle.sendto(f, peer)
         runner.join(timeout=30)
         link.close()
     assert not runner.is_alive()
     summary = events[-1]
-    assert summary.event == "summary" and summary.data["system_id"] == 1
+    assert summary.event == "summary"
+    assert summary.data["system_id"] == 1
     assert summary.data["messages"]["ATTITUDE"] > 250  # type: ignore[index]
 
 
@@ -472,5 +537,7 @@ def test_tcp_stream() -> None:
         link.close()
         t.join(timeout=10)
     states = [e.data["state"] for e in events if e.event == "link"]
-    assert "vehicle" in states and states[-1] == "ended"  # the server closed: the session ends
-    assert events[-1].event == "summary" and events[-1].data["frames"]["frames"] == 600  # type: ignore[index]
+    assert "vehicle" in states
+    assert states[-1] == "ended"
+    assert events[-1].event == "summary"
+    assert events[-1].data["frames"]["frames"] == 600

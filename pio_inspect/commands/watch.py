@@ -27,7 +27,9 @@ def _speed(text: str) -> float:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a factor such as 10, got {text!r}") from None
     if not (value >= 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected 0 (as fast as possible) or a positive factor, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"expected 0 (as fast as possible) or a positive factor, got {text!r}"
+        )
     return value
 
 
@@ -40,21 +42,44 @@ def register(sub: Any) -> None:
         "serial:DEVICE:BAUD; or give --replay LOG instead.",
     )
     p.add_argument("connection", metavar="CONNECTION", nargs="?", help="the link to watch")
-    p.add_argument("--replay", metavar="LOG", help="play a log as if it were live (instead of CONNECTION)")
-    p.add_argument("--speed", type=_speed, default=1.0, metavar="X",
-                   help="replay speed factor (default 1; 0: as fast as possible)")
+    p.add_argument(
+        "--replay", metavar="LOG", help="play a log as if it were live (instead of CONNECTION)"
+    )
+    p.add_argument(
+        "--speed",
+        type=_speed,
+        default=1.0,
+        metavar="X",
+        help="replay speed factor (default 1; 0: as fast as possible)",
+    )
     p.add_argument("--json", metavar="PATH|-", help="write the events as JSON lines (- for stdout)")
-    p.add_argument("--axis", choices=("pitch", "roll"), default="pitch", help="axis to watch (default pitch)")
-    p.add_argument("--system-id", type=int, help="MAVLink system id of the vehicle (default: the one sending ATTITUDE)")
+    p.add_argument(
+        "--axis", choices=("pitch", "roll"), default="pitch", help="axis to watch (default pitch)"
+    )
+    p.add_argument(
+        "--system-id",
+        type=int,
+        help="MAVLink system id of the vehicle (default: the one sending ATTITUDE)",
+    )
     p.add_argument("--idle-exit", type=_positive, metavar="S", help="stop after S seconds without data")
-    p.add_argument("--heartbeat-timeout", type=_positive, default=5.0, metavar="S",
-                   help="report a missing HEARTBEAT or ATTITUDE after S seconds (default 5)")
+    p.add_argument(
+        "--heartbeat-timeout",
+        type=_positive,
+        default=5.0,
+        metavar="S",
+        help="report a missing HEARTBEAT or ATTITUDE after S seconds (default 5)",
+    )
     p.add_argument("--record", metavar="PATH.tlog", help="write the received frames as a tlog")
-    p.add_argument("--report", metavar="PATH.html", help="on exit, write the offline report of what was received")
+    p.add_argument(
+        "--report", metavar="PATH.html", help="on exit, write the offline report of what was received"
+    )
     p.add_argument("--quiet", action="store_true", help="no terminal view (events and the summary only)")
     p.add_argument("--bell", action="store_true", help="ring the terminal bell at each PIO onset")
-    p.add_argument("--notify", action="store_true",
-                   help="send a MAVLink STATUSTEXT warning back over the link at each PIO onset")
+    p.add_argument(
+        "--notify",
+        action="store_true",
+        help="send a MAVLink STATUSTEXT warning back over the link at each PIO onset",
+    )
     p.set_defaults(handler=run)
 
 
@@ -70,14 +95,24 @@ def run(args: argparse.Namespace) -> int:
     from . import _output
 
     if (args.connection is None) == (args.replay is None):
-        raise _output.UsageError("give either CONNECTION (e.g. udpin:0.0.0.0:14550) or --replay LOG, not both.")
+        raise _output.UsageError(
+            "give either CONNECTION (e.g. udpin:0.0.0.0:14550) or --replay LOG, not both."
+        )
     if args.system_id is not None and not 1 <= args.system_id <= 255:
-        raise _output.UsageError(f"--system-id must be a MAVLink system id, 1-255, got {args.system_id}.")
+        raise _output.UsageError(
+            f"--system-id must be a MAVLink system id, 1-255, got {args.system_id}."
+        )
     for opt, suffix in (("record", ".tlog"), ("report", ".html")):
         value = getattr(args, opt)
         if value is not None and Path(value).is_dir():
-            raise _output.UsageError(f"--{opt} {value}: is a directory; give a file name ending in {suffix}.")
-    link = ReplayLink(args.replay, args.speed) if args.replay else open_link(parse_connection(args.connection))
+            raise _output.UsageError(
+                f"--{opt} {value}: is a directory; give a file name ending in {suffix}."
+            )
+    link = (
+        ReplayLink(args.replay, args.speed)
+        if args.replay
+        else open_link(parse_connection(args.connection))
+    )
     json_out: Any = None
     record_path = Path(args.record) if args.record else None
     tmpdir: tempfile.TemporaryDirectory[str] | None = None
@@ -115,7 +150,14 @@ def run(args: argparse.Namespace) -> int:
             tmpdir.cleanup()
 
 
-def _watch(args: argparse.Namespace, link: Any, json_out: Any, record_fh: Any, session_cls: Any, options_cls: Any) -> int:
+def _watch(
+    args: argparse.Namespace,
+    link: Any,
+    json_out: Any,
+    record_fh: Any,
+    session_cls: Any,
+    options_cls: Any,
+) -> int:
     import json
 
     from ..watch.events import WatchEvent
@@ -150,23 +192,20 @@ def _watch(args: argparse.Namespace, link: Any, json_out: Any, record_fh: Any, s
         heartbeat_timeout_s=args.heartbeat_timeout,
         notify=args.notify,
     )
-    session = session_cls(link, options, on_event=on_event, record=record_fh,
-                          flight_events=_flight_event_hook(args.axis),
-                          on_tick=(lambda: view.refresh(session)) if view is not None else None)
-    try:
-        if view is not None:
-            with view:
-                summary = session.run()
-                view.refresh(session, force=True)
-        else:
+    session: Any = session_cls(
+        link,
+        options,
+        on_event=on_event,
+        record=record_fh,
+        flight_events=_flight_event_hook(args.axis),
+        on_tick=(lambda: view.refresh(session)) if view is not None else None,
+    )
+    if view is not None:
+        with view:
             summary = session.run()
-    except KeyboardInterrupt:
-        summary = session.events[-1] if session.events and session.events[-1].event == "summary" else None
-        if summary is None:
-            from ..watch.events import WatchEvent as _E
-
-            summary = _E("summary", session.stream.last_time_s, session.summary())
-            on_event(summary)
+            view.refresh(session, force=True)
+    else:
+        summary = session.run()
     if args.json != "-":
         sys.stdout.write(format_summary(summary.to_dict()))
     return 0
@@ -174,10 +213,8 @@ def _watch(args: argparse.Namespace, link: Any, json_out: Any, record_fh: Any, s
 
 def _flight_event_hook(axis: str) -> Any:
     """The flight-event finder of :mod:`pio_inspect.events` where that package is installed."""
-    try:
-        from ..watch.flight_events import flight_event_hook
-    except ImportError:
-        return None
+    from ..watch.flight_events import flight_event_hook
+
     return flight_event_hook(axis)
 
 
@@ -188,10 +225,14 @@ def _event_line(event: Any) -> str:
     at = d.get("detected_at_s")
     when = f"[{at:8.1f} s]" if isinstance(at, float) else "[       - ]"
     if event.event == "pio_onset":
-        return (f"{when} PIO WARNING: oscillation since {d['start_s']:.1f} s at {d['frequency_rad_s']:.2f} rad/s, "
-                f"{d['amplitude_deg']:.1f} deg ({d['severity']})")
+        return (
+            f"{when} PIO WARNING: oscillation since {d['start_s']:.1f} s at {d['frequency_rad_s']:.2f} rad/s, "
+            f"{d['amplitude_deg']:.1f} deg ({d['severity']})"
+        )
     if event.event == "pio_end":
-        return f"{when} PIO over: {d['start_s']:.1f}-{d['end_s']:.1f} s, {d['frequency_rad_s']:.2f} rad/s"
+        return (
+            f"{when} PIO over: {d['start_s']:.1f}-{d['end_s']:.1f} s, {d['frequency_rad_s']:.2f} rad/s"
+        )
     if event.event == "link":
         return f"{when} link {d['state']}: {terminal_safe(str(d.get('text', '')), 200)}"
     if event.event == "flight_event":
@@ -206,8 +247,12 @@ def format_summary(summary: dict[str, Any]) -> str:
     dur = summary.get("duration_s")
     lines = [
         "watch summary",
-        f"  watched    {dur:.1f} s of stream time" if isinstance(dur, float) else "  watched    no attitude received",
-        f"  vehicle    system {summary.get('system_id')}" if summary.get("system_id") is not None else "  vehicle    none seen",
+        f"  watched    {dur:.1f} s of stream time"
+        if isinstance(dur, float)
+        else "  watched    no attitude received",
+        f"  vehicle    system {summary.get('system_id')}"
+        if summary.get("system_id") is not None
+        else "  vehicle    none seen",
         f"  frames     {frames.get('frames', 0)} valid, {frames.get('bad_checksum', 0)} bad checksums, "
         f"{frames.get('garbage_bytes', 0)} garbage bytes, {frames.get('truncated', 0)} truncated",
         f"  late/dup   {summary.get('late_or_duplicate', 0)} samples dropped",

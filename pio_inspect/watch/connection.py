@@ -13,6 +13,7 @@ the connection and what to do.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import select
 import socket
@@ -60,7 +61,9 @@ class Connection:
 
 def _number(text: str, what: str, spec: str, low: int, high: int) -> int:
     if not text.isdigit() or not low <= int(text) <= high:
-        raise WatchError(f"{spec}: the {what} must be a whole number from {low} to {high}, got {text!r}.")
+        raise WatchError(
+            f"{spec}: the {what} must be a whole number from {low} to {high}, got {text!r}."
+        )
     return int(text)
 
 
@@ -73,16 +76,19 @@ def parse_connection(spec: str) -> Connection:
         The string is not one of the four forms (the message lists them).
     """
     forms = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD"
-    kind, sep, rest = spec.partition(":")
-    if not sep or kind not in KINDS:
+    word, sep, rest = spec.partition(":")
+    kind = next((k for k in KINDS if k == word), None)
+    if not sep or kind is None:
         raise WatchError(f"{spec!r} is not a connection; give {forms} (e.g. udpin:0.0.0.0:14550).")
     left, sep, right = rest.rpartition(":")
     if not sep or not left:
-        raise WatchError(f"{spec!r}: missing {'DEVICE:BAUD' if kind == 'serial' else 'HOST:PORT'}; give {forms}.")
+        raise WatchError(
+            f"{spec!r}: missing {'DEVICE:BAUD' if kind == 'serial' else 'HOST:PORT'}; give {forms}."
+        )
     if kind == "serial":
         return Connection("serial", device=left, baud=_number(right, "baud rate", spec, 50, 20_000_000))
     host = left[1:-1] if left.startswith("[") and left.endswith("]") else left
-    return Connection(kind, host=host, port=_number(right, "port", spec, 1, 65535))  # type: ignore[arg-type]
+    return Connection(kind, host=host, port=_number(right, "port", spec, 1, 65535))
 
 
 class Link(Protocol):
@@ -169,13 +175,13 @@ def _udp(connection: Connection) -> _SocketLink:
     try:
         infos = socket.getaddrinfo(connection.host, connection.port, type=socket.SOCK_DGRAM)
     except socket.gaierror as exc:
-        raise WatchError(f"{connection}: the host {connection.host!r} cannot be resolved ({exc.strerror}).") from exc
+        raise WatchError(
+            f"{connection}: the host {connection.host!r} cannot be resolved ({exc.strerror})."
+        ) from exc
     family, _, _, _, addr = infos[0]
     sock = socket.socket(family, socket.SOCK_DGRAM)
-    try:  # room for a few seconds of a busy link while an analysis runs
+    with contextlib.suppress(OSError):  # room for a few seconds of a busy link during an analysis
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _UDP_RECEIVE_BUFFER)
-    except OSError:
-        pass
     if connection.kind == "udpin":
         try:
             sock.bind(addr)
@@ -194,9 +200,13 @@ def _udp(connection: Connection) -> _SocketLink:
 
 def _tcp(connection: Connection) -> _SocketLink:
     try:
-        sock = socket.create_connection((connection.host, connection.port), timeout=_TCP_CONNECT_TIMEOUT_S)
+        sock = socket.create_connection(
+            (connection.host, connection.port), timeout=_TCP_CONNECT_TIMEOUT_S
+        )
     except socket.gaierror as exc:
-        raise WatchError(f"{connection}: the host {connection.host!r} cannot be resolved ({exc.strerror}).") from exc
+        raise WatchError(
+            f"{connection}: the host {connection.host!r} cannot be resolved ({exc.strerror})."
+        ) from exc
     except OSError as exc:
         raise WatchError(
             f"{connection}: cannot connect ({exc.strerror or exc}); is the simulator, MAVProxy or "

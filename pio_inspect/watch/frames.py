@@ -16,11 +16,11 @@ frames lack the extension fields: both are zero-padded first).
 
 from __future__ import annotations
 
+import binascii
 import functools
 import struct
 from dataclasses import dataclass
-
-import binascii
+from typing import Any
 
 from parsers._mavlink_dialect import crc_extra_table, dialect
 
@@ -214,7 +214,7 @@ def watched_ids() -> dict[int, str]:
     return {int(getattr(mav, f"MAVLINK_MSG_ID_{name}")): name for name in WATCHED}
 
 
-def decode(frame: Frame) -> dict[str, object] | None:
+def decode(frame: Frame) -> dict[str, Any] | None:
     """The fields of a frame's payload by name (None for a message id the dialect lacks)."""
     layout = _layout(frame.msgid)
     if layout is None:

@@ -40,6 +40,7 @@ from typing import Protocol
 import numpy as np
 
 from parsers import LogRecord, Signal
+from parsers.record import FloatArray
 
 from ..detect import DetectConfig, Episode, SampledSignal, detect_in_record, estimate_stick_sign
 from .events import WatchEvent
@@ -148,7 +149,9 @@ class LiveEpisode:
                 "end_s": round(self.end_s, 2),
                 "onset_detected_at_s": round(self.detected_at_s, 2),
                 "latency_s": round(self.detected_at_s - self.start_s, 2),
-                "onset_start_s": None if math.isnan(self.onset_start_s) else round(self.onset_start_s, 2),
+                "onset_start_s": None
+                if math.isnan(self.onset_start_s)
+                else round(self.onset_start_s, 2),
                 "rate_saturated_fraction": None,
                 "category": None,
             }
@@ -197,11 +200,11 @@ class _Ring:
             self._a, self._b = 0, live
 
     @property
-    def time_s(self) -> np.ndarray:  # type: ignore[type-arg]
+    def time_s(self) -> FloatArray:
         return self._t[self._a : self._b]
 
     @property
-    def values(self) -> np.ndarray:  # type: ignore[type-arg]
+    def values(self) -> FloatArray:
         return self._v[self._a : self._b]
 
     def __len__(self) -> int:
@@ -280,7 +283,7 @@ class LiveDetector:
         }
         return LogRecord(
             file="<stream>",
-            format="tlog",
+            format="mavlink-tlog",
             signals=signals,
             events=tuple(self.stream.mode_changes),
             parameters=dict(self.stream.params),
@@ -304,7 +307,9 @@ class LiveDetector:
     # -- decisions ---------------------------------------------------------------------------
     def due(self, time_s: float) -> bool:
         """True when stream time ``time_s`` has reached the next analysis."""
-        return bool(time_s >= self._next_step_s) or (math.isnan(self._next_step_s) and math.isfinite(time_s))
+        return bool(time_s >= self._next_step_s) or (
+            math.isnan(self._next_step_s) and math.isfinite(time_s)
+        )
 
     def step(self) -> list[WatchEvent]:
         """Analyse the window when a hop of stream time has passed; return the decisions."""
@@ -360,7 +365,10 @@ class LiveDetector:
         assert self.flight_events is not None
         for fe in self.flight_events(window, now):
             start = fe.get("start_s")
-            key = (str(fe.get("kind")), round(float(start), 1) if isinstance(start, (int, float)) else math.nan)
+            key = (
+                str(fe.get("kind")),
+                round(float(start), 1) if isinstance(start, (int, float)) else math.nan,
+            )
             if key in self._seen_flight_events:
                 continue
             self._seen_flight_events.add(key)
@@ -379,7 +387,9 @@ class LiveDetector:
                     owner = tr
                     break
             if owner is None:
-                tr = LiveEpisode(len(self.episodes) + 1, ep.start_s, now, ep, ep.end_s, last_update_s=now)
+                tr = LiveEpisode(
+                    len(self.episodes) + 1, ep.start_s, now, ep, ep.end_s, last_update_s=now
+                )
                 self.episodes.append(tr)
                 matched.add(tr.number)
                 events.append(WatchEvent("pio_onset", now, self._fields(tr)))
@@ -390,8 +400,9 @@ class LiveDetector:
             owner.latest = replace(ep, start_s=min(ep.start_s, owner.start_s))
             # the newest window's view of the end: an end the window's edge had stretched retracts
             owner.end_s = ep.end_s
-            if now - owner.last_update_s >= cfg.update_interval_s and owner.end_s >= now - cfg.close_delay_s(
-                owner.latest.frequency_rad_s
+            if (
+                now - owner.last_update_s >= cfg.update_interval_s
+                and owner.end_s >= now - cfg.close_delay_s(owner.latest.frequency_rad_s)
             ):
                 owner.last_update_s = now
                 events.append(WatchEvent("pio_update", now, self._fields(owner)))

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from parsers import LogError, read_log
+from parsers.record import FloatArray
 from parsers.writers import FlightHistory
 from parsers.writers.tlog import write_tlog
 
@@ -88,7 +89,7 @@ def _as_tlog(path: Path, workdir: Path) -> Path:
         raise WatchError(f"{path}: fewer than two attitude samples; nothing to replay.")
     dt = float(np.median(np.diff(t)))
     grid = np.arange(float(t[0]), float(t[-1]) + 0.5 * dt, dt)
-    signals: dict[str, np.ndarray] = {}  # type: ignore[type-arg]
+    signals: dict[str, FloatArray] = {}
     for name in names:
         sig = record.signals.get(name)
         if sig is None:
@@ -123,9 +124,13 @@ class ReplayLink:
     def __init__(self, path: str | Path, speed: float = 1.0) -> None:
         self.path = Path(path)
         if not self.path.is_file():
-            raise WatchError(f"{self.path}: does not exist or is not a regular file; give a log to replay.")
+            raise WatchError(
+                f"{self.path}: does not exist or is not a regular file; give a log to replay."
+            )
         if not (speed >= 0 and math.isfinite(speed)):
-            raise WatchError(f"--speed must be 0 (as fast as possible) or a positive factor, got {speed}.")
+            raise WatchError(
+                f"--speed must be 0 (as fast as possible) or a positive factor, got {speed}."
+            )
         self.speed = speed
         self.connection = Connection("udpin", host="replay", port=0)
         self._tmp: tempfile.TemporaryDirectory[str] | None = None

@@ -148,7 +148,11 @@ class WatchSession:
 
     def _link(self, state: str, text: str, **extra: object) -> None:
         self.link_state = state if state in ("listening", "up", "lost") else self.link_state
-        data: dict[str, object] = {"state": state, "text": text, "wall_s": time.monotonic() - self._start}
+        data: dict[str, object] = {
+            "state": state,
+            "text": text,
+            "wall_s": time.monotonic() - self._start,
+        }
         data.update(extra)
         self._emit(WatchEvent("link", self.stream.last_time_s, data))
 
@@ -161,25 +165,13 @@ class WatchSession:
 
     # -- the loop ------------------------------------------------------------------------------
     def run(self, stop: threading.Event | None = None) -> WatchEvent:
-        """Watch until the link ends (a replay), ``idle_exit_s`` of silence or ``stop``; return the summary."""
+        """Watch until the link ends (a replay, a closed TCP connection), ``idle_exit_s`` of silence,
+        ``stop`` or Ctrl-C; close the open episodes and return the summary (also emitted)."""
         self._link("listening", f"listening on {self.link.connection}")
         try:
-            while stop is None or not stop.is_set():
-                data = self.link.read(_READ_TIMEOUT_S)
-                now = time.monotonic()
-                if self.link.connection.kind == "udpout" and now - self._gcs_hb_at >= 1.0:
-                    self._gcs_hb_at = now
-                    self.link.write(self._gcs_heartbeat)
-                if data:
-                    self._receive(data, now)
-                elif getattr(self.link, "finished", False):
-                    self._link("ended", "the replay is over" if self.link.connection.host == "replay"
-                               else "the other end closed the connection")
-                    break
-                if self.on_tick is not None:
-                    self.on_tick()
-                if self._timeouts(now):
-                    break
+            self._loop(stop)
+        except KeyboardInterrupt:
+            self._link("ended", "interrupted (Ctrl-C)")
         finally:
             for event in self.detector.finish():
                 self._emit(event)
@@ -187,10 +179,36 @@ class WatchSession:
         self._emit(summary)
         return summary
 
+    def _loop(self, stop: threading.Event | None) -> None:
+        while stop is None or not stop.is_set():
+            data = self.link.read(_READ_TIMEOUT_S)
+            now = time.monotonic()
+            if self.link.connection.kind == "udpout" and now - self._gcs_hb_at >= 1.0:
+                self._gcs_hb_at = now
+                self.link.write(self._gcs_heartbeat)
+            if data:
+                self._receive(data, now)
+            elif getattr(self.link, "finished", False):
+                ended = (
+                    "the replay is over"
+                    if self.link.connection.host == "replay"
+                    else "the other end closed the connection"
+                )
+                self._link("ended", ended)
+                return
+            if self.on_tick is not None:
+                self.on_tick()
+            if self._timeouts(now):
+                self._link("ended", f"no data for {self.options.idle_exit_s:g} s (--idle-exit)")
+                return
+
     def _receive(self, data: bytes, now: float) -> None:
         if self.link_state == "lost":
-            self._link("recovered", f"bytes again after {now - self._last_rx:.1f} s of silence",
-                       silence_s=now - self._last_rx)
+            self._link(
+                "recovered",
+                f"bytes again after {now - self._last_rx:.1f} s of silence",
+                silence_s=now - self._last_rx,
+            )
         self.link_state = "up"
         self._last_rx = now
         frames = self.splitter.feed(data, datagram=self.link.datagram)
@@ -255,8 +273,10 @@ class WatchSession:
             and now - self._last_hb > opt.heartbeat_timeout_s
         ):
             self._hb_lost = True
-            self._link("heartbeat_timeout", f"no HEARTBEAT from system {self.stream.system_id} for "
-                       f"{now - self._last_hb:.1f} s")
+            self._link(
+                "heartbeat_timeout",
+                f"no HEARTBEAT from system {self.stream.system_id} for {now - self._last_hb:.1f} s",
+            )
         waited = now - self._start
         if waited > opt.heartbeat_timeout_s and now - self._missing_at >= opt.missing_repeat_s:
             missing = self._missing()
@@ -269,7 +289,10 @@ class WatchSession:
         seen = self.stream.counts.messages
         others = self.stream.counts.other_systems
         if self.stream.origin_ms is None:
-            got = ", ".join(f"{k} x{v}" for k, v in sorted(self.splitter_types().items())) or "no MAVLink frame"
+            got = (
+                ", ".join(f"{k} x{v}" for k, v in sorted(self.splitter_types().items()))
+                or "no MAVLink frame"
+            )
             who = f" from system {self.options.system_id}" if self.options.system_id is not None else ""
             return f"no ATTITUDE{who} yet (received: {got}); still waiting"
         if not seen.get("RC_CHANNELS") and not seen.get("RC_CHANNELS_RAW"):
@@ -284,7 +307,12 @@ class WatchSession:
         """Frames per message name and system (before the vehicle is known)."""
         out = {f"frames from system {k}": v for k, v in self.stream.counts.other_systems.items()}
         out.update(self.stream.pre_vehicle)
-        out.update({f"{k} from system {self.stream.system_id}": v for k, v in self.stream.counts.messages.items()})
+        out.update(
+            {
+                f"{k} from system {self.stream.system_id}": v
+                for k, v in self.stream.counts.messages.items()
+            }
+        )
         return out
 
     def summary(self) -> dict[str, object]:

@@ -22,9 +22,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from parsers._mavlink_dialect import mode_name
 from parsers import Event
+from parsers._mavlink_dialect import mode_name
 from parsers.mapping import ArduPilotChannels, ardupilot_channels, normalise_pwm
+from parsers.record import FloatArray
 
 from .frames import Frame, decode, watched_ids
 
@@ -105,7 +106,7 @@ class VehicleStream:
         self.attitude, self.stick_pwm = [], []
         return att, stick
 
-    def normalise(self, pwm_us: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
+    def normalise(self, pwm_us: FloatArray) -> FloatArray:
         """Stick PWM to [-1, 1] with the calibration received so far (0 becomes NaN)."""
         rc = self.channels.pitch_rc if self.axis == "pitch" else self.channels.roll_rc
         out = normalise_pwm(np.asarray(pwm_us, dtype=float), self.channels.rc_range(rc))
@@ -125,9 +126,9 @@ class VehicleStream:
         if name == "PARAM_VALUE":
             fields = decode(frame)
             if fields is not None:
-                key = bytes(fields["param_id"]).split(b"\0", 1)[0].decode("ascii", "replace")  # type: ignore[arg-type]
+                key = bytes(fields["param_id"]).split(b"\0", 1)[0].decode("ascii", "replace")
                 store = self._params_by_sys.setdefault(frame.sysid, {})
-                store[key] = float(fields["param_value"])  # type: ignore[arg-type]
+                store[key] = float(fields["param_value"])
                 if frame.sysid == self.system_id and (key.startswith("RC") or key.startswith("SERVO")):
                     self.params = store
                     self.channels = ardupilot_channels(store)
@@ -149,7 +150,7 @@ class VehicleStream:
         elif name == "STATUSTEXT":
             fields = decode(frame)
             if fields is not None:
-                raw = bytes(fields["text"]).split(b"\0", 1)[0]  # type: ignore[arg-type]
+                raw = bytes(fields["text"]).split(b"\0", 1)[0]
                 self.statustext.append((self.last_time_s, raw.decode("utf-8", "replace")))
 
     def _clock(self, ms: float) -> float:
@@ -159,7 +160,7 @@ class VehicleStream:
         fields = decode(frame)
         if fields is None:
             return
-        ms = float(fields["time_boot_ms"])  # type: ignore[arg-type]
+        ms = float(fields["time_boot_ms"])
         if self.origin_ms is None:
             self.origin_ms = ms
         elif ms < self._last_att_ms - _STEP_BACK_MS:
@@ -174,7 +175,7 @@ class VehicleStream:
         self._last_att_ms = ms
         self._last_att_t = t
         self.last_time_s = t
-        raw = float(fields[self.axis])  # type: ignore[arg-type]
+        raw = float(fields[self.axis])
         if not math.isfinite(raw):
             return
         if math.isfinite(self._last_att_raw):
@@ -200,12 +201,12 @@ class VehicleStream:
         key = f"chan{ch}_raw"
         if key not in fields:
             return
-        t = self._clock(float(fields["time_boot_ms"]))  # type: ignore[arg-type]
+        t = self._clock(float(fields["time_boot_ms"]))
         if not t > self._last_stick_t:
             self.counts.late_or_duplicate += 1
             return
         self._last_stick_t = t
-        self.stick_pwm.append((t, float(fields[key])))  # type: ignore[arg-type]
+        self.stick_pwm.append((t, float(fields[key])))
 
     def _heartbeat(self, frame: Frame) -> None:
         fields = decode(frame)
@@ -215,10 +216,10 @@ class VehicleStream:
         before = self.mode
         try:
             self.mode = mode_name(
-                int(fields["type"]),  # type: ignore[call-overload]
-                int(fields["autopilot"]),  # type: ignore[call-overload]
-                int(fields["base_mode"]),  # type: ignore[call-overload]
-                int(fields["custom_mode"]),  # type: ignore[call-overload]
+                int(fields["type"]),
+                int(fields["autopilot"]),
+                int(fields["base_mode"]),
+                int(fields["custom_mode"]),
             )
         except (KeyError, ValueError):
             self.mode = None

@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from parsers.record import FloatArray
+
 from .events import WatchEvent
 
 if TYPE_CHECKING:
@@ -26,7 +28,7 @@ _SPARK_S = 20.0
 _SPARK_WIDTH = 60
 
 
-def sparkline(values: np.ndarray, width: int = _SPARK_WIDTH) -> str:  # type: ignore[type-arg]
+def sparkline(values: FloatArray, width: int = _SPARK_WIDTH) -> str:
     """The values as a row of block characters (resampled to ``width``), "" when empty."""
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
@@ -37,9 +39,9 @@ def sparkline(values: np.ndarray, width: int = _SPARK_WIDTH) -> str:  # type: ig
         v = v[idx]
     lo, hi = float(v.min()), float(v.max())
     if hi - lo <= 1e-12:
-        return _BARS[0] * v.size
+        return str(_BARS[0] * int(v.size))
     k = np.clip(((v - lo) / (hi - lo) * (len(_BARS) - 1)).round().astype(int), 0, len(_BARS) - 1)
-    return "".join(_BARS[i] for i in k)
+    return "".join(_BARS[int(i)] for i in k)
 
 
 class TerminalView:
@@ -86,7 +88,9 @@ class TerminalView:
             self._log.append(f"{when}  PIO #{d['episode']} over: {d['start_s']:.1f}-{d['end_s']:.1f} s")
         elif event.event in ("link", "flight_event"):
             text = terminal_safe(str(d.get("text", "")), 120)
-            self._log.append(f"{when}  {event.event} {terminal_safe(str(d.get('state', d.get('kind', ''))))}: {text}")
+            self._log.append(
+                f"{when}  {event.event} {terminal_safe(str(d.get('state', d.get('kind', ''))))}: {text}"
+            )
         self._log = self._log[-8:]
 
     def refresh(self, session: WatchSession, force: bool = False) -> None:
@@ -137,7 +141,12 @@ class TerminalView:
                 )
             )
         else:
-            parts.append(Text(f"state: {det.state}" + (f" ({terminal_safe(det.reason, 100)})" if det.reason else "")))
+            parts.append(
+                Text(
+                    f"state: {det.state}"
+                    + (f" ({terminal_safe(det.reason, 100)})" if det.reason else "")
+                )
+            )
         table = Table(title="episodes", expand=False)
         for col in ("#", "start s", "end s", "rad/s", "deg", "severity", "latency s"):
             table.add_column(col)
