@@ -173,7 +173,14 @@ def main(argv: list[str] | None = None) -> int:
         samples = list(results)
         for k in range(args.sessions):
             index = 2 * k + 1
-            results.append(compare(f"session {index}", session_tlog(index, args.seed, work)))
+            r = compare(f"session {index}", session_tlog(index, args.seed, work))
+            results.append(r)
+            if r.live_only or any(not m.matched for m in r.matches):
+                print(
+                    f"  {r.name}: offline {r.offline_episodes}, live {r.live_episodes}, "
+                    f"unmatched offline {[round(m.offline_start_s, 1) for m in r.matches if not m.matched]}",
+                    file=sys.stderr,
+                )
             if (k + 1) % 10 == 0:
                 print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     text = io.StringIO()

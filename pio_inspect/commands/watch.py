@@ -248,7 +248,7 @@ def format_summary(summary: dict[str, Any]) -> str:
     lines = [
         "watch summary",
         f"  watched    {dur:.1f} s of stream time"
-        if isinstance(dur, float)
+        if isinstance(dur, float) and summary.get("time_origin_s") is not None
         else "  watched    no attitude received",
         f"  vehicle    system {summary.get('system_id')}"
         if summary.get("system_id") is not None

@@ -44,6 +44,13 @@ def sparkline(values: FloatArray, width: int = _SPARK_WIDTH) -> str:
     return "".join(_BARS[int(i)] for i in k)
 
 
+def _span(values: FloatArray, unit: str) -> str:
+    v = values[np.isfinite(values)]
+    return (
+        f"{float(v.min()):+.1f} .. {float(v.max()):+.1f} {unit} (last {_SPARK_S:g} s)" if v.size else ""
+    )
+
+
 class TerminalView:
     """Draws the session (see module docstring).
 
@@ -76,7 +83,7 @@ class TerminalView:
 
         d = event.to_dict()
         at = d.get("detected_at_s")
-        when = f"{at:8.1f} s" if isinstance(at, float) else "       - "
+        when = f"{at:8.1f} s" if isinstance(at, float) else f"{'-':>8}  "
         if event.event == "pio_onset":
             if self.bell:
                 self.console.bell()
@@ -125,8 +132,10 @@ class TerminalView:
         if math.isfinite(t_now):
             a = att_v[att_t >= t_now - _SPARK_S]
             s = stream.normalise(stick_v[stick_t >= t_now - _SPARK_S])
-            parts.append(Text(f"{stream.axis:>6} {sparkline(np.degrees(a))}"))
-            parts.append(Text(f"{'stick':>6} {sparkline(s)}"))
+            parts.append(
+                Text(f"{stream.axis:>6} {sparkline(np.degrees(a))}  {_span(np.degrees(a), 'deg')}")
+            )
+            parts.append(Text(f"{'stick':>6} {sparkline(s)}  {_span(s * 100.0, '% travel')}"))
         open_eps = [e for e in det.episodes if e.open]
         if open_eps:
             e = open_eps[-1]
