@@ -14,6 +14,9 @@ Tracking turns the windows' episodes into decisions:
   start, frequency, amplitude and phase on the window seen so far;
 - **update**: while it is still growing (its end within ``close_delay`` of the newest sample),
   ``pio_update`` at most every ``update_interval_s``;
+- **a continuation**: a window's episode that overlaps an episode already ended but goes on
+  beyond it (the window saw a gap that the merge rule no longer bridges, where the whole log's
+  analysis may still merge the two) is a new episode, starting where the ended one ended;
 - **end**: when its end has stayed more than ``close_delay`` behind the newest sample (long enough
   that no later detection could still merge into it: the merge gap plus the time the rule detector
   needs to declare a new run at the episode's frequency), ``pio_end`` with the episode measured on
@@ -124,6 +127,9 @@ class LiveEpisode:
         True when the episode outgrew the data kept (its measurement covers its latest part).
     onset_start_s
         The start reported at the onset, when the final measurement moved it (else NaN). [s]
+    floor_s
+        For a continuation, the end of the episode it continues: its start never goes earlier.
+        [s]
     """
 
     number: int
@@ -135,6 +141,7 @@ class LiveEpisode:
     truncated: bool = False
     last_update_s: float = -math.inf
     onset_start_s: float = math.nan
+    floor_s: float = -math.inf
 
     @property
     def open(self) -> bool:
@@ -311,14 +318,14 @@ class LiveDetector:
             math.isnan(self._next_step_s) and math.isfinite(time_s)
         )
 
-    def step(self) -> list[WatchEvent]:
-        """Analyse the window when a hop of stream time has passed; return the decisions."""
+    def step(self, force: bool = False) -> list[WatchEvent]:
+        """Analyse the window when a hop of stream time has passed (or ``force``); the decisions."""
         now = self.now_s
         if math.isnan(now):
             return []
         if math.isnan(self._next_step_s):
             self._next_step_s = math.floor(now / self.config.hop_s) * self.config.hop_s
-        if now < self._next_step_s:
+        if now < self._next_step_s and not force:
             return []
         self._next_step_s = (math.floor(now / self.config.hop_s) + 1) * self.config.hop_s
         lo = now - self.config.window_s
@@ -381,23 +388,40 @@ class LiveDetector:
         events: list[WatchEvent] = []
         matched: set[int] = set()
         for ep in found:
-            owner = None
-            for tr in self.episodes:
-                if ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap:
-                    owner = tr
-                    break
+            near = [
+                tr
+                for tr in self.episodes
+                if ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap
+            ]
+            owner = next((tr for tr in near if tr.open), near[0] if near else None)
+            floor = -math.inf
+            if owner is not None and not owner.open:
+                last_end = max(tr.end_s for tr in near)
+                if ep.end_s <= last_end + gap:
+                    continue  # an episode already over, still inside the window
+                # it goes on after an episode already ended (the window saw a gap the merge rule
+                # no longer bridges): a new episode, from the end of the one reported
+                floor = last_end
+                ep = replace(ep, start_s=max(ep.start_s, floor))
+                owner = None
             if owner is None:
                 tr = LiveEpisode(
-                    len(self.episodes) + 1, ep.start_s, now, ep, ep.end_s, last_update_s=now
+                    len(self.episodes) + 1,
+                    ep.start_s,
+                    now,
+                    ep,
+                    ep.end_s,
+                    last_update_s=now,
+                    floor_s=floor,
                 )
                 self.episodes.append(tr)
                 matched.add(tr.number)
                 events.append(WatchEvent("pio_onset", now, self._fields(tr)))
                 continue
-            if not owner.open or owner.number in matched:
-                continue  # over already, or a second piece of one the window has split
+            if owner.number in matched:
+                continue  # a second piece of one the window has split
             matched.add(owner.number)
-            owner.latest = replace(ep, start_s=min(ep.start_s, owner.start_s))
+            owner.latest = replace(ep, start_s=max(min(ep.start_s, owner.start_s), owner.floor_s))
             # the newest window's view of the end: an end the window's edge had stretched retracts
             owner.end_s = ep.end_s
             if (
@@ -432,16 +456,17 @@ class LiveDetector:
         kept_from = float(self._att.time_s[0])
         for ep in result.episodes:
             if ep.start_s <= tr.end_s and ep.end_s >= tr.start_s:
+                start = max(ep.start_s, tr.floor_s)
                 tr.onset_start_s = tr.start_s
-                tr.latest = ep
-                tr.start_s = ep.start_s
+                tr.latest = replace(ep, start_s=start)
+                tr.start_s = start
                 tr.end_s = ep.end_s
                 tr.truncated = ep.start_s <= kept_from + 0.5 * self.config.hop_s
                 return
 
     def finish(self) -> list[WatchEvent]:
-        """End of the stream: close the open episodes (their end is the last sample's time)."""
-        events: list[WatchEvent] = []
+        """End of the stream: a last analysis of the newest samples, then close the open episodes."""
+        events: list[WatchEvent] = self.step(force=True) if self.analyses else []
         now = self.now_s
         for tr in self.episodes:
             if tr.open:
