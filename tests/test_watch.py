@@ -541,3 +541,68 @@ def test_tcp_stream() -> None:
     assert states[-1] == "ended"
     assert events[-1].event == "summary"
     assert events[-1].data["frames"]["frames"] == 600
+
+
+def _episode(start: float, end: float, freq: float = 2.7) -> object:
+    from pio_inspect.detect import Episode
+
+    return Episode(start, end, freq, 5.0, -150.0, float("nan"), None, "moderate", ("rover",))
+
+
+def test_tracking_rules_onset_update_end_and_continuation() -> None:
+    """The decisions on hand-made window results: one onset per episode, updates <= 1/s, an end
+    after the close delay, a re-seen ended episode never re-announced, a continuation once."""
+    from pio_inspect.watch import LiveDetector, VehicleStream
+
+    det = LiveDetector(VehicleStream())
+    delay = det.config.close_delay_s(2.7)
+    kinds: list[tuple[str, float]] = []
+    for k in range(200):
+        now = 50.0 + 0.5 * k
+        if now < 70.0:
+            found = (_episode(49.0, min(now, 66.0)),)  # grows to 66 s, then holds
+        elif now < 80.0:
+            found = (_episode(49.0, 66.0),)  # still inside the window, over
+        else:
+            found = (_episode(60.0, now - 1.0),)  # the window merges it with what follows
+        kinds += [(e.event, e.detected_at_s) for e in det._track(now, now - 30.0, found)]  # type: ignore[arg-type]
+    onsets = [t for k, t in kinds if k == "pio_onset"]
+    ends = [t for k, t in kinds if k == "pio_end"]
+    assert onsets[0] == 50.0
+    assert len(onsets) == 2
+    assert ends[0] == pytest.approx(66.0 + delay, abs=0.5)  # closed once its end is delay behind
+    second = det.episodes[1]
+    assert second.start_s == 66.0
+    assert second.floor_s == 66.0
+    updates = [t for k, t in kinds if k == "pio_update"]
+    assert min(np.diff(updates)) >= 1.0
+
+
+def test_flight_event_hook_gets_the_window_and_each_event_is_emitted_once() -> None:
+    seen: list[float] = []
+
+    def hook(window, now_s):  # type: ignore[no-untyped-def]
+        seen.append(now_s)
+        assert window.signals["pitch"].time_s[-1] <= now_s + 1e-9
+        assert now_s - window.signals["pitch"].time_s[0] <= 30.0 + 1e-6  # the window, bounded
+        if now_s < 60.0:
+            return []
+        return [
+            {
+                "kind": "control_saturation",
+                "start_s": 60.0,
+                "end_s": now_s,
+                "severity": "warning",
+                "text": "surface at its rate limit",
+                "evidence": {},
+            }
+        ]
+
+    link = ListLink(_frames(SAMPLE))
+    events: list[WatchEvent] = []
+    WatchSession(link, on_event=events.append, flight_events=hook).run()
+    fe = [e for e in events if e.event == "flight_event"]
+    assert len(fe) == 1
+    assert fe[0].data["kind"] == "control_saturation"
+    assert fe[0].detected_at_s >= 60.0
+    assert min(np.diff(seen)) >= 1.0 - 1e-9  # at most once a second

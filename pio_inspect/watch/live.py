@@ -73,6 +73,8 @@ class LiveConfig:
     summary_window_s
         How much is kept for the measurement of an episode when it ends (an episode longer
         than this is measured on its latest part). [s]
+    flight_events_every_s
+        How often the flight-event hook runs on the window. [s]
     detect
         The offline detector's thresholds.
     """
@@ -84,6 +86,7 @@ class LiveConfig:
     sign_history_s: float = 300.0
     sign_every_s: float = 10.0
     summary_window_s: float = 120.0
+    flight_events_every_s: float = 1.0
     detect: DetectConfig = field(default_factory=DetectConfig)
 
     def close_delay_s(self, frequency_rad_s: float) -> float:
@@ -249,6 +252,7 @@ class LiveDetector:
         self._decimate = 0
         self._next_step_s = math.nan
         self._next_sign_s = math.nan
+        self._next_flight_s = -math.inf
         self.stick_sign: float | None = None
         self.episodes: list[LiveEpisode] = []
         self._seen_flight_events: set[tuple[str, float]] = set()
@@ -363,7 +367,8 @@ class LiveDetector:
             self.last_result_episodes = result.episodes
             events += self._track(now, lo, result.episodes)
             self.state = "pio" if any(e.open for e in self.episodes) else "calm"
-        if self.flight_events is not None:
+        if self.flight_events is not None and now >= self._next_flight_s:
+            self._next_flight_s = now + self.config.flight_events_every_s
             events += self._flight_events(window, now)
         return events
 
