@@ -69,6 +69,7 @@ class Compared:
     name: str
     matches: tuple[Match, ...]
     live_only: int
+    split: int  # of live_only: overlapping an offline episode another live one matched
     offline_episodes: int
     live_episodes: int
     early: int  # onsets decided before the offline start (must be 0)
@@ -106,7 +107,17 @@ def compare(name: str, tlog: Path) -> Compared:
                 name, ep.start_s, ep.frequency_rad_s, True, on.detected_at_s - ep.start_s, a - ep.start_s
             )
         )
-    return Compared(name, tuple(matches), len(onsets) - len(used), len(offline), len(onsets), early)
+    split = 0
+    for on in onsets:
+        n = int(on.data["episode"])  # type: ignore[call-overload]
+        end = ends.get(n)
+        if n in used or end is None:
+            continue
+        a, b = float(end.data["start_s"]), float(end.data["end_s"])  # type: ignore[arg-type]
+        split += any(a <= ep.end_s and b >= ep.start_s for ep in offline)
+    return Compared(
+        name, tuple(matches), len(onsets) - len(used), split, len(offline), len(onsets), early
+    )
 
 
 def session_tlog(index: int, seed: int, out: Path) -> Path:
@@ -138,12 +149,15 @@ def table(results: list[Compared]) -> str:
     calm = [r for r in results if r.offline_episodes == 0]
     out = io.StringIO()
     p = out.write
+    split = sum(r.split for r in results)
     p(
-        "| inputs | offline episodes | matched live | live-only episodes | warnings before the offline start | calm inputs (offline) with a live warning |\n"
+        "| inputs | offline episodes | matched live | further live episodes inside an offline one "
+        "(a split) | live episodes with no offline one | warnings before the offline start | "
+        "calm inputs (offline) with a live warning |\n"
     )
-    p("| --- | --- | --- | --- | --- | --- |\n")
+    p("| --- | --- | --- | --- | --- | --- | --- |\n")
     p(
-        f"| {len(results)} | {len(ms)} | {len(hit)} | {sum(r.live_only for r in results)} | "
+        f"| {len(results)} | {len(ms)} | {len(hit)} | {split} | {sum(r.live_only for r in results) - split} | "
         f"{sum(r.early for r in results)} | {sum(r.live_episodes > 0 for r in calm)} of {len(calm)} |\n\n"
     )
     p("| warning latency after the offline start | median | 10 % | 90 % | max |\n")

@@ -28,6 +28,7 @@ import math
 import struct
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import BinaryIO
@@ -44,6 +45,7 @@ __all__ = ["WatchOptions", "WatchSession"]
 
 _GCS_SYSTEM, _GCS_COMPONENT = 255, 190
 _READ_TIMEOUT_S = 0.1
+_EVENTS_KEPT = 1000
 
 
 @dataclass(frozen=True)
@@ -121,7 +123,8 @@ class WatchSession:
         self.splitter = FrameSplitter()
         self.stream = VehicleStream(self.options.axis, self.options.system_id)
         self.detector = LiveDetector(self.stream, self.options.live, flight_events)
-        self.events: list[WatchEvent] = []
+        #: The latest events (at most :data:`_EVENTS_KEPT`; all of them went to ``on_event``).
+        self.events: deque[WatchEvent] = deque(maxlen=_EVENTS_KEPT)
         self.link_state = "listening"
         self.recorded_frames = 0
         self._ids = watched_ids()

@@ -80,7 +80,6 @@ class VehicleStream:
         self._params_by_sys: dict[int, dict[str, float]] = {}
         self.channels: ArduPilotChannels = ardupilot_channels({})
         self.mode: str | None = None
-        self.texts: list[tuple[float, str]] = []
         self.heartbeat_count = 0
         self.origin_ms: float | None = None
         self.last_time_s = math.nan
@@ -152,6 +151,7 @@ class VehicleStream:
             if fields is not None:
                 raw = bytes(fields["text"]).split(b"\0", 1)[0]
                 self.statustext.append((self.last_time_s, raw.decode("utf-8", "replace")))
+                del self.statustext[:-_MODE_CHANGES_KEPT]
 
     def _clock(self, ms: float) -> float:
         return (ms - (self.origin_ms or 0.0)) / 1000.0 + self._offset_s
