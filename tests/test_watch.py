@@ -606,3 +606,35 @@ def test_flight_event_hook_gets_the_window_and_each_event_is_emitted_once() -> N
     assert fe[0].data["kind"] == "control_saturation"
     assert fe[0].detected_at_s >= 60.0
     assert min(np.diff(seen)) >= 1.0 - 1e-9  # at most once a second
+
+
+def test_a_pymavlink_sender_over_udp() -> None:
+    """pymavlink's own connection and encoders as the sender (a MAVLink sender we did not write)."""
+    from parsers._mavlink_dialect import import_mavutil
+
+    mavutil = import_mavutil()
+    port = _free_port()
+    link = open_link(parse_connection(f"udpin:127.0.0.1:{port}"))
+    events: list[WatchEvent] = []
+    session = WatchSession(link, WatchOptions(idle_exit_s=1.5), on_event=events.append)
+    runner = threading.Thread(target=session.run, daemon=True)
+    runner.start()
+    out = mavutil.mavlink_connection(
+        f"udpout:127.0.0.1:{port}", source_system=42, dialect="ardupilotmega"
+    )
+    try:
+        for k in range(300):
+            if k % 50 == 0:
+                out.mav.heartbeat_send(1, 3, 129, 0, 4)
+            out.mav.attitude_send(1000 + 20 * k, 0.0, 0.1 * np.sin(k / 10), 0.0, 0.0, 0.0, 0.0)
+            out.mav.rc_channels_send(1000 + 20 * k, 8, *([1500] * 18), 255)
+            time.sleep(0.001)
+    finally:
+        out.close()
+    runner.join(timeout=30)
+    link.close()
+    summary = events[-1].data
+    assert summary["system_id"] == 42
+    assert summary["messages"]["ATTITUDE"] == 300  # type: ignore[index]
+    assert summary["messages"]["RC_CHANNELS"] == 300  # type: ignore[index]
+    assert summary["frames"]["bad_checksum"] == 0  # type: ignore[index]
