@@ -359,7 +359,13 @@ def _send(frames: list[bytes], port: int, speed: float, pause: tuple[int, float]
             tx.sendto(f, ("127.0.0.1", port))
 
 
-def _udp_session(tmp_path: Path, speed: float, pause: tuple[int, float] | None = None):  # type: ignore[no-untyped-def]
+def _udp_session(  # type: ignore[no-untyped-def]
+    tmp_path: Path,
+    speed: float,
+    pause: tuple[int, float] | None = None,
+    count: int | None = None,
+    idle_exit_s: float = 2.5,
+):
     port = _free_port()
     link = open_link(parse_connection(f"udpin:127.0.0.1:{port}"))
     events: list[dict[str, object]] = []
@@ -367,11 +373,12 @@ def _udp_session(tmp_path: Path, speed: float, pause: tuple[int, float] | None =
     with rec.open("wb") as fh:
         session = WatchSession(
             link,
-            WatchOptions(idle_exit_s=2.5, link_timeout_s=1.0),
+            WatchOptions(idle_exit_s=idle_exit_s, link_timeout_s=1.0),
             on_event=lambda e: events.append(e.to_dict()),
             record=fh,
         )
-        sender = threading.Thread(target=_send, args=(_frames(SAMPLE), port, speed, pause), daemon=True)
+        frames = _frames(SAMPLE)[:count]
+        sender = threading.Thread(target=_send, args=(frames, port, speed, pause), daemon=True)
         sender.start()
         session.run()
         sender.join(timeout=5)
@@ -397,7 +404,19 @@ def test_udp_stream_at_ten_times_real_time_and_the_recording(tmp_path: Path) -> 
 
 
 def test_stream_killed_mid_session(tmp_path: Path) -> None:
-    events, _ = _udp_session(tmp_path, speed=20.0, pause=(4000, 2.0))
+    """The sender dies at 70 s, inside the PIO: the link is lost, the watch ends, no crash."""
+    events, _ = _udp_session(tmp_path, speed=20.0, count=7000)
+    states = [e["state"] for e in _by_kind(events, "link")]
+    assert "lost" in states
+    assert states[-1] == "ended"
+    assert events[-1]["event"] == "summary"
+    (end,) = _by_kind(events, "pio_end")  # the open episode is closed, and says why
+    assert "still open when the stream ended" in end["notes"]  # type: ignore[operator]
+    assert float(end["start_s"]) == pytest.approx(_offline(SAMPLE)[0][0], abs=0.5)  # type: ignore[arg-type]
+
+
+def test_stream_pauses_and_recovers(tmp_path: Path) -> None:
+    events, _ = _udp_session(tmp_path, speed=20.0, pause=(4000, 2.0), idle_exit_s=6.0)
     states = [e["state"] for e in _by_kind(events, "link")]
     assert "lost" in states
     assert "recovered" in states
