@@ -13,6 +13,8 @@ if [ "$quick" = 1 ]; then
   run benchmarks/bench_mcap.py --minutes 10 --skip-mcap-ros2
   run benchmarks/bench_freq.py
   run benchmarks/bench_batch.py --logs 4 --duration 30
+  run benchmarks/bench_startup.py --hours 0.25 --repeat 1
+  run benchmarks/bench_correctors.py --repeat 1
   run benchmarks/bench_watch.py --hours 0.25
 else
   run benchmarks/bench_sim.py
@@ -22,5 +24,7 @@ else
   run benchmarks/bench_mcap.py
   run benchmarks/bench_freq.py
   run benchmarks/bench_batch.py
+  run benchmarks/bench_startup.py
+  run benchmarks/bench_correctors.py
   run benchmarks/bench_watch.py
 fi

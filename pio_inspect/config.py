@@ -1,4 +1,4 @@
-"""The model configuration of ``whatif``, ``optimise`` and ``hq`` (TOML, see interfaces.md).
+"""The model configuration of ``whatif``, ``optimise`` and ``hq`` (TOML, see docs/configuration.md).
 
 Units at this edge are the ones the file names (``_s``, ``_deg``, ``_deg_s``, ``_rad_s``); the
 dataclasses below hold SI (seconds, radians, rad/s), converted once here.
@@ -19,6 +19,8 @@ from typing import Any, Literal
 import numpy as np
 
 from .errors import ConfigError
+from .loop.pcd import PCD
+from .loop.pilot import Pilot
 
 __all__ = [
     "ActuatorConfig",
@@ -45,11 +47,15 @@ class VehicleConfig:
         Polynomial coefficients, highest power first (proper: ``len(num) <= len(den)``).
     delay_s
         Pure (link and processing) delay. [s]
+    airspeed_m_s
+        True airspeed of the flight condition, where known (the CAP criterion and the normal
+        acceleration of the Smith-Geddes criterion need it). [m/s]
     """
 
     num: tuple[float, ...]
     den: tuple[float, ...]
     delay_s: float = 0.0
+    airspeed_m_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -71,41 +77,12 @@ class ActuatorConfig:
     position_limit_rad: float | None = None
 
 
-@dataclass(frozen=True)
-class PilotConfig:
-    """McRuer pilot ``Kp (TL s + 1)/(TI s + 1) exp(-tau s)`` (method.md eq. 3).
-
-    Attributes
-    ----------
-    kp
-        Gain. [rad of stick / rad of error]
-    tl_s, ti_s
-        Lead and lag time constants. [s]
-    tau_s
-        The pilot's effective delay. [s]
-    """
-
-    kp: float
-    tl_s: float
-    ti_s: float
-    tau_s: float
+#: The configuration's ``[pilot]`` is the loop's one pilot type (McRuer's model).
+PilotConfig = Pilot
 
 
-@dataclass(frozen=True)
-class PCDConfig:
-    """Pseudo-linear corrector ``y = k |x| sign(W x)``, ``W = (T1 s + 1)/(T2 s + 1)``.
-
-    Attributes
-    ----------
-    t1_s, t2_s
-        Lead and lag time constants of W. [s]
-    k
-        Gain of the amplitude channel. [-]
-    """
-
-    t1_s: float
-    t2_s: float
-    k: float = 1.0
+#: The PCD of a configuration's ``[pcd]`` table is the loop's PCD compensator (one type).
+PCDConfig = PCD
 
 
 @dataclass(frozen=True)
@@ -144,7 +121,7 @@ class ModelConfig:
 
 
 _SCHEMA: dict[str, dict[str, str]] = {
-    "vehicle": {"num": "list", "den": "list", "delay_s": "nonneg"},
+    "vehicle": {"num": "list", "den": "list", "delay_s": "nonneg", "airspeed_m_s": "pos"},
     "actuator": {"time_constant_s": "pos", "rate_limit_deg_s": "pos", "position_limit_deg": "pos"},
     "pilot": {"kp": "pos", "tl_s": "nonneg", "ti_s": "nonneg", "tau_s": "nonneg"},
     "pcd": {"t1_s": "pos", "t2_s": "pos", "k": "pos"},
@@ -231,7 +208,12 @@ def _vehicle(path: str, body: Mapping[str, Any]) -> VehicleConfig:
             "pio-inspect models a stable (augmented) vehicle.",
         )
     delay = _number(path, "vehicle.delay_s", body.get("delay_s", 0.0), "nonneg")
-    return VehicleConfig(num=num, den=den, delay_s=delay)
+    airspeed = (
+        _number(path, "vehicle.airspeed_m_s", body["airspeed_m_s"], "pos")
+        if "airspeed_m_s" in body
+        else None
+    )
+    return VehicleConfig(num=num, den=den, delay_s=delay, airspeed_m_s=airspeed)
 
 
 def parse_model_config(data: Mapping[str, Any], path: str = "") -> ModelConfig:

@@ -6,9 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from ..analysis import AnalyseOptions
-from ..batch import run_batch
-from ..store import default_db_path
+from ..store.paths import default_db_path
 from . import _output
 from .score import add_db_argument
 
@@ -46,10 +44,15 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise _output.UsageError(f"--jobs must be at least 1, got {args.jobs}.")
-    options = AnalyseOptions(axis=args.axis, whatif=not args.no_whatif)
     pilot = args.pilot.strip()
     if args.pilot and not pilot:
         raise _output.UsageError("--pilot must name the pilot (it is blank).")
+    _output.check_output_dir("out", args.out)
+    _output.check_output_paths(json=args.json)
+    from ..analysis import AnalyseOptions
+    from ..batch import run_batch
+
+    options = AnalyseOptions(axis=args.axis, whatif=not args.no_whatif)
     history = (args.db or str(default_db_path())) if pilot else None
     with _output.progress_bar("batch") as progress:
         summary = run_batch(
@@ -73,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
         "failed": summary.failed,
         "not_examined": summary.not_examined,
         "not_logs": list(summary.not_logs),
+        "found": summary.found,
         "stored_sessions": summary.stored_sessions,
         "history": history,
         "failures": [
@@ -97,7 +101,8 @@ def run(args: argparse.Namespace) -> int:
             )
         if n:
             lines.append(
-                f"skipped {n} file{'' if n == 1 else 's'} that {'is' if n == 1 else 'are'} not logs"
+                f"skipped {n} file{'' if n == 1 else 's'} that "
+                f"{'is not a log' if n == 1 else 'are not logs'}"
             )
         if history is not None:
             lines.append(
@@ -106,4 +111,11 @@ def run(args: argparse.Namespace) -> int:
             )
         lines.append(f"index: {args.out}/index.html")
         sys.stdout.write("\n".join(lines) + "\n")
+    if not summary.found:
+        _output.warn(
+            f"no log was found in {', '.join(args.paths)}"
+            + (f" ({len(summary.not_logs)} file(s) that are not logs)" if summary.not_logs else "")
+            + "; give log files or folders holding them."
+        )
+        return _output.EXIT_FAILURE
     return _output.EXIT_DAMAGED if summary.failed else _output.EXIT_OK

@@ -26,6 +26,7 @@ from scipy import optimize, signal
 
 from parsers.record import FloatArray
 
+from ..loop.pilot import Pilot
 from .lti import delay, lstsq, residual_inflation, vaf
 
 __all__ = [
@@ -45,7 +46,7 @@ __all__ = [
 PilotFitMethod = Literal["frequency-domain", "time-domain", "regulation-fallback"]
 Confidence = Literal["high", "medium", "low"]
 
-#: Parameter bounds of the fits: lead and lag [s] up to the top of McRuer's range (literature.md:
+#: Parameter bounds of the fits: lead and lag [s] up to the top of McRuer's range (docs/literature.md:
 #: TL up to about 1-2 s; corners below 0.5 rad/s lie under the usual forcing band, where the lead,
 #: the lag and Kp trade off freely), delay [s] wider than McRuer's 0.1-0.4 s so that a bound hit
 #: is visible rather than forced. A parameter at its bound is reported in the fit's notes.
@@ -56,30 +57,14 @@ TAU_BOUNDS_S = (0.0, 0.6)
 LEAD_LAG_PRIOR_S = 0.5
 
 
-@dataclass(frozen=True)
-class PilotParams:
-    """McRuer pilot parameters.
-
-    Attributes
-    ----------
-    kp
-        Gain. [stick unit / rad of error]
-    tl_s, ti_s
-        Lead and lag time constants. [s]
-    tau_s
-        Effective delay. [s]
-    """
-
-    kp: float
-    tl_s: float
-    ti_s: float
-    tau_s: float
+#: McRuer pilot parameters: the loop's one pilot type (:class:`pio_inspect.loop.pilot.Pilot`).
+PilotParams = Pilot
 
 
 def pilot_response(p: PilotParams, omega_rad_s: FloatArray) -> np.ndarray:
-    """Frequency response of the pilot model at ``omega_rad_s``. [complex, stick unit / rad]"""
-    s = 1j * np.asarray(omega_rad_s, dtype=float)
-    return np.asarray(p.kp * (p.tl_s * s + 1) / (p.ti_s * s + 1) * np.exp(-p.tau_s * s))
+    """Frequency response of the pilot model at ``omega_rad_s`` (:meth:`Pilot.response`).
+    [complex, stick unit / rad]"""
+    return p.response(omega_rad_s)
 
 
 def simulate_pilot(p: PilotParams, error: FloatArray, dt_s: float, offset: float = 0.0) -> FloatArray:
@@ -150,7 +135,7 @@ class PilotModelFit:
         return replace(self, crossover_rad_s=crossover_rad_s, phase_margin_deg=phase_margin_deg)
 
     def to_dict(self) -> dict[str, object]:
-        """The ``pilot_model`` object of ``analyse --json`` (interfaces.md names first)."""
+        """The ``pilot_model`` object of ``analyse --json`` (the stable names first, docs/json.md)."""
         p, s = self.params, self.std
         return {
             "kp": p.kp,
