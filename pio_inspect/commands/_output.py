@@ -109,7 +109,12 @@ def warn(message: str) -> None:
 
 
 #: What each output option writes, for the messages of :func:`check_output_paths`.
-_OUTPUTS: dict[str, str] = {"json": "the JSON", "report": "the report", "csv": "the CSV"}
+_OUTPUTS: dict[str, str] = {
+    "json": "the JSON",
+    "report": "the report",
+    "csv": "the CSV",
+    "record": "the recording",
+}
 
 
 def _check_folder(folder: Path, what: str) -> None:

@@ -102,12 +102,7 @@ def run(args: argparse.Namespace) -> int:
         raise _output.UsageError(
             f"--system-id must be a MAVLink system id, 1-255, got {args.system_id}."
         )
-    for opt, suffix in (("record", ".tlog"), ("report", ".html")):
-        value = getattr(args, opt)
-        if value is not None and Path(value).is_dir():
-            raise _output.UsageError(
-                f"--{opt} {value}: is a directory; give a file name ending in {suffix}."
-            )
+    _output.check_output_paths(json=args.json, record=args.record, report=args.report)
     link = (
         ReplayLink(args.replay, args.speed)
         if args.replay
