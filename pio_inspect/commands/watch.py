@@ -11,26 +11,23 @@ from typing import Any
 __all__ = ["register", "run"]
 
 
-def _positive(text: str) -> float:
+def _finite(text: str, zero_ok: bool) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and (value > 0 or (zero_ok and value == 0))):
+        need = "0 (as fast as possible) or a positive factor" if zero_ok else "a positive number"
+        raise argparse.ArgumentTypeError(f"expected {need}, got {text!r}")
     return value
+
+
+def _positive(text: str) -> float:
+    return _finite(text, zero_ok=False)
 
 
 def _speed(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a factor such as 10, got {text!r}") from None
-    if not (value >= 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(
-            f"expected 0 (as fast as possible) or a positive factor, got {text!r}"
-        )
-    return value
+    return _finite(text, zero_ok=True)
 
 
 def register(sub: Any) -> None:
