@@ -56,6 +56,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--system-id",
         type=int,
+        metavar="N",
         help="MAVLink system id of the vehicle (default: the one sending ATTITUDE)",
     )
     p.add_argument("--idle-exit", type=_positive, metavar="S", help="stop after S seconds without data")
