@@ -658,3 +658,20 @@ def test_a_pymavlink_sender_over_udp() -> None:
     assert summary["messages"]["ATTITUDE"] == 300  # type: ignore[index]
     assert summary["messages"]["RC_CHANNELS"] == 300  # type: ignore[index]
     assert summary["frames"]["bad_checksum"] == 0  # type: ignore[index]
+
+
+def test_memory_is_bounded_on_a_long_stream() -> None:
+    """Half an hour at 50 Hz: the buffers hold the kept span, never the whole stream."""
+    from pio_inspect.watch import LiveDetector, VehicleStream
+
+    det = LiveDetector(VehicleStream())
+    kept = det.config.summary_window_s
+    biggest = 0
+    for k in range(0, 50 * 1800, 25):  # 0.5 s at a time
+        t = [(i / 50.0, 0.01) for i in range(k, k + 25)]
+        det.push(t, [(ti, 1500.0) for ti, _ in t])
+        det.step()
+        biggest = max(biggest, det._att._t.size, det._stick._t.size)
+    assert det.analyses >= 3500
+    assert len(det._att) <= kept * 50 + 30
+    assert biggest <= 2 * (int(kept * 200) + 16)  # the preallocated ring, never grown
