@@ -14,7 +14,8 @@ Then, in one process and on one core (BLAS limited to one thread), it times on t
 1. the baseline: pymavlink's own parser (``MAVLink.parse_buffer``) over the same frames, doing
    nothing else,
 2. the watcher: a :class:`pio_inspect.watch.WatchSession` on a replay at speed 0 (framing,
-   checksums, decoding, the stream clock, the detector on its sliding window, the decisions),
+   checksums, decoding, the stream clock, the detector on its sliding window, the decisions, the
+   flight-event finder once a second, as ``pio-inspect watch`` runs it),
 
 and prints the stream time over the watcher's CPU time (the real-time factor; target >= 50x), the
 ratio to the baseline, the episodes found, and the peak resident memory.
@@ -43,6 +44,7 @@ from parsers._mavlink_dialect import dialect  # noqa: E402
 from parsers.writers import FlightHistory  # noqa: E402
 from parsers.writers.tlog import write_tlog  # noqa: E402
 from pio_inspect.watch import ReplayLink, WatchEvent, WatchSession, tlog_entries  # noqa: E402
+from pio_inspect.watch.flight_events import flight_event_hook  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "out"
 SAMPLE = ROOT / "sample_logs" / "pio_flight.csv"
@@ -84,7 +86,7 @@ def baseline(path: Path) -> tuple[float, int]:
 
 def watch(path: Path) -> tuple[float, float, WatchEvent]:
     link = ReplayLink(path, speed=0)
-    session = WatchSession(link)
+    session = WatchSession(link, flight_events=flight_event_hook("pitch"))  # as the command runs it
     w0, c0 = time.perf_counter(), time.process_time()
     summary = session.run()
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0

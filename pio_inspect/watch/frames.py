@@ -32,6 +32,7 @@ WATCHED: tuple[str, ...] = (
     "ATTITUDE",
     "RC_CHANNELS",
     "RC_CHANNELS_RAW",
+    "SERVO_OUTPUT_RAW",
     "PARAM_VALUE",
     "STATUSTEXT",
 )

@@ -247,6 +247,7 @@ class LiveDetector:
         cap = int(self._keep_s * 200) + 16
         self._att = _Ring(cap)
         self._stick = _Ring(cap)
+        self._surface = _Ring(cap)
         self._hist_att = _Ring(int(self.config.sign_history_s * 10) + 16)
         self._hist_stick = _Ring(int(self.config.sign_history_s * 10) + 16)
         self._decimate = 0
@@ -263,10 +264,16 @@ class LiveDetector:
         self.last_result_episodes: tuple[Episode, ...] = ()
 
     # -- samples ---------------------------------------------------------------------------
-    def push(self, attitude: list[tuple[float, float]], stick_pwm: list[tuple[float, float]]) -> None:
+    def push(
+        self,
+        attitude: list[tuple[float, float]],
+        stick_pwm: list[tuple[float, float]],
+        surface_pwm: list[tuple[float, float]] | None = None,
+    ) -> None:
         """Add the samples the stream decoded (times on the stream clock)."""
         self._att.extend(attitude)
         self._stick.extend(stick_pwm)
+        self._surface.extend(surface_pwm or [])
         # every 5th sample kept for the stick's sense (50 Hz in: 10 Hz kept)
         self._hist_att.extend(attitude[self._decimate % 5 :: 5])
         self._hist_stick.extend(stick_pwm[::5])
@@ -292,6 +299,30 @@ class LiveDetector:
                 f"RC_CHANNELS.chan{ch}_raw",
             ),
         }
+        servo = self.stream.surface_servo()
+        if len(self._surface) >= 8 and servo is not None:
+            tu, vu = self._surface.time_s, self._surface.values
+            c = int(np.searchsorted(tu, start_s))
+            name = "elevator_cmd" if axis == "pitch" else "aileron_cmd"
+            signals[name] = Signal(
+                name,
+                tu[c:].copy(),
+                self.stream.normalise_surface(vu[c:]),
+                "1",
+                f"SERVO_OUTPUT_RAW.servo{servo}_raw",
+            )
+        arms = self.stream.arm_changes
+        if arms and ta.size:
+            t0 = float(ta[a]) if a < ta.size else float(ta[-1])
+            before = [v for t, v in arms if t <= t0]
+            pts = [(t0, before[-1] if before else arms[0][1])] + [(t, v) for t, v in arms if t > t0]
+            signals["armed"] = Signal(
+                "armed",
+                np.array([p[0] for p in pts]),
+                np.array([p[1] for p in pts]),
+                "1",
+                "HEARTBEAT.base_mode",
+            )
         return LogRecord(
             file="<stream>",
             format="mavlink-tlog",
@@ -334,10 +365,9 @@ class LiveDetector:
         self._next_step_s = (math.floor(now / self.config.hop_s) + 1) * self.config.hop_s
         lo = now - self.config.window_s
         keep = now - self._keep_s
-        self._att.drop_before(keep)
-        self._stick.drop_before(keep)
-        self._att.compact(int(self._keep_s * 200))
-        self._stick.compact(int(self._keep_s * 200))
+        for ring in (self._att, self._stick, self._surface):
+            ring.drop_before(keep)
+            ring.compact(int(self._keep_s * 200))
         hist_lo = now - self.config.sign_history_s
         self._hist_att.drop_before(hist_lo)
         self._hist_stick.drop_before(hist_lo)

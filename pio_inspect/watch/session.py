@@ -258,9 +258,9 @@ class WatchSession:
         )
 
     def _analyse(self) -> None:
-        att, stick = self.stream.take()
-        if att or stick:
-            self.detector.push(att, stick)
+        att, stick, surface = self.stream.take()
+        if att or stick or surface:
+            self.detector.push(att, stick, surface)
         for event in self.detector.step():
             self._emit(event)
 

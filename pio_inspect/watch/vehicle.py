@@ -9,6 +9,10 @@ reboot) continues the stream clock from where it was. Within each stream (attitu
 sample that is not later than the previous one (a late or duplicated frame) is dropped and
 counted.
 
+The surface command is SERVO_OUTPUT_RAW ``servoN_raw`` (port 0) of the servo whose SERVOn_FUNCTION
+is the elevator (19) or the aileron (4), normalised with its SERVOn_ calibration, for the flight
+events; its 32-bit microsecond clock is unwrapped against the attitude's.
+
 The stick is RC_CHANNELS ``chanN_raw`` (RC_CHANNELS_RAW port 0 until an RC_CHANNELS arrives) with
 ``N`` from RCMAP_PITCH / RCMAP_ROLL, kept as raw PWM: the window is normalised when it is analysed,
 with the RCn_MIN / TRIM / MAX / REVERSED parameters received so far (PARAM_VALUE; ArduPilot's
@@ -35,6 +39,7 @@ _STEP_BACK_MS = 1000.0
 _RC_UNUSED = 65535
 _GCS_TYPE = 6
 _MODE_CHANGES_KEPT = 256
+_ARMED_FLAG = 128  # MAV_MODE_FLAG_SAFETY_ARMED
 
 
 @dataclass
@@ -93,17 +98,37 @@ class VehicleStream:
         self._ids = watched_ids()
         self.attitude: list[tuple[float, float]] = []
         self.stick_pwm: list[tuple[float, float]] = []
+        self.surface_pwm: list[tuple[float, float]] = []
+        self._last_surface_t = -math.inf
         self.statustext: list[tuple[float, str]] = []
+        #: (stream time [s], 1.0 armed / 0.0 disarmed) at each change of HEARTBEAT's armed flag.
+        self.arm_changes: list[tuple[float, float]] = []
         #: The latest mode changes (as the file reader's ``mode`` events), at most a few hundred.
         self.mode_changes: list[Event] = []
         #: Frames per "MESSAGE from system N" before the vehicle is known.
         self.pre_vehicle: dict[str, int] = {}
 
-    def take(self) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
-        """The (time [s], attitude [rad]) and (time [s], stick PWM [us]) samples since the last call."""
-        att, stick = self.attitude, self.stick_pwm
-        self.attitude, self.stick_pwm = [], []
-        return att, stick
+    def take(
+        self,
+    ) -> tuple[list[tuple[float, float]], list[tuple[float, float]], list[tuple[float, float]]]:
+        """The (time [s], value) samples since the last call: attitude [rad], stick PWM [us] and
+        the axis's surface command PWM [us] (SERVO_OUTPUT_RAW, where its servo is known)."""
+        att, stick, surf = self.attitude, self.stick_pwm, self.surface_pwm
+        self.attitude, self.stick_pwm, self.surface_pwm = [], [], []
+        return att, stick, surf
+
+    def normalise_surface(self, pwm_us: FloatArray) -> FloatArray:
+        """Surface command PWM to [-1, 1] with the servo's calibration received so far."""
+        servo = self.surface_servo()
+        if servo is None:
+            return np.full(np.shape(pwm_us), np.nan)
+        out = normalise_pwm(np.asarray(pwm_us, dtype=float), self.channels.servo_range(servo))
+        out[np.asarray(pwm_us) == _RC_UNUSED] = np.nan
+        return out
+
+    def surface_servo(self) -> int | None:
+        """The servo output of the axis's surface (SERVOn_FUNCTION 19 / 4), or None."""
+        return self.channels.elevator_servo if self.axis == "pitch" else self.channels.aileron_servo
 
     def normalise(self, pwm_us: FloatArray) -> FloatArray:
         """Stick PWM to [-1, 1] with the calibration received so far (0 becomes NaN)."""
@@ -144,6 +169,8 @@ class VehicleStream:
             self._attitude(frame)
         elif name in ("RC_CHANNELS", "RC_CHANNELS_RAW"):
             self._rc(frame, name)
+        elif name == "SERVO_OUTPUT_RAW":
+            self._servo(frame)
         elif name == "HEARTBEAT":
             self._heartbeat(frame)
         elif name == "STATUSTEXT":
@@ -208,11 +235,33 @@ class VehicleStream:
         self._last_stick_t = t
         self.stick_pwm.append((t, float(fields[key])))
 
+    def _servo(self, frame: Frame) -> None:
+        servo = self.surface_servo()
+        if servo is None or self.origin_ms is None or not math.isfinite(self._last_att_ms):
+            return
+        fields = decode(frame)
+        if fields is None or fields.get("port", 0) != 0 or f"servo{servo}_raw" not in fields:
+            return
+        usec = float(fields["time_usec"])
+        # a 32-bit microsecond counter: unwrapped against the attitude's millisecond clock
+        wraps = round((self._last_att_ms * 1000.0 - usec) / 2.0**32)
+        t = self._clock((usec + wraps * 2.0**32) / 1000.0)
+        if not t > self._last_surface_t:
+            self.counts.late_or_duplicate += 1
+            return
+        self._last_surface_t = t
+        self.surface_pwm.append((t, float(fields[f"servo{servo}_raw"])))
+
     def _heartbeat(self, frame: Frame) -> None:
         fields = decode(frame)
         if fields is None or fields["type"] == _GCS_TYPE:
             return
         self.heartbeat_count += 1
+        armed = 1.0 if int(fields["base_mode"]) & _ARMED_FLAG else 0.0
+        if not self.arm_changes or self.arm_changes[-1][1] != armed:
+            t_arm = self.last_time_s if math.isfinite(self.last_time_s) else 0.0
+            self.arm_changes.append((t_arm, armed))
+            del self.arm_changes[:-_MODE_CHANGES_KEPT]
         before = self.mode
         try:
             self.mode = mode_name(
