@@ -37,6 +37,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "history",
     "batch",
     "watch",
+    "fly",
 )
 
 
