@@ -130,41 +130,47 @@ def main() -> int:
         f"baseline pymavlink read-all loop:     {t_all:6.2f} s wall, {c_all:6.2f} s CPU "
         f"({n_all} messages)"
     )
-    ok = True
-    for label, root in roots:
-        print(f"\n== {label}")
-        startup = [("--version", cli("--version")), ("--help", cli("--help"))]
-        startup += [(f"{c} --help", cli(c, "--help")) for c in COMMANDS]
-        worst = 0.0
-        for name, argv in startup:
+    # each measurement runs on every root in turn, so a change of the machine's load falls on all
+    print("\n" + "".join(f"{label:>44}" for label, _ in roots))
+    startup = [("--version", cli("--version")), ("--help", cli("--help"))]
+    startup += [(f"{c} --help", cli(c, "--help")) for c in COMMANDS]
+    worst = dict.fromkeys((label for label, _ in roots), 0.0)
+    for name, argv in startup:
+        cells = []
+        for label, root in roots:
             wall, cpu = timed(argv, root, args.repeat)
-            worst = max(worst, cpu / numpy_cpu)
-            print(
-                f"  {name:<18} {wall:6.3f} s wall, {cpu:6.3f} s CPU   "
-                f"{wall / numpy_wall:5.2f}x / {cpu / numpy_cpu:5.2f}x import numpy (wall / CPU)"
-            )
-        verdict = "met" if worst <= 2.5 else "NOT met"
-        print(f"  worst start-up {worst:.2f}x import numpy (CPU; target <= 2.5x: {verdict})")
-        ok = ok and (label != "this checkout" or worst <= 2.5)
+            worst[label] = max(worst[label], cpu / numpy_cpu)
+            cells.append(f"{wall:6.3f} s, {cpu:6.3f} s CPU = {cpu / numpy_cpu:5.2f}x numpy")
+        print(f"{name:<16}" + "".join(f"{c:>44}" for c in cells))
+    print(
+        "worst start-up  "
+        + "".join(f"{f'{w:.2f}x import numpy (CPU)':>44}" for w in worst.values())
+        + "   (target <= 2.5x)"
+    )
+    ok = worst[roots[0][0]] <= 2.5
+    cells = []
+    for _, root in roots:
         wall, cpu = timed(cli("info", str(tlog)), root, args.repeat)
-        ratio = c_all / cpu
-        print(
-            f"  info {args.hours:g} h tlog      {wall:6.3f} s wall, {cpu:6.3f} s CPU   "
-            f"{t_all / wall:5.1f}x / {ratio:5.1f}x faster than the pymavlink loop "
-            f"(target >= 20x CPU: {'met' if ratio >= 20 else 'NOT met'})"
-        )
-        if not args.skip_analyse:
+        cells.append(f"{wall:6.3f} s, {cpu:6.3f} s CPU = {c_all / cpu:5.1f}x loop")
+        ok = ok and (root != ROOT or c_all / cpu >= 20)
+    print(f"info {args.hours:g} h tlog" + "".join(f"{c:>44}" for c in cells) + "   (target >= 20x)")
+    if not args.skip_analyse:
+        cells = []
+        for _, root in roots:
             wall, cpu = timed(cli("analyse", str(SAMPLE)), root, args.repeat)
-            print(
-                f"  analyse sample      {wall:6.3f} s wall, {cpu:6.3f} s CPU   "
-                f"{cpu / numpy_cpu:5.1f}x import numpy (CPU)"
-            )
+            cells.append(f"{wall:6.3f} s, {cpu:6.3f} s CPU")
+        print(f"{'analyse sample':<16}" + "".join(f"{c:>44}" for c in cells) + "   (no slower)")
+    print(
+        "\nthe ratios are of CPU times (user + system; on a loaded machine the fairer measure); the "
+        "wall times are printed beside them"
+    )
+    for label, root in roots:
         n = numba_load(root)
         print(
-            f"  numba in a fresh process: import {n['import']:.3f} s; tlog walker on the sample "
-            f"{n['walk_first']:.3f} s first call (kernels loaded from the cache) vs "
-            f"{n['walk_warm']:.3f} s warm; actuator kernel {n['act_first']:.3f} s first vs "
-            f"{n['act_warm']:.4f} s warm (wall)"
+            f"numba in a fresh process ({label}): import {n['import']:.3f} s; tlog walker on the "
+            f"sample {n['walk_first']:.3f} s first call (numba's start and the kernels from the "
+            f"cache) vs {n['walk_warm']:.3f} s warm; actuator kernel {n['act_first']:.3f} s first "
+            f"vs {n['act_warm']:.4f} s warm (wall)"
         )
     return 0 if ok else 1
 
