@@ -180,3 +180,17 @@ def test_a_good_output_path_still_works(tmp_path: Path, capsys: pytest.CaptureFi
     assert json.loads(out.read_text(encoding="utf-8"))["format"] == "csv"
     assert "csv" in capsys.readouterr().out
     assert set(COMMAND_MODULES) >= {"info", "analyse", "batch"}
+
+
+@pytest.mark.parametrize("sample", ["pio_flight.csv", "pio_flight.bin"])
+def test_info_loads_numba_only_for_a_format_that_uses_it(sample: str) -> None:
+    """A CSV or DataFlash log is read without numba's kernels (nor scipy): nothing loads unused."""
+    code = (
+        "import contextlib, io\nfrom pio_inspect.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        f"    assert main(['info', {str(ROOT / 'sample_logs' / sample)!r}]) == 0"
+    )
+    loaded = _loaded_after(code)
+    assert "numba" not in loaded
+    assert "scipy" not in loaded
+    assert "pio_inspect.report" not in loaded
