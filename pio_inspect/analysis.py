@@ -22,6 +22,7 @@ import numpy as np
 from parsers import Diagnostic, LogRecord, Signal
 
 from .config import PCDConfig
+from .continuity import check_grid_span, continuous_window
 from .detect import DetectConfig, DetectionResult, Episode
 from .identify.grid import Grid, GridError, common_grid
 from .identify.loop import loop_margins
@@ -35,7 +36,8 @@ from .identify.pilot import (
 from .identify.saturation import SaturationReport, autopilot_evidence, saturation_report
 from .identify.vehicle import SurfacePath, VehicleModelFit, fit_actuator, fit_surface_path, fit_vehicle
 from .plausibility import check_plausible
-from .replay import WhatIfPrediction, detect_and_replay
+from .whatif.correctors import CORRECTOR_NAMES
+from .whatif.replay import WhatIfPrediction, detect_and_replay
 
 __all__ = ["AXIS_SIGNALS", "AnalyseOptions", "AnalysisResult", "AxisSignals", "analyse_record"]
 
@@ -93,6 +95,14 @@ class AnalyseOptions:
         the paper's (T1 = 0.8 s, T2 = 0.35 s).
     whatif
         Run the what-if replay.
+    angles_given
+        Canonical signals whose angle unit the user gave (a ``--map`` entry's ``unit = "rad"`` or
+        ``"deg"``: ``parsers.ChannelMap.angles_given``): an attitude among them lying within
+        0..2 pi is a wrapped angle (a heading such as turtlesim's ``theta``), wrapped to +-pi with
+        a note rather than refused as degrees (:mod:`pio_inspect.plausibility`).
+    compensators
+        The correctors the what-if replays (``--compensators``; default all four,
+        :data:`pio_inspect.whatif.correctors.CORRECTOR_NAMES`).
     """
 
     axis: Axis = "pitch"
@@ -106,6 +116,8 @@ class AnalyseOptions:
     detect: DetectConfig = field(default_factory=DetectConfig)
     pcd: PCDConfig | Literal["optimise"] | None = None
     whatif: bool = True
+    angles_given: frozenset[str] = frozenset()
+    compensators: tuple[str, ...] = CORRECTOR_NAMES
 
 
 @dataclass(frozen=True)
@@ -598,14 +610,19 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
     Raises
     ------
     AnalysisError
-        When the axis's attitude, target or rate is beyond its physical range in at least 1% of
-        its samples (a unit mistake, :mod:`pio_inspect.plausibility`); fewer such samples are
-        left out and counted as damage.
+        When the window's uniform grid would hold far more points than the log has samples (a
+        damaged clock, :mod:`pio_inspect.continuity`), or when the axis's attitude, target or
+        rate is beyond its physical range in at least 1% of its samples (a unit mistake,
+        :mod:`pio_inspect.plausibility`); fewer such samples are left out and counted as damage.
     """
     opts = options or AnalyseOptions()
     names = AXIS_SIGNALS[opts.axis]
     notes: list[Diagnostic] = []
-    window = _window(record, opts)
+    axis_signals = (names.stick, names.attitude, names.rate, names.target, names.command, names.surface)
+    window, step_note = continuous_window(record, axis_signals, _window(record, opts))
+    if step_note is not None:
+        notes.append(step_note)
+        opts = replace(opts, start_s=window[0], end_s=window[1])
     if window[1] <= window[0]:
         notes.append(_note(f"the analysis window {window[0]:.1f}-{window[1]:.1f} s is empty."))
         return AnalysisResult(
@@ -620,7 +637,12 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
             (),
             record.diagnostics + tuple(notes),
         )
-    record, implausible = check_plausible(record, (names.attitude, names.target), (names.rate,))
+    check_grid_span(
+        record, (names.stick, names.attitude), window, max(opts.detect.grid_rate_hz, opts.fit_rate_hz)
+    )
+    record, implausible = check_plausible(
+        record, (names.attitude, names.target), (names.rate,), opts.angles_given
+    )
     stick = record.signals.get(names.stick)
     sat = _saturation(record, names, opts, notes)
     vehicle = _vehicle(record, names, opts, sat, notes)
@@ -636,6 +658,7 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         saturation=sat,
         pcd=opts.pcd,
         replay=opts.whatif,
+        correctors=opts.compensators,
     )
     notes.extend(_note(n) for n in stage_notes)
     return AnalysisResult(

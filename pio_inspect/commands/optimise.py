@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import PioInspectError
 from . import _output
+from .whatif import add_compensator_argument, compensator_names, correctors_for
 
 if TYPE_CHECKING:
     from ..config import ModelConfig
@@ -37,16 +38,22 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the global search (default 0)")
     p.add_argument("--no-replay", action="store_true", help="skip the simulator replay of the optimum")
+    add_compensator_argument(p)
     p.set_defaults(handler=run)
 
 
 def build_document(
-    config: ModelConfig, result: OptimiseResult, *, replay: bool = True
+    config: ModelConfig,
+    result: OptimiseResult,
+    *,
+    replay: bool = True,
+    compensators: tuple[str, ...] | None = None,
 ) -> dict[str, Any]:
-    """The ``optimise --json`` document."""
+    """The ``optimise --json`` document; ``compensators`` adds those correctors to the replay of
+    the optimum (``--compensator``)."""
     from ..freq.harmonic import predict_limit_cycles
     from ..freq.loop import analyse_loop
-    from ..sim import whatif
+    from ..whatif import whatif
 
     doc: dict[str, Any] = {"file": config.path}
     doc.update(result.to_dict())
@@ -70,7 +77,8 @@ def build_document(
     doc["whatif"] = None
     if replay:
         try:
-            doc["whatif"] = whatif(best).to_dict()
+            built, notes = correctors_for(best, compensators)
+            doc["whatif"] = whatif(best, compensators=built, notes=notes).to_dict()
         except ValueError as exc:
             raise PioInspectError(f"{config.path}: cannot replay the optimum: {exc}.") from exc
     return doc
@@ -82,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise _output.UsageError(f"--seed must not be negative, got {args.seed}.")
     _output.check_output_paths(json=args.json)
+    names = compensator_names(getattr(args, "compensator", None))
     from ..config import load_model_config
     from ..optimise import optimise_pilot
 
@@ -89,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     result = optimise_pilot(
         config, free_pcd=args.free_pcd, use_pcd=False if args.no_pcd else None, seed=args.seed
     )
-    doc = build_document(config, result, replay=not args.no_replay)
+    doc = build_document(config, result, replay=not args.no_replay, compensators=names)
     if args.json:
         _output.write_json(doc, args.json)
     if args.json != "-":
@@ -109,14 +118,35 @@ def _search_lines(doc: dict[str, Any]) -> list[str]:
     from ..optimise import FLAT_TOLERANCE
 
     gens = doc.get("generations")
+    gain = float(doc.get("ridge_gain") or 0.0)
     if doc.get("converged"):
-        search = f"search      converged ({gens} generations of differential evolution, then polished)"
+        search = (
+            f"search      converged ({gens} generations of differential evolution, then polished; "
+            "no better point on the ridge check through the answer)"
+        )
+    elif doc.get("global_converged", True) and gain > 1e-3:
+        search = (
+            f"search      NOT converged: the ridge check through the answer still finds a crossover "
+            f"{100 * gain:.2g}% higher; the answer is the best found, not shown to be the optimum"
+        )
+    elif doc.get("global_converged", True):
+        search = (
+            "search      NOT converged: the exact re-evaluation of the answer differs from the "
+            "search's fast grid by more than 1%; the answer is the best found, not shown to be the "
+            "optimum"
+        )
     else:
         search = (
             f"search      stopped at its limit of {gens} generations before converging; the answer "
             "is the best of the polished candidates and the ridge scan"
         )
     out = [search]
+    low = doc.get("crossover_at_lower_gain_rad_s")
+    if doc.get("fragile"):
+        out.append(
+            f"fragile     with Kp 1% lower the crossover is {_f(low, '.4g')} rad/s: |L| has a plateau "
+            "near 1 below crossover, so the crossover above holds only at this gain"
+        )
     flat = doc.get("flat") or []
     if flat:
         ranges = ", ".join(
@@ -126,7 +156,7 @@ def _search_lines(doc: dict[str, Any]) -> list[str]:
         )
         out.append(
             f"not unique  the crossover stays within {100 * FLAT_TOLERANCE:.0f}% of this one for "
-            f"{ranges} (Kp re-trimmed to the M bound): the objective is flat there, so other "
+            f"{ranges} (Kp at the M bound): the objective is flat there, so other "
             "seeds or starts can give other parameters at nearly the same crossover"
         )
     return out
@@ -134,6 +164,8 @@ def _search_lines(doc: dict[str, Any]) -> list[str]:
 
 def format_optimise(doc: dict[str, Any]) -> str:
     """The human-readable summary of ``optimise``."""
+    from ..sim.verdict import amplitude_text
+
     p = doc["pilot"]
     lines = [
         f"file        {_output.terminal_safe(str(doc['file']), 300)}",
@@ -169,7 +201,8 @@ def format_optimise(doc: dict[str, Any]) -> str:
         for c in cycles:
             lines.append(
                 f"limit cycle {where}: {c['frequency_rad_s']:.3g} rad/s, pitch "
-                f"{c['pitch_amplitude_deg']:.3g} deg ({'stable' if c['stable'] else 'unstable'})"
+                f"{amplitude_text(c['pitch_amplitude_deg'])} "
+                f"({'stable' if c['stable'] else 'unstable'})"
             )
     w = doc["whatif"]
     if w is not None:
@@ -179,7 +212,18 @@ def format_optimise(doc: dict[str, Any]) -> str:
                 continue
             lines.append(
                 f"replay {key.replace('_', ' ')}: {'PIO' if v['pio'] else 'no PIO'}, "
-                f"amplitude {v['amplitude_deg']:.3g} deg, "
+                f"amplitude {amplitude_text(v['amplitude_deg'])}, "
                 f"rate-saturated {100 * v['rate_saturated_fraction']:.0f}%"
             )
+        for c in w.get("compensators") or []:
+            if c["name"] == "pcd":
+                continue
+            ratio = c["suppression_ratio"]
+            lines.append(
+                f"replay with {c['name']}: {'PIO' if c['pio'] else 'no PIO'}, amplitude "
+                f"{c['amplitude_deg']:.3g} deg, suppression "
+                f"{'n/a' if ratio is None else format(ratio, '.2f')} ({c['label']})"
+            )
+        if w.get("compensators") and any(c["name"] != "pcd" for c in w["compensators"]):
+            lines.append(f"recommended {w.get('best') or 'none'} ({w.get('best_reason')})")
     return "\n".join(lines) + "\n"
