@@ -103,12 +103,11 @@ def _forbid_work(monkeypatch: pytest.MonkeyPatch) -> None:
         raise AssertionError("the work started before the output path was checked")
 
     import pio_inspect.api
-    import pio_inspect.commands.info
     import pio_inspect.config
 
+    # the commands import these inside run(), so the patched ones are what they would call
     monkeypatch.setattr(pio_inspect.api, "analyse", boom)
     monkeypatch.setattr(pio_inspect.api, "read_log", boom)
-    monkeypatch.setattr(pio_inspect.commands.info, "read_for_command", boom)
     monkeypatch.setattr(pio_inspect.config, "load_model_config", boom)
 
 
