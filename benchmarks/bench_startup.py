@@ -10,8 +10,9 @@ the median wall and CPU (user + system) times are kept. The baselines, measured 
    (target: within 2.5x);
 2. pymavlink's read-everything loop (``mavlogfile`` + ``recv_match()`` over every message, in
    process, as benchmarks/bench_tlog.py times it) on the 1-hour tlog that bench_tlog.py generates
-   (cached under benchmarks/out/): ``info`` on that tlog as a whole process against it (target: at
-   least 20x faster);
+   (cached under benchmarks/out/), timed right before and right after the ``info`` runs (the lower
+   CPU time is the baseline): ``info`` on that tlog as a whole process against it (target: at least
+   20x faster);
 3. ``analyse sample_logs/pio_flight.csv`` as a whole process, with ``--compare DIR`` also for the
    checkout DIR (e.g. an export of the commit before a change): no slower than before.
 
@@ -125,11 +126,6 @@ def main() -> int:
     print(f"tlog: {tlog} ({tlog.stat().st_size / 1e6:.1f} MB)")
     numpy_wall, numpy_cpu = timed([sys.executable, "-c", "import numpy"], ROOT, args.repeat)
     print(f'baseline python -c "import numpy":   {numpy_wall:6.3f} s wall, {numpy_cpu:6.3f} s CPU')
-    t_all, c_all, n_all, _ = pymavlink_loop(tlog, None)
-    print(
-        f"baseline pymavlink read-all loop:     {t_all:6.2f} s wall, {c_all:6.2f} s CPU "
-        f"({n_all} messages)"
-    )
     # each measurement runs on every root in turn, so a change of the machine's load falls on all
     print("\n" + "".join(f"{label:>44}" for label, _ in roots))
     startup = [("--version", cli("--version")), ("--help", cli("--help"))]
@@ -148,9 +144,18 @@ def main() -> int:
         + "   (target <= 2.5x)"
     )
     ok = worst[roots[0][0]] <= 2.5
+    # the loop right before and right after the info runs; the lower CPU time (the higher bar)
+    # is the baseline, so that a quieter machine during one of them does not flatter the ratio
+    loops = [pymavlink_loop(tlog, None)]
+    runs = [timed(cli("info", str(tlog)), root, args.repeat) for _, root in roots]
+    loops.append(pymavlink_loop(tlog, None))
+    t_all, c_all, n_all, _ = min(loops, key=lambda r: r[1])
+    print(
+        f"baseline pymavlink read-all loop: {t_all:.2f} s wall, {c_all:.2f} s CPU ({n_all} "
+        f"messages; the lower of {', '.join(f'{r[1]:.2f}' for r in loops)} s CPU before and after)"
+    )
     cells = []
-    for _, root in roots:
-        wall, cpu = timed(cli("info", str(tlog)), root, args.repeat)
+    for (_, root), (wall, cpu) in zip(roots, runs, strict=True):
         cells.append(f"{wall:6.3f} s, {cpu:6.3f} s CPU = {c_all / cpu:5.1f}x loop")
         ok = ok and (root != ROOT or c_all / cpu >= 20)
     print(f"info {args.hours:g} h tlog" + "".join(f"{c:>44}" for c in cells) + "   (target >= 20x)")
