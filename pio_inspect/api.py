@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from parsers import ChannelMap, LogRecord, ProgressCallback
 
     from .analysis import AnalyseOptions, AnalysisResult
+    from .clock import Clock
 
 __all__ = ["analyse", "check_window", "read_log", "write_report"]
 
@@ -169,7 +170,13 @@ def analyse(
     return analyse_record(record, opts)
 
 
-def write_report(record: LogRecord, result: AnalysisResult, path: str | os.PathLike[str]) -> Path:
+def write_report(
+    record: LogRecord,
+    result: AnalysisResult,
+    path: str | os.PathLike[str],
+    *,
+    clock: Clock | None = None,
+) -> Path:
     """Write the self-contained HTML report of one analysis (what ``analyse --report`` writes).
 
     Parameters
@@ -180,6 +187,9 @@ def write_report(record: LogRecord, result: AnalysisResult, path: str | os.PathL
         What :func:`analyse` returned for ``record``.
     path
         The HTML file to write (its folder must exist).
+    clock
+        How times are shown (:class:`pio_inspect.clock.Clock`; ``analyse --clock``); from t = 0
+        with the log's own clock beside them when None.
 
     Returns
     -------
@@ -193,4 +203,4 @@ def write_report(record: LogRecord, result: AnalysisResult, path: str | os.PathL
     """
     from .report import write_analysis_report
 
-    return write_analysis_report(record, result, path)
+    return write_analysis_report(record, result, path, clock=clock)
