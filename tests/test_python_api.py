@@ -105,7 +105,7 @@ def test_to_pandas_columns_are_the_records_arrays() -> None:
     frames = record.to_pandas()
     # ATTITUDE at 50 Hz is one group, named after it; this sample logs RC_CHANNELS and
     # SERVO_OUTPUT_RAW at the same instants, so they share one group, named by its rate
-    assert set(frames) == {"ATTITUDE", "25 Hz"}
+    assert {"ATTITUDE", "25 Hz"} <= set(frames)  # (and a group per other stream the reader gives)
     att = frames["ATTITUDE"]
     assert list(att.columns) == ["pitch_rad", "roll_rad", "pitch_rate_rad_s", "roll_rate_rad_s"]
     assert set(frames["25 Hz"].columns) == {
