@@ -10,8 +10,9 @@ the median wall and CPU (user + system) times are kept. The baselines, measured 
    (target: within 2.5x);
 2. pymavlink's read-everything loop (``mavlogfile`` + ``recv_match()`` over every message, in
    process, as benchmarks/bench_tlog.py times it) on the 1-hour tlog that bench_tlog.py generates
-   (cached under benchmarks/out/): ``info`` on that tlog as a whole process against it (target: at
-   least 20x faster);
+   (cached under benchmarks/out/), timed right before and right after the ``info`` runs (the lower
+   CPU time is the baseline): ``info`` on that tlog as a whole process against it (target: at least
+   20x faster);
 3. ``analyse sample_logs/pio_flight.csv`` as a whole process, with ``--compare DIR`` also for the
    checkout DIR (e.g. an export of the commit before a change): no slower than before.
 
@@ -125,46 +126,56 @@ def main() -> int:
     print(f"tlog: {tlog} ({tlog.stat().st_size / 1e6:.1f} MB)")
     numpy_wall, numpy_cpu = timed([sys.executable, "-c", "import numpy"], ROOT, args.repeat)
     print(f'baseline python -c "import numpy":   {numpy_wall:6.3f} s wall, {numpy_cpu:6.3f} s CPU')
-    t_all, c_all, n_all, _ = pymavlink_loop(tlog, None)
-    print(
-        f"baseline pymavlink read-all loop:     {t_all:6.2f} s wall, {c_all:6.2f} s CPU "
-        f"({n_all} messages)"
-    )
-    ok = True
-    for label, root in roots:
-        print(f"\n== {label}")
-        startup = [("--version", cli("--version")), ("--help", cli("--help"))]
-        startup += [(f"{c} --help", cli(c, "--help")) for c in COMMANDS]
-        worst = 0.0
-        for name, argv in startup:
+    # each measurement runs on every root in turn, so a change of the machine's load falls on all
+    print("\n" + "".join(f"{label:>44}" for label, _ in roots))
+    startup = [("--version", cli("--version")), ("--help", cli("--help"))]
+    startup += [(f"{c} --help", cli(c, "--help")) for c in COMMANDS]
+    worst = dict.fromkeys((label for label, _ in roots), 0.0)
+    for name, argv in startup:
+        cells = []
+        for label, root in roots:
             wall, cpu = timed(argv, root, args.repeat)
-            worst = max(worst, cpu / numpy_cpu)
-            print(
-                f"  {name:<18} {wall:6.3f} s wall, {cpu:6.3f} s CPU   "
-                f"{wall / numpy_wall:5.2f}x / {cpu / numpy_cpu:5.2f}x import numpy (wall / CPU)"
-            )
-        verdict = "met" if worst <= 2.5 else "NOT met"
-        print(f"  worst start-up {worst:.2f}x import numpy (CPU; target <= 2.5x: {verdict})")
-        ok = ok and (label != "this checkout" or worst <= 2.5)
-        wall, cpu = timed(cli("info", str(tlog)), root, args.repeat)
-        ratio = c_all / cpu
-        print(
-            f"  info {args.hours:g} h tlog      {wall:6.3f} s wall, {cpu:6.3f} s CPU   "
-            f"{t_all / wall:5.1f}x / {ratio:5.1f}x faster than the pymavlink loop "
-            f"(target >= 20x CPU: {'met' if ratio >= 20 else 'NOT met'})"
-        )
-        if not args.skip_analyse:
+            worst[label] = max(worst[label], cpu / numpy_cpu)
+            cells.append(f"{wall:6.3f} s, {cpu:6.3f} s CPU = {cpu / numpy_cpu:5.2f}x numpy")
+        print(f"{name:<16}" + "".join(f"{c:>44}" for c in cells))
+    print(
+        "worst start-up  "
+        + "".join(f"{f'{w:.2f}x import numpy (CPU)':>44}" for w in worst.values())
+        + "   (target <= 2.5x)"
+    )
+    ok = worst[roots[0][0]] <= 2.5
+    # the loop right before and right after the info runs; the lower CPU time (the higher bar)
+    # is the baseline, so that a quieter machine during one of them does not flatter the ratio
+    loops = [pymavlink_loop(tlog, None)]
+    runs = [timed(cli("info", str(tlog)), root, args.repeat) for _, root in roots]
+    loops.append(pymavlink_loop(tlog, None))
+    t_all, c_all, n_all, _ = min(loops, key=lambda r: r[1])
+    print(
+        f"baseline pymavlink read-all loop: {t_all:.2f} s wall, {c_all:.2f} s CPU ({n_all} "
+        f"messages; the lower of {', '.join(f'{r[1]:.2f}' for r in loops)} s CPU before and after)"
+    )
+    cells = []
+    for (_, root), (wall, cpu) in zip(roots, runs, strict=True):
+        cells.append(f"{wall:6.3f} s, {cpu:6.3f} s CPU = {c_all / cpu:5.1f}x loop")
+        ok = ok and (root != ROOT or c_all / cpu >= 20)
+    print(f"info {args.hours:g} h tlog" + "".join(f"{c:>44}" for c in cells) + "   (target >= 20x)")
+    if not args.skip_analyse:
+        cells = []
+        for _, root in roots:
             wall, cpu = timed(cli("analyse", str(SAMPLE)), root, args.repeat)
-            print(
-                f"  analyse sample      {wall:6.3f} s wall, {cpu:6.3f} s CPU   "
-                f"{cpu / numpy_cpu:5.1f}x import numpy (CPU)"
-            )
+            cells.append(f"{wall:6.3f} s, {cpu:6.3f} s CPU")
+        print(f"{'analyse sample':<16}" + "".join(f"{c:>44}" for c in cells) + "   (no slower)")
+    print(
+        "\nthe ratios are of CPU times (user + system; on a loaded machine the fairer measure); the "
+        "wall times are printed beside them"
+    )
+    for label, root in roots:
         n = numba_load(root)
         print(
-            f"  numba in a fresh process: import {n['import']:.3f} s; tlog walker on the sample "
-            f"{n['walk_first']:.3f} s first call (kernels loaded from the cache) vs "
-            f"{n['walk_warm']:.3f} s warm; actuator kernel {n['act_first']:.3f} s first vs "
-            f"{n['act_warm']:.4f} s warm (wall)"
+            f"numba in a fresh process ({label}): import {n['import']:.3f} s; tlog walker on the "
+            f"sample {n['walk_first']:.3f} s first call (numba's start and the kernels from the "
+            f"cache) vs {n['walk_warm']:.3f} s warm; actuator kernel {n['act_first']:.3f} s first "
+            f"vs {n['act_warm']:.4f} s warm (wall)"
         )
     return 0 if ok else 1
 
