@@ -13,6 +13,7 @@ PIO's attitude lags by close to 180 deg. ``phase_deg = -lag_deg`` elsewhere (doc
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -57,7 +58,7 @@ class SampledSignal:
     time_s: FloatArray
     values: FloatArray
 
-    @property
+    @functools.cached_property
     def rate_hz(self) -> float:
         """Median sample rate. [Hz] (0.0 when it cannot be told)."""
         dt = np.diff(self.time_s)
@@ -276,10 +277,31 @@ def _on_grid(sig: SampledSignal, grid: FloatArray) -> FloatArray:
     return np.asarray(np.interp(grid, t, v), dtype=float)
 
 
-def _bandpass(x: FloatArray, band_rad_s: tuple[float, float], fs_hz: float) -> FloatArray:
+@functools.lru_cache(maxsize=32)
+def _bandpass_design(band_rad_s: tuple[float, float], fs_hz: float) -> tuple[FloatArray, FloatArray]:
+    """The band-pass's second-order sections and their step-response initial state (cached)."""
     lo_hz, hi_hz = (w / (2.0 * math.pi) for w in band_rad_s)
-    sos = sps.butter(2, [lo_hz, hi_hz], btype="bandpass", fs=fs_hz, output="sos")
-    return np.asarray(sps.sosfiltfilt(sos, x - np.mean(x)), dtype=float)
+    sos = np.asarray(sps.butter(2, [lo_hz, hi_hz], btype="bandpass", fs=fs_hz, output="sos"))
+    zi = np.asarray(sps.sosfilt_zi(sos))
+    sos.setflags(write=False)
+    zi.setflags(write=False)
+    return sos, zi
+
+
+def _bandpass(x: FloatArray, band_rad_s: tuple[float, float], fs_hz: float) -> FloatArray:
+    """Zero-phase band-pass: :func:`scipy.signal.sosfiltfilt` with its defaults (odd extension of
+    three times the filter's taps), its initial state designed once per band and rate."""
+    sos_ro, zi = _bandpass_design(band_rad_s, fs_hz)
+    sos = np.array(sos_ro)  # scipy's sosfilt needs a writable array
+    x = x - np.mean(x)
+    taps = 2 * sos.shape[0] + 1 - min(int(np.sum(sos[:, 2] == 0)), int(np.sum(sos[:, 5] == 0)))
+    edge = 3 * taps
+    if x.size <= edge:
+        return np.asarray(sps.sosfiltfilt(sos, x), dtype=float)
+    ext = np.concatenate((2 * x[0] - x[edge:0:-1], x, 2 * x[-1] - x[-2 : -(edge + 2) : -1]))
+    y, _ = sps.sosfilt(sos, ext, zi=zi * ext[0])
+    y, _ = sps.sosfilt(sos, y[::-1], zi=zi * y[-1])
+    return np.asarray(y[::-1][edge:-edge], dtype=float)
 
 
 def half_cycles(
@@ -302,19 +324,16 @@ def half_cycles(
     frac = x0 / (x0 - x1)
     tc = time_s[idx] + frac * (time_s[idx + 1] - time_s[idx])
     starts, ends = tc[:-1], tc[1:]
-    n = starts.size
-    peak = np.empty(n)
-    resp = np.empty(n)
-    lag = np.empty(n)
-    tgt = np.full(n, np.nan)
-    for k in range(n):
-        a, b = idx[k] + 1, idx[k + 1] + 1
-        seg = slice(a, max(b, a + 1))
-        peak[k] = float(np.max(np.abs(stick_bp[seg])))
-        resp[k] = float(np.mean(response_amplitude_rad[seg]))
-        lag[k] = circular_mean_deg(lag_deg[seg])
-        if target_amplitude_rad is not None:
-            tgt[k] = float(np.mean(target_amplitude_rad[seg]))
+    # half-cycle k holds samples idx[k] + 1 .. idx[k + 1] (never empty: crossings are distinct)
+    bounds = idx + 1
+    counts = np.diff(bounds).astype(float)
+    peak = np.maximum.reduceat(np.abs(stick_bp), bounds)[:-1]
+    resp = np.add.reduceat(response_amplitude_rad, bounds)[:-1] / counts
+    z = np.add.reduceat(np.exp(1j * np.deg2rad(lag_deg)), bounds)[:-1]
+    lag = np.where(np.abs(z) > 0, wrap_lag_deg(np.degrees(np.angle(z))), math.nan)
+    tgt = np.full(starts.size, np.nan)
+    if target_amplitude_rad is not None:
+        tgt = np.add.reduceat(target_amplitude_rad, bounds)[:-1] / counts
     freq = math.pi / np.maximum(ends - starts, 1e-9)
     return HalfCycles(starts, ends, freq, peak, resp, lag, tgt)
 
