@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from types import SimpleNamespace
-from typing import Any
 
 import numpy as np
 import pytest
@@ -195,11 +193,6 @@ def test_a_sines_task_gets_notches_and_a_calm_pilot_is_no_pio() -> None:
     assert notched.amplitude_deg == pytest.approx(r.verdict.amplitude_deg, rel=1e-9)
 
 
-def _run_with_amplitude(amplitude_deg: float) -> Any:
-    """A stand-in for a SimulationResult: suppression_ratio reads only the verdict's amplitude."""
-    return SimpleNamespace(verdict=SimpleNamespace(amplitude_deg=amplitude_deg))
-
-
 @pytest.mark.parametrize(
     ("without_deg", "with_deg", "expected"),
     [
@@ -211,6 +204,6 @@ def _run_with_amplitude(amplitude_deg: float) -> Any:
     ],
 )
 def test_suppression_ratio_cases(without_deg: float, with_deg: float, expected: float | None) -> None:
-    ratio = suppression_ratio(_run_with_amplitude(without_deg), _run_with_amplitude(with_deg))
-    assert ratio == expected
-    assert suppression_ratio(_run_with_amplitude(without_deg), None) is None
+    # the ratio of the two runs' amplitudes (pio_inspect.whatif.result.suppression_ratio)
+    assert suppression_ratio(without_deg, with_deg) == expected
+    assert suppression_ratio(without_deg, math.nan) is None  # a figure missing

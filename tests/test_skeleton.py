@@ -62,4 +62,8 @@ def test_unwritable_json_is_one_line_naming_the_file(
     dest = tmp_path / "no" / "such" / "dir" / "out.json"
     assert main(["info", str(log), "--json", str(dest)]) == 1
     err = capsys.readouterr().err
-    assert err == f"pio-inspect: error: {dest}: cannot write the JSON (No such file or directory).\n"
+    # checked before the work (pio_inspect/commands/_output.py): one line naming the file and the folder
+    assert err == (
+        f"pio-inspect: error: {dest}: cannot write the JSON (--json): the folder {dest.parent} "
+        "does not exist; create it or choose another path.\n"
+    )

@@ -164,7 +164,9 @@ def test_one_frame_tlog_is_a_record(tmp_path: Path, capsys: pytest.CaptureFixtur
     code, doc, _ = info(path, capsys)
     assert code == 0
     assert doc is not None
-    assert doc["signals"] == {}
+    # the heartbeat's armed flag is the only signal (docs/readers.md); no attitude or stick
+    assert set(doc["signals"]) == {"armed"}
+    assert doc["signals"]["armed"]["samples"] == 1
     assert any(d["kind"] == "no-signal" for d in doc["diagnostics"])
     assert doc["message_counts"] == {"HEARTBEAT": 1}
 
