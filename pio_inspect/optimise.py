@@ -2,7 +2,7 @@
 the loop's crossover frequency under a resonance bound.
 
 Maximise ``J = omega_c`` over ``Kp, TL, TI, tau_p`` (and ``T1, T2`` with ``free_pcd``) within
-:class:`OptimiseBounds` (docs/method.md section 4: ``Kp > 0.001``, ``0.001 < TL, TI < 1``,
+:class:`OptimiseBounds` (docs/how-it-works.md section 4: ``Kp > 0.001``, ``0.001 < TL, TI < 1``,
 ``0.1 < tau_p < 0.3``; ``1.1 < M < 1.25``; all closed-loop poles in the left half plane). The loop is
 the quasi-linear one of :mod:`pio_inspect.freq.loop` (linear actuator, the PCD as its describing
 function). The paper's tracking-accuracy bound ``Delta < 0.05`` is met by every stable loop here:
@@ -60,7 +60,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class OptimiseBounds:
-    """Bounds of the optimisation (docs/method.md section 4; the PCD's are ours, the paper gives none).
+    """Bounds of the optimisation (docs/how-it-works.md section 4; the PCD's are ours, the paper gives none).
 
     Attributes
     ----------

@@ -2,7 +2,8 @@
 
 A user of the repository has only what is in it: no file outside ``tests/`` may point at the
 project's steering documents (the ``../shared`` folder, ``interfaces.md``, ``bad-inputs.md``,
-``hq-boundaries.md``, or a ``method.md`` / ``literature.md`` other than the pages in ``docs/``),
+``hq-boundaries.md``, ``method.md``, ``literature.md``; the repository's own pages on those subjects
+are ``docs/how-it-works.md`` and ``docs/sources.md``),
 and every relative link of ``README.md`` and ``docs/*.md`` must lead to a file that exists.
 """
 
@@ -17,13 +18,14 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Names of documents a user of the repository does not have.
-FOREIGN = ("../shared", "interfaces.md", "bad-inputs.md", "hq-boundaries.md")
-#: Names that are fine only as the repository's own pages in docs/.
-OWN_PAGES = ("method.md", "literature.md")
-
-_OWN_PATH = re.compile(r"docs/(?:method|literature)\.md")
-#: A Markdown link in docs/ to a page beside it: ``[text](method.md)``, ``[text](literature.md#x)``.
-_OWN_LINK = re.compile(r"\[[^\]]*\]\((?:\./)?(?:method|literature)\.md(?:#[^)]*)?\)")
+FOREIGN = (
+    "../shared",
+    "interfaces.md",
+    "bad-inputs.md",
+    "hq-boundaries.md",
+    "method.md",
+    "literature.md",
+)
 _LINK = re.compile(r"(?<!!)\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)|!\[[^\]]*\]\(([^)\s]+)\)")
 
 
@@ -50,12 +52,8 @@ def _text(path: Path) -> str | None:
 def _offences(rel: str, text: str) -> list[str]:
     """Lines of ``text`` that point at a document the repository does not have."""
     found = []
-    in_docs = rel.startswith("docs/") and rel.endswith(".md")
     for n, line in enumerate(text.splitlines(), 1):
-        rest = _OWN_PATH.sub("", line)
-        if in_docs:
-            rest = _OWN_LINK.sub("", rest)
-        if any(name in rest for name in FOREIGN + OWN_PAGES):
+        if any(name in line for name in FOREIGN):
             found.append(f"{rel}:{n}: {line.strip()[:160]}")
     return found
 
@@ -83,13 +81,11 @@ def test_the_check_sees_what_it_must() -> None:
         assert _offences("pio_inspect/x.py", line), line
         assert _offences("docs/x.md", line), line
     good = [
-        "the loop of docs/method.md section 2",
-        "see [the method](method.md) and [literature.md](literature.md#detectors)",
+        "the loop of docs/how-it-works.md section 2",
+        "see [the method](how-it-works.md) and [the sources](sources.md#detectors)",
     ]
     assert not _offences("docs/x.md", good[0])
     assert not _offences("docs/x.md", good[1])
-    # outside docs/ a bare Markdown link does not lead to docs/method.md
-    assert _offences("README.md", "[m](method.md)")
 
 
 def _markdown_files() -> list[Path]:

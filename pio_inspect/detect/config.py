@@ -87,7 +87,7 @@ class DetectConfig:
     Attributes
     ----------
     band_rad_s
-        The PIO band (docs/literature.md: roughly 1-10 rad/s). [rad/s]
+        The PIO band (docs/sources.md: roughly 1-10 rad/s). [rad/s]
     grid_rate_hz
         Rate of the common grid the signals are resampled onto (never above the log's own). [Hz]
     min_samples_per_cycle

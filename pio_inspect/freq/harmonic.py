@@ -14,7 +14,7 @@ function computed afresh (vectorised). A cycle is called *stable* when a slightl
 loop decay (the loop gain at the phase crossover drops below 1) and a slightly smaller one makes it
 grow.
 
-OLOP (Duda 1997; the procedure as recalled in docs/literature.md): inject a stick input at the pilot's
+OLOP (Duda 1997; the procedure as recalled in docs/sources.md): inject a stick input at the pilot's
 output with the loop closed (linear actuator); the onset frequency is the lowest where the actuator
 output rate it causes reaches the rate limit for a given stick amplitude; the OLOP point is the open
 loop ``L`` (the loop broken at the rate limiter is the same single-loop ``L``) at that frequency on a

@@ -1,6 +1,6 @@
 """The pilot-vehicle loop in the frequency domain: open loop, crossover, margins, resonance, Nyquist.
 
-The loop is the one of docs/method.md section 2 (target minus pitch, pilot with its delay, PCD, vehicle
+The loop is the one of docs/how-it-works.md section 2 (target minus pitch, pilot with its delay, PCD, vehicle
 delay, actuator, vehicle, integration to pitch). Its open loop, broken at the error, is::
 
     L(jw) = Wp(jw) * N_pcd(w) * exp(-jw tau_v) * A(jw) * G(jw) / (jw)

@@ -1,6 +1,6 @@
 """The bandwidth criterion (Hoh; MIL-STD-1797A) and Gibson's phase rate, stick to pitch attitude.
 
-Definitions (docs/literature.md), on the frequency response ``theta / stick`` with the actuator and the
+Definitions (docs/sources.md), on the frequency response ``theta / stick`` with the actuator and the
 vehicle's delay included:
 
 * ``omega_180``: the lowest frequency where the unwrapped phase falls through -180 deg;

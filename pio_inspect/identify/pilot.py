@@ -46,7 +46,7 @@ __all__ = [
 PilotFitMethod = Literal["frequency-domain", "time-domain", "regulation-fallback"]
 Confidence = Literal["high", "medium", "low"]
 
-#: Parameter bounds of the fits: lead and lag [s] up to the top of McRuer's range (docs/literature.md:
+#: Parameter bounds of the fits: lead and lag [s] up to the top of McRuer's range (docs/sources.md:
 #: TL up to about 1-2 s; corners below 0.5 rad/s lie under the usual forcing band, where the lead,
 #: the lag and Kp trade off freely), delay [s] wider than McRuer's 0.1-0.4 s so that a bound hit
 #: is visible rather than forced. A parameter at its bound is reported in the fit's notes.

@@ -1,6 +1,6 @@
 """An estimate on the PIO rating scale (1-6) from what the log shows.
 
-The scale (MIL-STD-1797; docs/literature.md, recalled outline): 1 no tendency; 2 undesirable motions that
+The scale (MIL-STD-1797; docs/sources.md, recalled outline): 1 no tendency; 2 undesirable motions that
 technique prevents; 3 undesirable motions easily induced; 4 oscillations, the pilot must reduce
 gain or abandon the task; 5 divergent oscillations, the pilot must open the loop; 6 divergent with
 normal control. A rating is the pilot's own judgement; this estimate maps the log's evidence onto

@@ -31,11 +31,11 @@ __all__ = [
     "tracking_score",
 ]
 
-#: McRuer's typical crossover frequencies (docs/literature.md, recalled). [rad/s]
+#: McRuer's typical crossover frequencies (docs/sources.md, recalled). [rad/s]
 CROSSOVER_BAND_RAD_S = (1.5, 4.0)
-#: McRuer's typical effective delays (docs/literature.md, recalled). [s]
+#: McRuer's typical effective delays (docs/sources.md, recalled). [s]
 DELAY_BAND_S = (0.1, 0.4)
-#: A lead above this is a sign of high workload (docs/literature.md: TL "up to 1-2 s"). [s]
+#: A lead above this is a sign of high workload (docs/sources.md: TL "up to 1-2 s"). [s]
 LEAD_WORKLOAD_S = 1.0
 #: Phase margin at or above which the loop counts as well damped (our choice). [deg]
 GOOD_PHASE_MARGIN_DEG = 30.0

@@ -1,4 +1,4 @@
-"""Closed-loop simulation of pilot, PCD, rate-limited actuator and vehicle (docs/method.md section 2).
+"""Closed-loop simulation of pilot, PCD, rate-limited actuator and vehicle (docs/how-it-works.md section 2).
 
 The loop, in order: target minus pitch; pilot ``Kp g(t) (TL s + 1)/(TI s + 1) exp(-tau s)`` (with
 an optional remnant and a Kp multiplier schedule ``g``); PCD ``k |x| sign(W x)``,

@@ -1,4 +1,4 @@
-"""The fixed-step loop of docs/method.md section 2, written once in plain Python and compiled by numba.
+"""The fixed-step loop of docs/how-it-works.md section 2, written once in plain Python and compiled by numba.
 
 :func:`run_loop` is plain scalar Python: it runs as written when given Python lists (the
 reference loop, see :func:`run_loop_python`) and is compiled by numba (``cache=True``) for the

@@ -410,7 +410,7 @@ def simulate(
     verdict_options: VerdictOptions | None = None,
     compensator: Compensator | None = None,
 ) -> SimulationResult:
-    """Simulate the closed loop of docs/method.md section 2 at a fixed step.
+    """Simulate the closed loop of docs/how-it-works.md section 2 at a fixed step.
 
     Parameters
     ----------
