@@ -677,6 +677,10 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         correctors=opts.compensators,
     )
     notes.extend(_note(n) for n in stage_notes)
+    if not opts.whatif:
+        notes.append(
+            _note("what-if: not run (not requested: --no-whatif, or a command that does not replay)")
+        )
     events = find_flight_events(record, surface=sat)
     notes.extend(_note(f"flight events: {n}") for n in events.notes)
     return AnalysisResult(

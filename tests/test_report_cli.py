@@ -88,3 +88,12 @@ def test_damaged_log_gets_the_data_quality_banner(tmp_path: Path) -> None:
         page.index('id="data-quality"') : page.index("</div>", page.index('id="data-quality"'))
     ]
     assert "first at byte" in banner
+
+
+def test_a_skipped_what_if_says_it_was_skipped(tmp_path: Path) -> None:
+    out = tmp_path / "r.html"
+    sample = SAMPLES / "calm_flight.csv"
+    assert main(["analyse", str(sample), "--no-whatif", "--report", str(out)]) == 0
+    html = out.read_text(encoding="utf-8")
+    assert "what-if: not run (not requested" in html
+    assert "could not produce the what-if" not in html
