@@ -108,10 +108,63 @@ def test_slow_log_is_refused_with_the_nyquist_reason() -> None:
     assert "1 Hz" in out
 
 
-def test_filter_band_is_the_pio_band_widened_by_the_margin() -> None:
+def test_filter_band_is_the_channel_widened_by_the_margin() -> None:
     f, cfg = _features(3.0, 0.1, 0.1, 180.0)
-    lo, hi = cfg.band_rad_s
+    # the band is 0.5-10 rad/s in two channels, each with its own filter: 1-10 and 0.5-1
+    assert cfg.band_rad_s == (0.5, 10.0)
+    assert cfg.channels() == ((1.0, 10.0), (0.5, 1.0))
+    lo, hi = cfg.channels()[0]
     assert f.filter_band_rad_s == pytest.approx((lo / cfg.filter_margin, hi * cfg.filter_margin))
+    t = np.arange(0.0, 60.0, 1.0 / FS)
+    low = compute_features(
+        SampledSignal(t, np.sin(0.7 * t)), SampledSignal(t, np.sin(0.7 * t)), cfg, band_rad_s=(0.5, 1.0)
+    )
+    assert isinstance(low, Features)
+    assert low.filter_band_rad_s == pytest.approx((0.5 / 1.5, 1.5))
+
+
+def _low_features(w: float, a: float, b: float, lag_deg: float, duration: float) -> Features:
+    t = np.arange(0.0, duration, 1.0 / FS)
+    f = compute_features(
+        SampledSignal(t, a * np.sin(w * t)),
+        SampledSignal(t, b * np.sin(w * t - math.radians(lag_deg))),
+        DetectConfig(),
+        band_rad_s=(0.5, 1.0),
+    )
+    assert isinstance(f, Features), f
+    return f
+
+
+@settings(max_examples=15, deadline=None)
+@given(w=st.floats(0.55, 0.95), ratio=st.floats(0.2, 5.0), lag=st.floats(-50.0, 290.0))
+def test_low_channel_recovers_frequency_amplitude_and_lag(w: float, ratio: float, lag: float) -> None:
+    # the low channel's filter (0.33-1.5 rad/s) settles within about one period of its lower
+    # edge (19 s) of the log's ends: measured inside that, to the upper channel's tolerances
+    a = 0.05
+    f = _low_features(w, a, a * ratio, lag, 160.0)
+    hc = f.half_cycles
+    mid = 0.5 * (hc.start_s + hc.end_s)
+    settle = 2 * math.pi / f.filter_band_rad_s[0]
+    inner = (mid > settle + 5.0) & (mid < 160.0 - settle - 5.0)
+    assert np.count_nonzero(inner) >= 6
+    g = _filter_gain(w, f)
+    np.testing.assert_allclose(hc.frequency_rad_s[inner], w, rtol=0.02)
+    np.testing.assert_allclose(hc.stick_peak_rad[inner], a * g, rtol=0.03)
+    np.testing.assert_allclose(hc.response_amplitude_rad[inner], a * ratio * g, rtol=0.03)
+    err = wrap_lag_deg(hc.lag_deg[inner] - lag + 180.0) - 180.0
+    assert np.max(np.abs(err)) < 2.0
+
+
+def test_a_short_log_raises_the_low_channel_edge_to_three_cycles() -> None:
+    # 30 s holds three cycles from 2 pi 3 / 30 = 0.63 rad/s; 20 s not even at 0.75 (refused)
+    f = _low_features(0.8, 0.05, 0.05, 180.0, 30.0)
+    assert f.band_rad_s[0] == pytest.approx(2 * math.pi * 3 / (30.0 - 1 / FS), rel=1e-3)
+    t = np.arange(0.0, 20.0, 1.0 / FS)
+    out = compute_features(
+        SampledSignal(t, np.sin(3 * t)), SampledSignal(t, np.sin(3 * t)), DetectConfig(), band_rad_s=(0.5, 1.0)
+    )
+    assert isinstance(out, str)
+    assert "three cycles" in out
 
 
 def test_moderately_slow_log_gets_a_reduced_band() -> None:

@@ -87,7 +87,25 @@ class DetectConfig:
     Attributes
     ----------
     band_rad_s
-        The PIO band (docs/sources.md: roughly 1-10 rad/s). [rad/s]
+        The PIO band: 0.5-10 rad/s. The literature's band is roughly 1-10 rad/s
+        (docs/sources.md); it is widened down to 0.5 rad/s, where large aircraft and
+        rate-limited limit cycles of light aircraft oscillate, and which stays above the phugoid
+        of every JSBSim aircraft measured (0.06-0.34 rad/s, docs/detection.md). [rad/s]
+    low_channel_below_rad_s
+        The band is examined in two channels, each with its own band-pass filter (the band's
+        part widened by ``filter_margin``) and scalogram window: from this frequency up as the
+        1-10 rad/s band always was, and below it (0.5-1 rad/s) in a channel of its own whose
+        scalogram window is ``window_s`` times this frequency over the band's lower edge (16 s),
+        so that it holds as many cycles of its lowest frequency as the 8 s window does at
+        1 rad/s. One filter over 0.33-15 rad/s would ring for about 20 s at each end of a log
+        and after every change, costing the faster oscillations the accuracy they have in their
+        own channel (docs/detection.md, "The band"). A low-channel episode that overlaps one of
+        the upper channel is left out. [rad/s]
+    short_log_low_rad_s
+        A log too short for three cycles at the band's lower edge is analysed from the lowest
+        frequency it holds three cycles of (the band's lower edge is raised, and the result says
+        so); a log shorter than three cycles at this frequency (19 s), or at the band's lower edge
+        where that is higher, is refused. [rad/s]
     grid_rate_hz
         Rate of the common grid the signals are resampled onto (never above the log's own). [Hz]
     min_samples_per_cycle
@@ -131,7 +149,9 @@ class DetectConfig:
         The two detectors' own thresholds.
     """
 
-    band_rad_s: tuple[float, float] = (1.0, 10.0)
+    band_rad_s: tuple[float, float] = (0.5, 10.0)
+    low_channel_below_rad_s: float = 1.0
+    short_log_low_rad_s: float = 1.0
     grid_rate_hz: float = 50.0
     min_samples_per_cycle: float = 5.0
     filter_margin: float = 1.5
@@ -157,5 +177,23 @@ class DetectConfig:
             raise ValueError(f"band_rad_s must be 0 < low < high, got {self.band_rad_s!r}")
         if self.grid_rate_hz <= 0:
             raise ValueError(f"grid_rate_hz must be positive, got {self.grid_rate_hz!r}")
+        if not self.low_channel_below_rad_s > 0:
+            raise ValueError(
+                f"low_channel_below_rad_s must be positive, got {self.low_channel_below_rad_s!r}"
+            )
+        if not self.short_log_low_rad_s > 0:
+            raise ValueError(f"short_log_low_rad_s must be positive, got {self.short_log_low_rad_s!r}")
         if self.rover.min_half_cycles < 1 or self.scalogram.min_frames < 1:
             raise ValueError("min_half_cycles and min_frames must be at least 1")
+
+    def channels(self) -> tuple[tuple[float, float], ...]:
+        """The band's channels [rad/s], the upper one first (``low_channel_below_rad_s``)."""
+        lo, hi = self.band_rad_s
+        split = self.low_channel_below_rad_s
+        if not lo < split < hi:
+            return (self.band_rad_s,)
+        return ((split, hi), (lo, split))
+
+    def scalogram_window_s(self, band_rad_s: tuple[float, float]) -> float:
+        """The scalogram's window for a channel whose band is ``band_rad_s``. [s]"""
+        return self.scalogram.window_s * max(1.0, self.low_channel_below_rad_s / band_rad_s[0])

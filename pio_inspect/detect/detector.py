@@ -32,7 +32,8 @@ class DetectionResult:
     detections
         The raw detections of each detector, before merging.
     band_rad_s
-        The band analysed (the PIO band, lowered at its top for a slow log). [rad/s]
+        The band analysed, both channels (the PIO band, lowered at its top for a slow log,
+        raised at its bottom for a short one). [rad/s]
     source_rate_hz
         The slower input's median sample rate. [Hz]
     stick_sign
@@ -41,7 +42,11 @@ class DetectionResult:
         Intervals the detectors fired in that were set aside (too short for their frequency, or
         no stick oscillation), with the reason.
     features
-        The shared features (None when unsupported); not part of :meth:`to_dict`.
+        The shared features of the band's upper channel (None when unsupported); not part of
+        :meth:`to_dict`.
+    low_features
+        Those of its low channel (:meth:`DetectConfig.channels`; None when there is none or the
+        log cannot support it); not part of :meth:`to_dict`.
     """
 
     supported: bool
@@ -53,6 +58,7 @@ class DetectionResult:
     stick_sign: float = 1.0
     rejected: tuple[Rejection, ...] = ()
     features: Features | None = field(default=None, repr=False, compare=False)
+    low_features: Features | None = field(default=None, repr=False, compare=False)
 
     @property
     def pio(self) -> bool:
@@ -109,31 +115,70 @@ def detect(
     unknown = set(detectors) - set(DETECTORS)
     if unknown:
         raise ValueError(f"unknown detectors {sorted(unknown)}; choose from {DETECTORS}")
-    feats = compute_features(stick, response, cfg, target)
+    channels = cfg.channels()
+    feats = compute_features(stick, response, cfg, target, channels[0])
     rate = min(stick.rate_hz, response.rate_hz)
     if isinstance(feats, str):
         return DetectionResult(supported=False, reason=feats, source_rate_hz=rate)
-    found: list[Detection] = []
-    if "rover" in detectors:
-        found += rover_detect(feats, cfg)
-    if "scalogram" in detectors:
-        found += scalogram_detect(feats, cfg)
+    found = _run(feats, cfg, detectors)
     screen = build_episodes(found, feats, cfg, saturated_time_s, saturated)
-    note = ""
+    episodes, rejected = list(screen.episodes), list(screen.rejected)
+    notes: list[str] = []
     if feats.band_rad_s[1] < cfg.band_rad_s[1]:
-        note = (
+        notes.append(
             f"the log's rate ({feats.source_rate_hz:.3g} Hz, Nyquist "
             f"{math.pi * feats.source_rate_hz:.3g} rad/s) supports only "
             f"{feats.band_rad_s[0]:g}-{feats.band_rad_s[1]:.2f} rad/s of the PIO band; "
             "faster oscillations cannot be seen"
         )
+    band = feats.band_rad_s
+    low_feats: Features | None = None
+    if len(channels) > 1:
+        low = compute_features(stick, response, cfg, target, channels[1])
+        if isinstance(low, str):
+            notes.append(
+                f"oscillations below {channels[1][1]:g} rad/s were not examined: {low}"
+            )
+        else:
+            low_feats = low
+            band = (low.band_rad_s[0], band[1])
+            if low.band_rad_s[0] > channels[1][0]:
+                span = float(low.time_s[-1] - low.time_s[0])
+                notes.append(
+                    f"the log's length ({span:.0f} s) holds three cycles only from "
+                    f"{low.band_rad_s[0]:.2f} rad/s; slower oscillations cannot be seen"
+                )
+            low_found = _run(low, cfg, detectors)
+            low_screen = build_episodes(low_found, low, cfg, saturated_time_s, saturated)
+            # an oscillation the upper channel holds is its episode; the low channel adds only
+            # what lies apart from every upper-channel episode
+            taken = [(e.start_s - cfg.merge_gap_s, e.end_s + cfg.merge_gap_s) for e in episodes]
+
+            def apart(start_s: float, end_s: float) -> bool:
+                return all(end_s < a or start_s > b for a, b in taken)
+
+            episodes += [e for e in low_screen.episodes if apart(e.start_s, e.end_s)]
+            rejected += [r for r in low_screen.rejected if apart(r.start_s, r.end_s)]
+            found += low_found
+    episodes.sort(key=lambda e: e.start_s)
+    rejected.sort(key=lambda r: r.start_s)
     return DetectionResult(
         supported=True,
-        reason=note,
-        episodes=screen.episodes,
-        rejected=screen.rejected,
+        reason="; ".join(notes),
+        episodes=tuple(episodes),
+        rejected=tuple(rejected),
         detections=tuple(sorted(found, key=lambda d: d.start_s)),
-        band_rad_s=feats.band_rad_s,
+        band_rad_s=band,
         source_rate_hz=feats.source_rate_hz,
         features=feats,
+        low_features=low_feats,
     )
+
+
+def _run(feats: Features, cfg: DetectConfig, detectors: tuple[str, ...]) -> list[Detection]:
+    found: list[Detection] = []
+    if "rover" in detectors:
+        found += rover_detect(feats, cfg)
+    if "scalogram" in detectors:
+        found += scalogram_detect(feats, cfg)
+    return found

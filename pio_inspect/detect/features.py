@@ -29,6 +29,7 @@ __all__ = [
     "HalfCycles",
     "SampledSignal",
     "TargetLines",
+    "band_for_duration",
     "band_for_rate",
     "circular_mean_deg",
     "compute_features",
@@ -113,7 +114,8 @@ class Features:
     source_rate_hz
         The slower of the two inputs' median rates (what the data supports). [Hz]
     band_rad_s
-        The PIO band the detectors test against (lowered at its top for a slow log). [rad/s]
+        The PIO band the detectors test against (lowered at its top for a slow log, raised at
+        its bottom for a short one). [rad/s]
     filter_band_rad_s
         The band-pass filter's band: ``band_rad_s`` widened by ``filter_margin`` each side (so an
         oscillation near a band edge keeps its frequency), within the log's limit. [rad/s]
@@ -254,17 +256,35 @@ def circular_mean_deg(angles_deg: FloatArray, weights: FloatArray | None = None)
     return float(wrap_lag_deg(math.degrees(float(np.angle(z)))))
 
 
-def band_for_rate(source_rate_hz: float, config: DetectConfig) -> tuple[float, float] | None:
-    """The part of the PIO band a log sampled at ``source_rate_hz`` supports, or None.
+def band_for_rate(
+    source_rate_hz: float, config: DetectConfig, band_rad_s: tuple[float, float] | None = None
+) -> tuple[float, float] | None:
+    """The part of the PIO band (or of ``band_rad_s``, one of its channels) a log sampled at
+    ``source_rate_hz`` supports, or None.
 
     The upper edge is at most ``2 pi fs / min_samples_per_cycle`` (so each cycle has that many
     samples); when that is below the band's lower edge the data cannot support detection.
     """
-    lo, hi = config.band_rad_s
+    lo, hi = config.band_rad_s if band_rad_s is None else band_rad_s
     if source_rate_hz <= 0:
         return None
     top = 2.0 * math.pi * source_rate_hz / config.min_samples_per_cycle
     hi = min(hi, top)
+    if hi <= lo * 1.5:
+        return None
+    return (lo, hi)
+
+
+def band_for_duration(duration_s: float, band_rad_s: tuple[float, float]) -> tuple[float, float] | None:
+    """The part of ``band_rad_s`` a log of ``duration_s`` holds three cycles of, or None.
+
+    The lower edge is raised to ``3 * 2 pi / duration_s`` where the log is shorter than three
+    cycles at it; None when that leaves less than the band's factor 1.5.
+    """
+    lo, hi = band_rad_s
+    if duration_s <= 0:
+        return None
+    lo = max(lo, 3.0 * 2.0 * math.pi / duration_s)
     if hi <= lo * 1.5:
         return None
     return (lo, hi)
@@ -343,8 +363,10 @@ def compute_features(
     response: SampledSignal,
     config: DetectConfig,
     target: SampledSignal | None = None,
+    band_rad_s: tuple[float, float] | None = None,
 ) -> Features | str:
-    """Build the shared features, or return the reason the data cannot support them.
+    """Build the shared features of one channel of the band, or return the reason the data
+    cannot support them.
 
     Parameters
     ----------
@@ -357,6 +379,9 @@ def compute_features(
     target
         The tracking task's target on the same axis, where the log has one (simulators, trainers).
         [rad]
+    band_rad_s
+        The channel (one of :meth:`DetectConfig.channels`); by default the first, upper one
+        (1-10 rad/s with the defaults). [rad/s]
 
     Returns
     -------
@@ -369,22 +394,31 @@ def compute_features(
         if np.any(np.diff(sig.time_s[ok]) < 0):
             return f"the {name}'s time stamps go backwards; split the log into segments first"
     source_rate = min(stick.rate_hz, response.rate_hz)
-    band = band_for_rate(source_rate, config)
+    channel = config.channels()[0] if band_rad_s is None else band_rad_s
+    band = band_for_rate(source_rate, config, channel)
     if band is None:
         nyq = math.pi * source_rate
         return (
             f"the log is sampled at {source_rate:.2g} Hz (Nyquist {nyq:.2g} rad/s), too slow for the "
-            f"PIO band {config.band_rad_s[0]:g}-{config.band_rad_s[1]:g} rad/s"
+            f"PIO band {channel[0]:g}-{channel[1]:g} rad/s"
         )
     t0 = max(float(np.nanmin(stick.time_s)), float(np.nanmin(response.time_s)))
     t1 = min(float(np.nanmax(stick.time_s)), float(np.nanmax(response.time_s)))
     fs = config.grid_rate_hz
-    shortest = 3.0 * 2.0 * math.pi / band[0]
+    floor = max(band[0], config.short_log_low_rad_s)
+    shortest = 3.0 * 2.0 * math.pi / floor
     if t1 - t0 < shortest:
         return (
             f"stick and attitude overlap for {max(t1 - t0, 0.0):.1f} s; at least {shortest:.0f} s "
-            "(three cycles at the band's lower edge) is needed"
+            f"(three cycles at {floor:g} rad/s) is needed"
         )
+    held = band_for_duration(t1 - t0, band)
+    if held is None:
+        return (
+            f"stick and attitude overlap for {t1 - t0:.1f} s, too short for three cycles in "
+            f"{band[0]:g}-{band[1]:.3g} rad/s"
+        )
+    band = held
     grid = t0 + np.arange(math.floor((t1 - t0) * fs) + 1) / fs
     x = _on_grid(stick, grid)
     y = _on_grid(response, grid)

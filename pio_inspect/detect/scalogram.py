@@ -9,6 +9,10 @@ band where the stick's power peaks: the stick's and the attitude's sinusoid-equi
 stick's band power sits in that peak, and (where the target is logged) the target's amplitude there. A window passes when all reach their thresholds; a detection is
 declared over ``min_frames`` consecutive passing windows; a window whose target carries the
 oscillation (``task_ratio_max``) is the task, not a PIO. Thresholds are ours (see :mod:`.config`).
+
+The window is ``window_s`` in the band's upper channel and longer in its low channel
+(:meth:`.config.DetectConfig.scalogram_window_s`: 16 s for 0.5-1 rad/s), where 8 s would hold
+less than 1.3 cycles and its DFT could not resolve the peak.
 """
 
 from __future__ import annotations
@@ -84,7 +88,7 @@ def scalogram(features: Features, config: DetectConfig) -> Scalogram:
     sc = config.scalogram
     fs = features.rate_hz
     n = features.time_s.size
-    m = round(sc.window_s * fs)
+    m = round(config.scalogram_window_s(features.band_rad_s) * fs)
     hop = max(1, round(sc.hop_s * fs))
     empty = np.zeros(0)
     if m < 8 or n < m:
