@@ -182,3 +182,37 @@ def test_backwards_time_is_refused_with_a_reason() -> None:
     r = detect(SampledSignal(t, np.sin(3 * t)), SampledSignal(t, np.sin(3 * t)))
     assert not r.supported
     assert "backwards" in r.reason
+
+
+@pytest.mark.parametrize("detector", ["rover", "scalogram"])
+def test_each_detector_finds_a_slow_oscillation_in_the_low_channel(detector: str) -> None:
+    # 0.7 rad/s (a 9 s period), below the 1-10 rad/s channel: the low channel's own filter and
+    # its 16 s scalogram window find it, at its frequency and lag
+    stick, resp = _session(w=0.7, stick_deg=6.0, gain=2.0, onset_s=40.0, duration_s=200.0)
+    r = detect(stick, resp, detectors=(detector,))
+    assert r.supported
+    assert r.band_rad_s == (0.5, 10.0)
+    assert len(r.episodes) == 1
+    e = r.episodes[0]
+    assert e.detectors == (detector,)
+    assert 30.0 <= e.start_s <= 70.0  # onset at 40 s; the 16 s window sees it 8 s early
+    assert e.end_s >= 170.0
+    assert e.frequency_rad_s == pytest.approx(0.7, rel=0.03)
+    assert e.phase_deg == pytest.approx(-175.0, abs=5.0)
+    assert e.amplitude_deg == pytest.approx(12.0, rel=0.08)
+
+
+def test_an_oscillation_in_the_upper_channel_is_not_repeated_by_the_low_one() -> None:
+    stick, resp = _session(w=1.1, onset_s=30.0, duration_s=120.0)
+    r = detect(stick, resp)
+    assert len(r.episodes) == 1
+    assert r.episodes[0].frequency_rad_s == pytest.approx(1.1, rel=0.05)
+
+
+def test_a_short_window_says_the_low_edge_it_holds() -> None:
+    stick, resp = _session(duration_s=30.0, onset_s=5.0)
+    r = detect(stick, resp)
+    assert r.supported
+    assert r.band_rad_s is not None
+    assert r.band_rad_s[0] == pytest.approx(0.63, abs=0.01)
+    assert "holds three cycles only from 0.63 rad/s" in r.reason

@@ -150,15 +150,9 @@ def detect(
                 )
             low_found = _run(low, cfg, detectors)
             low_screen = build_episodes(low_found, low, cfg, saturated_time_s, saturated)
-            # an oscillation the upper channel holds is its episode; the low channel adds only
-            # what lies apart from every upper-channel episode
-            taken = [(e.start_s - cfg.merge_gap_s, e.end_s + cfg.merge_gap_s) for e in episodes]
-
-            def apart(start_s: float, end_s: float) -> bool:
-                return all(end_s < a or start_s > b for a, b in taken)
-
-            episodes += [e for e in low_screen.episodes if apart(e.start_s, e.end_s)]
-            rejected += [r for r in low_screen.rejected if apart(r.start_s, r.end_s)]
+            episodes, rejected = _combine(
+                episodes, rejected, low_screen.episodes, low_screen.rejected, feats.band_rad_s[0], cfg
+            )
             found += low_found
     episodes.sort(key=lambda e: e.start_s)
     rejected.sort(key=lambda r: r.start_s)
@@ -173,6 +167,35 @@ def detect(
         features=feats,
         low_features=low_feats,
     )
+
+
+def _combine(
+    upper: list[Episode],
+    upper_rejected: list[Rejection],
+    low: tuple[Episode, ...],
+    low_rejected: tuple[Rejection, ...],
+    split_rad_s: float,
+    cfg: DetectConfig,
+) -> tuple[list[Episode], list[Rejection]]:
+    """The two channels' episodes as one list: where they overlap (within ``merge_gap_s``) the
+    episode whose frequency lies in its own channel stands; the upper channel's stands where
+    both do. An upper-channel episode below its channel's edge is the low oscillation seen
+    through the edge of its filter, and the low channel's episode replaces it."""
+
+    def near(a: Episode | Rejection, b: Episode | Rejection) -> bool:
+        return a.start_s <= b.end_s + cfg.merge_gap_s and b.start_s <= a.end_s + cfg.merge_gap_s
+
+    episodes = list(upper)
+    rejected = list(upper_rejected)
+    added: list[Episode] = []
+    for e in low:
+        hit = [u for u in episodes if near(u, e)]
+        if all(u.frequency_rad_s < split_rad_s for u in hit):
+            episodes = [u for u in episodes if u not in hit] + [e]
+            added.append(e)
+    rejected += [r for r in low_rejected if not any(near(u, r) for u in episodes)]
+    rejected = [r for r in rejected if not any(near(r, e) for e in added)]
+    return episodes, rejected
 
 
 def _run(feats: Features, cfg: DetectConfig, detectors: tuple[str, ...]) -> list[Detection]:
