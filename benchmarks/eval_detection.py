@@ -58,9 +58,7 @@ from pio_inspect.detect import (  # noqa: E402
     DetectConfig,
     SampledSignal,
     compute_features,
-    merge_episodes,
-    rover_detect,
-    scalogram_detect,
+    detect_on_features,
 )
 from pio_inspect.detect.features import Features  # noqa: E402
 from pio_inspect.detect.scalogram import Scalogram, scalogram  # noqa: E402
@@ -115,6 +113,10 @@ class Prepared:
     features_no_target: Features | None
     scalogram: Scalogram | None
     scalogram_no_target: Scalogram | None
+    low: Features | None
+    low_no_target: Features | None
+    low_scalogram: Scalogram | None
+    low_scalogram_no_target: Scalogram | None
     clean_time_s: np.ndarray
     clean_pitch_bp: np.ndarray
     sat_time_s: np.ndarray
@@ -361,6 +363,11 @@ def prepare(s: Session, config: DetectConfig) -> Prepared:
     tt = _decimate(r.time_s, r.target_rad, s.log_rate_hz, s.cut_s)
     feats = compute_features(st, at, config, tt)
     bare = compute_features(st, at, config)
+    channels = config.channels()
+    low = compute_features(st, at, config, tt, channels[1]) if len(channels) > 1 else None
+    low_bare = compute_features(st, at, config, None, channels[1]) if len(channels) > 1 else None
+    low = low if isinstance(low, Features) else None
+    low_bare = low_bare if isinstance(low_bare, Features) else None
     sat = _decimate(r.time_s, r.rate_saturated.astype(float), s.log_rate_hz, s.cut_s)
     return Prepared(
         session=s,
@@ -369,6 +376,10 @@ def prepare(s: Session, config: DetectConfig) -> Prepared:
         features_no_target=bare if isinstance(bare, Features) else None,
         scalogram=scalogram(feats, config) if isinstance(feats, Features) else None,
         scalogram_no_target=scalogram(bare, config) if isinstance(bare, Features) else None,
+        low=low,
+        low_no_target=low_bare,
+        low_scalogram=None if low is None else scalogram(low, config),
+        low_scalogram_no_target=None if low_bare is None else scalogram(low_bare, config),
         clean_time_s=clean_t[::10].copy(),
         clean_pitch_bp=pitch_bp[::10].copy(),
         sat_time_s=sat.time_s,
@@ -401,10 +412,14 @@ def _frequency(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
 def episodes_of(p: Prepared, config: DetectConfig, with_target: bool = True) -> tuple:  # type: ignore[type-arg]
     f = p.features if with_target else p.features_no_target
     sg = p.scalogram if with_target else p.scalogram_no_target
+    low = p.low if with_target else p.low_no_target
+    low_sg = p.low_scalogram if with_target else p.low_scalogram_no_target
     if f is None:
         return ()
-    dets = rover_detect(f, config) + scalogram_detect(f, config, sg)
-    return merge_episodes(dets, f, config, p.sat_time_s, p.saturated)
+    screen, _ = detect_on_features(
+        f, low, config, p.sat_time_s, p.saturated, scalograms=(sg, low_sg)
+    )
+    return screen.episodes
 
 
 def score_one(p: Prepared, config: DetectConfig, with_target: bool = True) -> Outcome:

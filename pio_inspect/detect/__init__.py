@@ -10,7 +10,7 @@ non-overlapping :class:`Episode` records (:mod:`.episodes`). Thresholds live in
 from __future__ import annotations
 
 from .config import DetectConfig, RoverConfig, ScalogramConfig
-from .detector import DETECTORS, DetectionResult, detect
+from .detector import DETECTORS, DetectionResult, detect, detect_on_features
 from .episodes import Detection, Episode, EpisodeScreen, Rejection, build_episodes, merge_episodes
 from .features import Features, HalfCycles, SampledSignal, compute_features
 from .modes import stick_commands_attitude
@@ -36,6 +36,7 @@ __all__ = [
     "compute_features",
     "detect",
     "detect_in_record",
+    "detect_on_features",
     "estimate_stick_sign",
     "merge_episodes",
     "rover_detect",

@@ -6,12 +6,12 @@ import math
 from dataclasses import dataclass, field
 
 from .config import DetectConfig
-from .episodes import Detection, Episode, Rejection, build_episodes
+from .episodes import Detection, Episode, EpisodeScreen, Rejection, build_episodes
 from .features import BoolArray, Features, FloatArray, SampledSignal, compute_features
 from .rover import rover_detect
-from .scalogram import scalogram_detect
+from .scalogram import Scalogram, scalogram_detect
 
-__all__ = ["DETECTORS", "DetectionResult", "detect"]
+__all__ = ["DETECTORS", "DetectionResult", "detect", "detect_on_features"]
 
 #: Detector names, in the order they run.
 DETECTORS: tuple[str, ...] = ("rover", "scalogram")
@@ -120,9 +120,6 @@ def detect(
     rate = min(stick.rate_hz, response.rate_hz)
     if isinstance(feats, str):
         return DetectionResult(supported=False, reason=feats, source_rate_hz=rate)
-    found = _run(feats, cfg, detectors)
-    screen = build_episodes(found, feats, cfg, saturated_time_s, saturated)
-    episodes, rejected = list(screen.episodes), list(screen.rejected)
     notes: list[str] = []
     if feats.band_rad_s[1] < cfg.band_rad_s[1]:
         notes.append(
@@ -136,9 +133,7 @@ def detect(
     if len(channels) > 1:
         low = compute_features(stick, response, cfg, target, channels[1])
         if isinstance(low, str):
-            notes.append(
-                f"oscillations below {channels[1][1]:g} rad/s were not examined: {low}"
-            )
+            notes.append(f"oscillations below {channels[1][1]:g} rad/s were not examined: {low}")
         else:
             low_feats = low
             band = (low.band_rad_s[0], band[1])
@@ -148,24 +143,57 @@ def detect(
                     f"the log's length ({span:.0f} s) holds three cycles only from "
                     f"{low.band_rad_s[0]:.2f} rad/s; slower oscillations cannot be seen"
                 )
-            low_found = _run(low, cfg, detectors)
-            low_screen = build_episodes(low_found, low, cfg, saturated_time_s, saturated)
-            episodes, rejected = _combine(
-                episodes, rejected, low_screen.episodes, low_screen.rejected, feats.band_rad_s[0], cfg
-            )
-            found += low_found
-    episodes.sort(key=lambda e: e.start_s)
-    rejected.sort(key=lambda r: r.start_s)
+    screen, found = detect_on_features(
+        feats, low_feats, cfg, saturated_time_s, saturated, detectors=detectors
+    )
+    episodes, rejected = screen.episodes, screen.rejected
     return DetectionResult(
         supported=True,
         reason="; ".join(notes),
-        episodes=tuple(episodes),
-        rejected=tuple(rejected),
-        detections=tuple(sorted(found, key=lambda d: d.start_s)),
+        episodes=episodes,
+        rejected=rejected,
+        detections=found,
         band_rad_s=band,
         source_rate_hz=feats.source_rate_hz,
         features=feats,
         low_features=low_feats,
+    )
+
+
+def detect_on_features(
+    features: Features,
+    low_features: Features | None,
+    config: DetectConfig,
+    saturated_time_s: FloatArray | None = None,
+    saturated: BoolArray | None = None,
+    *,
+    detectors: tuple[str, ...] = DETECTORS,
+    scalograms: tuple[Scalogram | None, Scalogram | None] = (None, None),
+) -> tuple[EpisodeScreen, tuple[Detection, ...]]:
+    """The detectors and the episode builder on features already computed: the band's upper
+    channel and, where there is one, its low channel (:meth:`DetectConfig.channels`), combined
+    as :func:`detect` does. ``scalograms`` may give each channel's metrics (computed with the
+    same window and hop) to re-threshold without recomputing.
+
+    Returns
+    -------
+    The episodes and set-aside intervals, and every raw detection in time order.
+    """
+    found = _run(features, config, detectors, scalograms[0])
+    screen = build_episodes(found, features, config, saturated_time_s, saturated)
+    episodes, rejected = list(screen.episodes), list(screen.rejected)
+    if low_features is not None:
+        low_found = _run(low_features, config, detectors, scalograms[1])
+        low = build_episodes(low_found, low_features, config, saturated_time_s, saturated)
+        episodes, rejected = _combine(
+            episodes, rejected, low.episodes, low.rejected, features.band_rad_s[0], config
+        )
+        found += low_found
+    episodes.sort(key=lambda e: e.start_s)
+    rejected.sort(key=lambda r: r.start_s)
+    return (
+        EpisodeScreen(tuple(episodes), tuple(rejected)),
+        tuple(sorted(found, key=lambda d: d.start_s)),
     )
 
 
@@ -198,10 +226,12 @@ def _combine(
     return episodes, rejected
 
 
-def _run(feats: Features, cfg: DetectConfig, detectors: tuple[str, ...]) -> list[Detection]:
+def _run(
+    feats: Features, cfg: DetectConfig, detectors: tuple[str, ...], metrics: Scalogram | None
+) -> list[Detection]:
     found: list[Detection] = []
     if "rover" in detectors:
         found += rover_detect(feats, cfg)
     if "scalogram" in detectors:
-        found += scalogram_detect(feats, cfg)
+        found += scalogram_detect(feats, cfg, metrics)
     return found
