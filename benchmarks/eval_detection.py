@@ -416,9 +416,7 @@ def episodes_of(p: Prepared, config: DetectConfig, with_target: bool = True) -> 
     low_sg = p.low_scalogram if with_target else p.low_scalogram_no_target
     if f is None:
         return ()
-    screen, _ = detect_on_features(
-        f, low, config, p.sat_time_s, p.saturated, scalograms=(sg, low_sg)
-    )
+    screen, _ = detect_on_features(f, low, config, p.sat_time_s, p.saturated, scalograms=(sg, low_sg))
     return screen.episodes
 
 

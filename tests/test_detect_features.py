@@ -161,7 +161,10 @@ def test_a_short_log_raises_the_low_channel_edge_to_three_cycles() -> None:
     assert f.band_rad_s[0] == pytest.approx(2 * math.pi * 3 / (30.0 - 1 / FS), rel=1e-3)
     t = np.arange(0.0, 20.0, 1.0 / FS)
     out = compute_features(
-        SampledSignal(t, np.sin(3 * t)), SampledSignal(t, np.sin(3 * t)), DetectConfig(), band_rad_s=(0.5, 1.0)
+        SampledSignal(t, np.sin(3 * t)),
+        SampledSignal(t, np.sin(3 * t)),
+        DetectConfig(),
+        band_rad_s=(0.5, 1.0),
     )
     assert isinstance(out, str)
     assert "three cycles" in out

@@ -24,8 +24,8 @@ from pio_inspect.sim.tasks import GainSchedule, Remnant
 
 pytest.importorskip("jsbsim")
 
-from pio_inspect.fly import FlightCondition, SessionSpec, fly  # noqa: E402
-from pio_inspect.fly.record import history, truth  # noqa: E402
+from pio_inspect.fly import FlightCondition, SessionSpec, fly
+from pio_inspect.fly.record import history, truth
 
 D = math.pi / 180.0
 
@@ -53,7 +53,9 @@ def cub_pio(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, o
     return path, truth(session), full_travel
 
 
-def test_the_flown_session_is_the_violent_slow_pio(cub_pio: tuple[Path, dict[str, object], float]) -> None:
+def test_the_flown_session_is_the_violent_slow_pio(
+    cub_pio: tuple[Path, dict[str, object], float],
+) -> None:
     path, doc, full_travel = cub_pio
     hg = doc["high_gain"]
     assert isinstance(hg, dict)

@@ -391,7 +391,10 @@ def build_episodes(
             # peak is taken among the cycles beyond that where there are any
             settle = 2.0 * math.pi / features.filter_band_rad_s[0]
             steady = [float(t[0]) + settle <= tp <= float(t[-1]) - settle for tp, _, _ in track]
-            cand = [a if ok or not any(steady) else -math.inf for (_, a, _), ok in zip(track, steady, strict=True)]
+            cand = [
+                a if ok or not any(steady) else -math.inf
+                for (_, a, _), ok in zip(track, steady, strict=True)
+            ]
             k = int(np.argmax(cand))
             amp = math.radians(track[k][1])
             near = [w for _, _, w in track[max(k - 1, 0) : k + 2]]
