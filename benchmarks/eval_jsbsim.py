@@ -8,7 +8,8 @@ Two fixed sets of sessions, flown by ``pio_inspect.fly`` through a rate-limited 
 - the **tuning** set: the first grid (five aircraft, two McRuer pilots, remnant seed 11, a calm and
   a PIO session each: 20 sessions, run before the band reached 0.5 rad/s), plus the sessions looked
   at while building the low channel and the tracking rule: the violent slow J3Cub PIO of the
-  detector's test (seed 0) and calm sessions with a large target sine (seed 11);
+  detector's test (seed 0) and calm sessions with a large target sine (seed 11), among them
+  two with a 3 deg sine at 2.5 or 3.2 rad/s added after the held-out set was fixed;
 - the **held-out** set, fixed before any of it was flown and never tuned on: seven aircraft (the
   five plus the c182 and the A-4, whose calm gains were chosen from their flown truth), two pilots
   (one new), three new remnant seeds (21, 22, 23) with the rate limit at 1, 0.75 and 1.25 times the
@@ -29,7 +30,9 @@ Scoring: a PIO session is detected when an episode overlaps 40-95 s (-120 s for 
 which do not relax); a calm session with any episode is a false alarm. Rates carry two-sided 95%
 Clopper-Pearson intervals. Identification: the rate limit (normalised per second, the truth's
 ``rate_limit_normalised_per_s``) on PIO sessions; the pilot's gain and delay on calm sessions (the
-gain in the log's normalised stick per rad: ``Kp / full_scale``).
+gain in the log's normalised stick per rad: ``Kp / full_scale``), fitted on the plain calm sessions
+only (the PIO, slow-PIO and large-sine sessions are analysed without the pilot fit, which detection
+does not use and which is most of the analysis's time).
 
 The flown sessions are cached under ``benchmarks/.cache/jsbsim/`` (not committed; ``--fresh``
 flies again), and each analysis beside them, keyed by a hash of the analysis code, so that a second
@@ -80,6 +83,9 @@ SEEDS = (11, 12)
 SEEDS_HELD_OUT = ((21, 1.0), (22, 0.75), (23, 1.25))
 SINES = ((2.0, 0.31), (1.2, 0.73), (0.6, 1.57))
 LARGE_SINES = (((2.0, 0.31), (1.2, 0.73), (4.0, 1.57)), ((2.0, 0.31), (4.0, 1.2)))
+#: tried after the held-out set was fixed (so tuning only): a 3 deg sine where the calm loop's
+#: attitude lags the stick by about 100 deg, as in the issue's false alarm
+FAST_SINES = (((2.0, 0.31), (3.0, 2.5)), ((2.0, 0.31), (3.0, 3.2)))
 PIO_WINDOW_S = (40.0, 95.0)
 SLOW_WINDOW_S = (40.0, 120.0)
 DOC = ROOT / "docs" / "fly.md"
@@ -123,7 +129,7 @@ def tuning_cases() -> list[Case]:
                 out.append(Case(ac, kt, kp, pilot, rl, SEEDS[0], pio))
     out.append(Case("J3Cub", 60.0, 1.0, PILOTS[0], 2.5, 0, True, gain_factor=10.0, kind="slow"))
     for ac, kt, kp, rl in AIRCRAFT[:3]:
-        for task in LARGE_SINES:
+        for task in LARGE_SINES + FAST_SINES:
             out.append(Case(ac, kt, kp, PILOTS[0], rl, SEEDS[0], False, task=task, kind="large sine"))
     return out
 
@@ -194,14 +200,17 @@ def run_case(job: tuple[Case, bool, str]) -> dict[str, Any]:
     cached = CACHE / f"{case.key}.{code}.row.json"
     if cached.exists() and not fresh:
         row = json.loads(cached.read_text(encoding="utf-8"))
+        if case.kind == "large sine" and "episodes_no_target" not in row:
+            row["episodes_no_target"] = _without_target(csv)
+            cached.write_text(json.dumps(row), encoding="utf-8")
         row["case"] = case
         return row
     import pio_inspect.analysis as analysis
 
     fit_pilot = analysis._pilot
-    if case.pio:
-        # the pilot is scored on calm sessions only, and detection does not use the pilot fit
-        # (it is the what-if's): a PIO session skips it, which is most of the analysis's time
+    if case.pio or case.kind:
+        # the pilot is scored on the plain calm sessions only, and detection does not use the
+        # pilot fit (it is the what-if's): the other sessions skip it, most of the analysis's time
         analysis._pilot = lambda *a, **k: (None, ())  # type: ignore[assignment]
     try:
         res = analyse_record(read_log(csv), AnalyseOptions(whatif=False))
@@ -218,9 +227,24 @@ def run_case(job: tuple[Case, bool, str]) -> dict[str, Any]:
         row["kp_err"] = pm.params.kp / true_kp - 1.0
         row["tau_err_s"] = pm.params.tau_s - case.pilot[2]
         row["vaf"] = pm.vaf
+    if case.kind == "large sine":
+        row["episodes_no_target"] = _without_target(csv)
     cached.write_text(json.dumps(row), encoding="utf-8")
     row["case"] = case
     return row
+
+
+def _without_target(csv: Path) -> list[tuple[float, float, float]]:
+    """The episodes of the session read as a log without its target (a tlog carries none):
+    the detectors alone (``detect_in_record``), the target's column dropped."""
+    from dataclasses import replace
+
+    from parsers import read_log
+    from pio_inspect.detect import detect_in_record
+
+    rec = read_log(csv)
+    bare = replace(rec, signals={k: v for k, v in rec.signals.items() if k != "pitch_target"})
+    return [(e.start_s, e.end_s, e.frequency_rad_s) for e in detect_in_record(bare).episodes]
 
 
 PAPER_PCD = (0.8, 0.35, 1.0)
@@ -433,9 +457,12 @@ def summary(rows: list[dict[str, Any]], name: str) -> str:
     marg = [r for r in rows if label(r) == "marginal"]
     found = sum(detected(r) for r in pio)
     alarms = sum(bool(r["episodes"]) for r in calm)
+    sines = [r for r in calm if r["case"].kind == "large sine"]
+    bare = sum(bool(r.get("episodes_no_target")) for r in sines)
     return (
         f"| {name} | {len(rows)} | {len(pio)} | {len(calm)} | {len(marg)} | "
-        f"{_rate(found, len(pio))} | {_rate(alarms, len(calm))} |"
+        f"{_rate(found, len(pio))} | {_rate(alarms, len(calm))} | "
+        f"{sum(bool(r['episodes']) for r in sines)}/{len(sines)} | {bare}/{len(sines)} |"
     )
 
 
@@ -502,8 +529,9 @@ def main(argv: list[str] | None = None) -> int:
                 flush=True,
             )
     head = (
-        "| set | sessions | PIO | calm | marginal | PIO detected | false alarms |\n"
-        "| --- | --- | --- | --- | --- | --- | --- |"
+        "| set | sessions | PIO | calm | marginal | PIO detected | false alarms | "
+        "of which large-sine sessions | those read without their target |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     )
     id_head = (
         "| set | rate limit (PIO sessions) | pilot fits (calm) | pilot Kp abs. err median / p90 | "
