@@ -8,8 +8,8 @@ Two fixed sets of sessions, flown by ``pio_inspect.fly`` through a rate-limited 
 - the **tuning** set: the first grid (five aircraft, two McRuer pilots, remnant seed 11, a calm and
   a PIO session each: 20 sessions, run before the band reached 0.5 rad/s), plus the sessions looked
   at while building the low channel and the tracking rule: the violent slow J3Cub PIO of the
-  detector's test (seed 0) and calm sessions with a large target sine (seed 11), among them
-  two with a 3 deg sine at 2.5 or 3.2 rad/s added after the held-out set was fixed;
+  detector's test (seed 0) and calm sessions with a large target sine (seed 11), six of them
+  (three aircraft, a 3 deg sine at 2.5 or 3.2 rad/s) added after the held-out set was fixed;
 - the **held-out** set, fixed before any of it was flown and never tuned on: seven aircraft (the
   five plus the c182 and the A-4, whose calm gains were chosen from their flown truth), two pilots
   (one new), three new remnant seeds (21, 22, 23) with the rate limit at 1, 0.75 and 1.25 times the
