@@ -12,18 +12,23 @@ The pymavlink engine (:mod:`parsers._mavlink_ref`) is the reference this module 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
-import numba
 import numpy as np
 import numpy.typing as npt
+from numpy.lib.stride_tricks import sliding_window_view
 
 from ._mavlink_dialect import crc_extra_table, message_name, spec_by_id, spec_by_name
+from ._tlog_chain import CrcTerms, walk_clean
 from ._tlog_scan import MAX_ENTRY, RESYNC_WINDOW_US, MessageTable, TlogScan, finish_tables
 
-__all__ = ["CHUNK_BYTES", "scan_fast", "x25_crc"]
+__all__ = ["CHUNK_BYTES", "Walker", "scan_fast", "x25_crc"]
+
+#: How clean stretches are walked (see :func:`scan_fast`).
+Walker = Literal["auto", "compiled"]
 
 #: Bytes read per chunk.
 CHUNK_BYTES = 8 * 1024 * 1024
@@ -63,210 +68,13 @@ def _crc_tables() -> npt.NDArray[np.int64]:
 _CRC_TABLE = _crc_tables()
 
 
-@numba.njit(cache=True, nogil=True)
-def _x25(
-    buf: npt.NDArray[np.uint8], start: int, end: int, extra: int, crc_table: npt.NDArray[np.int64]
-) -> int:
-    crc = 0xFFFF
-    i = start
-    while i + 4 <= end:
-        crc = (
-            crc_table[3, (crc ^ int(buf[i])) & 0xFF]
-            ^ crc_table[2, ((crc >> 8) ^ int(buf[i + 1])) & 0xFF]
-            ^ crc_table[1, int(buf[i + 2])]
-            ^ crc_table[0, int(buf[i + 3])]
-        )
-        i += 4
-    while i < end:
-        crc = (crc >> 8) ^ crc_table[0, (crc ^ int(buf[i])) & 0xFF]
-        i += 1
-    if extra >= 0:
-        crc = (crc >> 8) ^ crc_table[0, (crc ^ extra) & 0xFF]
-    return int(crc)
-
-
 def x25_crc(data: bytes, extra: int = -1) -> int:
     """X.25 CRC of ``data`` (then ``extra`` when >= 0), as the compiled walker computes it."""
-    return int(_x25(np.frombuffer(data, dtype=np.uint8), 0, len(data), extra, _CRC_TABLE))
+    from ._mavlink_kernels import x25
+
+    return int(x25(np.frombuffer(data, dtype=np.uint8), 0, len(data), extra, _CRC_TABLE))
 
 
-@numba.njit(cache=True, nogil=True)
-def _check(
-    buf: npt.NDArray[np.uint8],
-    n: int,
-    pos: int,
-    table: npt.NDArray[np.int16],
-    crc_table: npt.NDArray[np.int64],
-) -> tuple[int, int]:
-    """Classify the entry at ``pos``: (code, entry length)."""
-    marker = buf[pos + 8]
-    if marker == 0xFE:
-        hdr = 6
-        plen = int(buf[pos + 9])
-        length = 8 + hdr + plen + 2
-        msgid = int(buf[pos + 13])
-        flags = 0
-    elif marker == 0xFD:
-        if pos + 18 > n:
-            return _SHORT, 0
-        hdr = 10
-        plen = int(buf[pos + 9])
-        flags = int(buf[pos + 10])
-        length = 8 + hdr + plen + 2
-        if flags & 1:
-            length += 13
-        msgid = int(buf[pos + 15]) | (int(buf[pos + 16]) << 8) | (int(buf[pos + 17]) << 16)
-    else:
-        return _BAD_MARKER, 0
-    if pos + length > n:
-        return _SHORT, length
-    if flags & 0xFE:
-        return _BAD_FRAME, length
-    extra = -1
-    if msgid < table.size:
-        extra = int(table[msgid])
-    if extra < 0:
-        return _UNKNOWN, length
-    end = pos + 8 + hdr + plen
-    crc = _x25(buf, pos + 9, end, extra, crc_table)
-    if crc != (int(buf[end]) | (int(buf[end + 1]) << 8)):
-        return _BAD_FRAME, length
-    return _OK, length
-
-
-@numba.njit(cache=True, nogil=True)
-def _read_ts(buf: npt.NDArray[np.uint8], pos: int) -> int:
-    ts = 0
-    for i in range(8):
-        ts = (ts << 8) | int(buf[pos + i])
-    return ts
-
-
-@numba.njit(cache=True, nogil=True)
-def _walk(
-    buf: npt.NDArray[np.uint8],
-    base: int,
-    final: bool,
-    table: npt.NDArray[np.int16],
-    crc_table: npt.NDArray[np.int64],
-    state: npt.NDArray[np.int64],
-    e_off: npt.NDArray[np.int64],
-    e_ts: npt.NDArray[np.uint64],
-    e_kind: npt.NDArray[np.uint8],
-    e_head: npt.NDArray[np.int64],
-) -> tuple[int, int]:
-    """Walk ``buf`` (file bytes from ``base``); return (entries found, where the next chunk resumes).
-
-    ``e_head`` rows get (message id, system, component, sequence, CRC, payload offset in ``buf``,
-    payload length) of each entry kept.
-    """
-    n = buf.size
-    count = 0
-    pos = 0
-    window = np.uint64(RESYNC_WINDOW_US)
-    # The state lives in locals inside the loop and is written back once at the end.
-    in_sync = state[_S_IN_SYNC] == 1
-    have_last = state[_S_HAVE_LAST] == 1
-    last = np.uint64(state[_S_LAST_TS])
-    valid = state[_S_VALID]
-    bad = state[_S_BAD]
-    first_bad = state[_S_FIRST_BAD]
-    skipped = state[_S_SKIPPED]
-    first_skip = state[_S_FIRST_SKIP]
-    skip_start = state[_S_SKIP_START]
-    skip_short = state[_S_SKIP_SHORT] == 1
-    trunc = state[_S_TRUNC]
-    while True:
-        if not final and pos + _MARGIN > n:
-            break
-        if pos + _MIN_ENTRY > n:
-            if in_sync:
-                if pos < n:
-                    trunc = base + pos
-            elif skip_short:
-                trunc = skip_start
-            else:
-                skipped += base + n - skip_start
-                if first_skip < 0:
-                    first_skip = skip_start
-            pos = n
-            break
-        code, length = _check(buf, n, pos, table, crc_table)
-        ok = False
-        if code == _OK:
-            if in_sync or not have_last:
-                ok = True
-            else:
-                ts = np.uint64(_read_ts(buf, pos))
-                if ts >= last:
-                    ok = bool(ts - last <= window)
-                else:
-                    ok = bool(last - ts <= window)
-        elif code == _UNKNOWN and in_sync:
-            nxt = pos + length
-            at_end = nxt == n and final
-            chained = nxt + 9 <= n and (buf[nxt + 8] == 0xFE or buf[nxt + 8] == 0xFD)
-            ok = at_end or chained
-        if ok:
-            if not in_sync:
-                skipped += base + pos - skip_start
-                if first_skip < 0:
-                    first_skip = skip_start
-                in_sync = True
-            ts = np.uint64(_read_ts(buf, pos))
-            e_off[count] = base + pos
-            e_ts[count] = ts
-            e_kind[count] = code
-            if buf[pos + 8] == 0xFE:
-                hdr = 6
-                e_head[count, 0] = buf[pos + 13]
-                e_head[count, 1] = buf[pos + 11]
-                e_head[count, 2] = buf[pos + 12]
-                e_head[count, 3] = buf[pos + 10]
-            else:
-                hdr = 10
-                e_head[count, 0] = (
-                    int(buf[pos + 15]) | (int(buf[pos + 16]) << 8) | (int(buf[pos + 17]) << 16)
-                )
-                e_head[count, 1] = buf[pos + 13]
-                e_head[count, 2] = buf[pos + 14]
-                e_head[count, 3] = buf[pos + 12]
-            plen = int(buf[pos + 9])
-            crc_at = pos + 8 + hdr + plen
-            e_head[count, 4] = int(buf[crc_at]) | (int(buf[crc_at + 1]) << 8)
-            e_head[count, 5] = pos + 8 + hdr
-            e_head[count, 6] = plen
-            count += 1
-            if code == _OK:
-                valid += 1
-                have_last = True
-                last = ts
-            pos += length
-        else:
-            if in_sync:
-                if code == _BAD_FRAME:
-                    bad += 1
-                    if first_bad < 0:
-                        first_bad = base + pos
-                in_sync = False
-                skip_start = base + pos
-                skip_short = code == _SHORT
-            pos += 1
-    state[_S_IN_SYNC] = 1 if in_sync else 0
-    state[_S_HAVE_LAST] = 1 if have_last else 0
-    state[_S_LAST_TS] = np.int64(last)
-    state[_S_VALID] = valid
-    state[_S_BAD] = bad
-    state[_S_FIRST_BAD] = first_bad
-    state[_S_SKIPPED] = skipped
-    state[_S_FIRST_SKIP] = first_skip
-    state[_S_SKIP_START] = skip_start
-    state[_S_SKIP_SHORT] = 1 if skip_short else 0
-    state[_S_TRUNC] = trunc
-    return count, pos
-
-
-@numba.njit(cache=True, nogil=True)
 def _gather(
     buf: npt.NDArray[np.uint8],
     pay: npt.NDArray[np.int64],
@@ -274,12 +82,10 @@ def _gather(
     size: int,
 ) -> npt.NDArray[np.uint8]:
     """Payloads into a zero-padded (rows, size) matrix, as pymavlink pads short payloads."""
-    out = np.zeros((pay.size, size), dtype=np.uint8)
-    for r in range(pay.size):
-        m = min(int(plen[r]), size)
-        start = pay[r]
-        for c in range(m):
-            out[r, c] = buf[start + c]
+    if pay.size and int(pay.max()) + size > buf.size:  # a payload near the end of the file
+        buf = np.concatenate((buf, np.zeros(size, dtype=np.uint8)))
+    out = sliding_window_view(buf, size)[pay]
+    out[np.arange(size)[None, :] >= plen[:, None]] = 0
     return out
 
 
@@ -390,13 +196,81 @@ class _Collector:
         return out
 
 
+def _walk_chunk(
+    buf: npt.NDArray[np.uint8],
+    base: int,
+    final: bool,
+    table: npt.NDArray[np.int16],
+    state: npt.NDArray[np.int64],
+    walker: Walker,
+) -> tuple[
+    npt.NDArray[np.int64],
+    npt.NDArray[np.uint64],
+    npt.NDArray[np.uint8],
+    npt.NDArray[np.int64],
+    int,
+]:
+    """The entries of one chunk and where the next chunk resumes (a chunk offset).
+
+    While in sync, the numpy walk follows the chain of clean entries; the compiled walker continues
+    from the first entry it would not keep (or walks the whole chunk when out of sync).
+    """
+    parts: list[tuple[Any, ...]] = []
+    start = 0
+    if walker == "auto" and state[_S_IN_SYNC] == 1:
+        chain = walk_clean(buf, 0, base, final, _MARGIN, table, _crc_terms())
+        parts.append((chain.offset, chain.rx_us, chain.kind, chain.head))
+        valid = int(np.count_nonzero(chain.kind == _OK))
+        if valid:
+            state[_S_VALID] += valid
+            state[_S_HAVE_LAST] = 1
+            state[_S_LAST_TS] = np.int64(chain.rx_us[chain.kind == _OK][-1])
+        if chain.truncated:
+            state[_S_TRUNC] = base + chain.stop
+        if not chain.handover:
+            return (*_concat(parts), chain.stop)
+        start = chain.stop
+    from ._mavlink_kernels import walk
+
+    rest = buf[start:]
+    cap = rest.size // _MIN_ENTRY + 1
+    e_off = np.empty(cap, np.int64)
+    e_ts = np.empty(cap, np.uint64)
+    e_kind = np.empty(cap, np.uint8)
+    e_head = np.empty((cap, _HEAD_COLS), np.int64)
+    count, resume = walk(
+        rest, base + start, final, table, _CRC_TABLE, state, e_off, e_ts, e_kind, e_head
+    )
+    e_head[:count, 5] += start  # payload offsets in ``buf``, not in ``rest``
+    parts.append((e_off[:count], e_ts[:count], e_kind[:count], e_head[:count]))
+    return (*_concat(parts), start + resume)
+
+
+def _concat(
+    parts: list[tuple[Any, ...]],
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.uint64], npt.NDArray[np.uint8], npt.NDArray[np.int64]]:
+    if len(parts) == 1:
+        return parts[0]  # type: ignore[return-value]
+    return tuple(np.concatenate(cols) for cols in zip(*parts, strict=True))  # type: ignore[return-value]
+
+
+@functools.cache
+def _crc_terms() -> CrcTerms:
+    return CrcTerms(_CRC_TABLE[0])
+
+
 def scan_fast(
     path: str | Path,
     wanted: Iterable[str],
     progress: Callable[[int, int], None] | None = None,
     chunk_bytes: int = CHUNK_BYTES,
+    walker: Walker = "auto",
 ) -> TlogScan:
     """Walk the tlog at ``path`` and decode the ``wanted`` message types (see module docstring).
+
+    ``walker="auto"`` walks clean stretches in numpy (:mod:`parsers._tlog_chain`) and hands damaged
+    ones to the compiled walker; ``"compiled"`` uses the compiled walker throughout (the reference,
+    slower to start). Both give the same scan.
 
     Raises
     ------
@@ -422,15 +296,8 @@ def scan_fast(
             done += len(data)
             final = len(data) < chunk_bytes or done >= size
             buf = np.frombuffer(carry + data, dtype=np.uint8)
-            cap = buf.size // _MIN_ENTRY + 1
-            e_off = np.empty(cap, np.int64)
-            e_ts = np.empty(cap, np.uint64)
-            e_kind = np.empty(cap, np.uint8)
-            e_head = np.empty((cap, _HEAD_COLS), np.int64)
-            count, resume = _walk(
-                buf, base, final, table, _CRC_TABLE, state, e_off, e_ts, e_kind, e_head
-            )
-            collector.add(buf, e_off[:count], e_ts[:count], e_kind[:count], e_head[:count])
+            e_off, e_ts, e_kind, e_head, resume = _walk_chunk(buf, base, final, table, state, walker)
+            collector.add(buf, e_off, e_ts, e_kind, e_head)
             if progress is not None:
                 progress(min(done, size), size)
             if final:
