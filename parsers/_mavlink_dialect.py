@@ -130,39 +130,40 @@ def _build_spec(cls: Any) -> MessageSpec:
 
 
 @functools.cache
-def _specs() -> tuple[dict[int, MessageSpec], dict[str, MessageSpec]]:
-    by_id: dict[int, MessageSpec] = {}
-    by_name: dict[str, MessageSpec] = {}
-    for msgid, cls in dialect().mavlink_map.items():
-        spec = _build_spec(cls)
-        by_id[int(msgid)] = spec
-        by_name[spec.name] = spec
-    return by_id, by_name
+def _spec_of(msgid: int) -> MessageSpec | None:
+    cls = dialect().mavlink_map.get(msgid)
+    return _build_spec(cls) if cls is not None else None
+
+
+@functools.cache
+def _ids_by_name() -> dict[str, int]:
+    return {str(cls.msgname): int(msgid) for msgid, cls in dialect().mavlink_map.items()}
 
 
 def spec_by_id(msgid: int) -> MessageSpec | None:
     """The spec of a message id, or None when the dialect does not know it."""
-    return _specs()[0].get(msgid)
+    return _spec_of(int(msgid))
 
 
 def spec_by_name(name: str) -> MessageSpec | None:
     """The spec of a message name (``"RC_CHANNELS"``), or None when the dialect does not know it."""
-    return _specs()[1].get(name)
+    msgid = _ids_by_name().get(name)
+    return _spec_of(msgid) if msgid is not None else None
 
 
 def message_name(msgid: int) -> str:
     """The message's name, or ``UNKNOWN_<id>`` (pymavlink's spelling) for ids the dialect lacks."""
-    spec = spec_by_id(msgid)
-    return spec.name if spec is not None else f"UNKNOWN_{msgid}"
+    cls = dialect().mavlink_map.get(int(msgid))
+    return str(cls.msgname) if cls is not None else f"UNKNOWN_{msgid}"
 
 
 @functools.cache
 def crc_extra_table() -> npt.NDArray[np.int16]:
     """``crc_extra`` per message id (index), -1 where the dialect has no such message."""
-    by_id = _specs()[0]
-    table = np.full(max(by_id) + 1, -1, dtype=np.int16)
-    for msgid, spec in by_id.items():
-        table[msgid] = spec.crc_extra
+    classes = dialect().mavlink_map  # (the classes, not the specs: building every dtype is slow)
+    table = np.full(max(classes) + 1, -1, dtype=np.int16)
+    for msgid, cls in classes.items():
+        table[int(msgid)] = int(cls.crc_extra)
     return table
 
 

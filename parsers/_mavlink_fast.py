@@ -23,7 +23,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from ._mavlink_dialect import crc_extra_table, message_name, spec_by_id, spec_by_name
 from ._tlog_chain import CrcTerms, walk_clean
-from ._tlog_scan import MAX_ENTRY, RESYNC_WINDOW_US, MessageTable, TlogScan, finish_tables
+from ._tlog_scan import MAX_ENTRY, MessageTable, TlogScan, finish_tables
 
 __all__ = ["CHUNK_BYTES", "Walker", "scan_fast", "x25_crc"]
 
@@ -82,10 +82,12 @@ def _gather(
     size: int,
 ) -> npt.NDArray[np.uint8]:
     """Payloads into a zero-padded (rows, size) matrix, as pymavlink pads short payloads."""
-    if pay.size and int(pay.max()) + size > buf.size:  # a payload near the end of the file
+    if (int(pay.max()) if pay.size else 0) + size > buf.size:  # a payload near the end of the file
         buf = np.concatenate((buf, np.zeros(size, dtype=np.uint8)))
     out = sliding_window_view(buf, size)[pay]
-    out[np.arange(size)[None, :] >= plen[:, None]] = 0
+    short = np.flatnonzero(plen < size)
+    if short.size:
+        out[short] *= np.arange(size)[None, :] < plen[short, None]
     return out
 
 

@@ -59,11 +59,6 @@ def _x25(
     return int(crc)
 
 
-def x25_crc(data: bytes, extra: int = -1) -> int:
-    """X.25 CRC of ``data`` (then ``extra`` when >= 0), as the compiled walker computes it."""
-    return int(_x25(np.frombuffer(data, dtype=np.uint8), 0, len(data), extra, _CRC_TABLE))
-
-
 @numba.njit(cache=True, nogil=True)
 def _check(
     buf: npt.NDArray[np.uint8],

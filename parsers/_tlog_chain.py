@@ -145,7 +145,7 @@ def walk_clean(
     limit = n if final else n - margin  # the last entry start walked here
     # candidates: a marker 8 bytes on, and the two header bytes that give the length readable
     marker = buf[start + 8 : n - 2]
-    cand = np.flatnonzero((marker | 1) == 0xFD) + start
+    cand = np.flatnonzero((marker - np.uint8(0xFD)) <= 1) + start  # FD or FE (uint8 wraps)
     if cand.size == 0 or cand[0] != start:
         return _finish(_nothing(start), start, n, final, limit)
     # each candidate's entry length, and the candidate it chains to
@@ -162,8 +162,8 @@ def walk_clean(
     fits = (span <= n) & (pos + np.where(v2[path], 18, 16) <= n) & (pos <= limit)
     cut = int(np.argmin(fits)) if not fits.all() else pos.size
     path, pos, span = path[:cut], pos[:cut], span[:cut]
-    if pos.size and int(pos[-1]) + 18 > n:  # the last entry of the file is MAVLink 1 and short
-        head_bytes = np.concatenate((buf, np.zeros(2, np.uint8)))
+    if (int(pos[-1]) if pos.size else 0) + 18 > n:  # a short MAVLink 1 entry ends the file
+        head_bytes = np.concatenate((buf, np.zeros(18, np.uint8)))
     else:
         head_bytes = buf
     h = sliding_window_view(head_bytes, 18)[pos]  # timestamp 8, marker and header 10 per entry
@@ -243,25 +243,33 @@ def _crc_matches(
 ) -> npt.NDArray[np.bool_]:
     """Whether each frame's X.25 CRC (header after the marker, payload, ``crc_extra``) matches.
 
-    Frames are grouped by the number of bytes under their CRC; a group's bytes form a matrix (one
-    frame a row, right-aligned, ``crc_extra`` last), read two bytes at a time through
-    :meth:`CrcTerms.pair`.
+    Frames are grouped by the number of bytes under their CRC before ``crc_extra``; a group's bytes
+    form a matrix (a frame a row) read two bytes at a time, each pair looked up in
+    :meth:`CrcTerms.pair`. An odd count starts one byte early, at the frame's marker, whose term is
+    taken off again; ``crc_extra`` is folded in last.
     """
-    run = hdr + plen  # bytes under the CRC, crc_extra included
-    ok = np.zeros(pos.size, dtype=bool)
-    order = np.argsort(run, kind="stable")
-    runs, first = np.unique(run[order], return_index=True)
-    bounds = [*first.tolist(), pos.size]
-    for r, lo, hi in zip(runs.tolist(), bounds[:-1], bounds[1:], strict=True):
+    count = hdr + plen - 1  # bytes under the CRC before crc_extra
+    first = pos + 9 - (count & 1)
+    order = np.argsort(count.astype(np.uint16), kind="stable")
+    sizes = np.bincount(count)
+    counts = np.flatnonzero(sizes)
+    bounds = np.concatenate(([0], np.cumsum(sizes[counts])))
+    crc = np.empty(pos.size, dtype=np.uint16)
+    g = terms.byte_terms
+    windows = {}
+    for c, lo, hi in zip(counts.tolist(), bounds[:-1].tolist(), bounds[1:].tolist(), strict=True):
         rows = order[lo:hi]
-        width = r + (r & 1)  # an odd run gets a leading zero byte, which adds nothing
-        data = np.zeros((rows.size, width), dtype=np.uint8)
-        data[:, width - r : width - 1] = sliding_window_view(buf, r - 1)[pos[rows] + 9]
-        data[:, width - 1] = extra[rows]
-        pairs = np.ascontiguousarray(data.view("<u2").T)
-        crc = np.full(rows.size, terms.init[r], dtype=np.uint16)
-        half = width // 2
-        for c in range(half):
-            crc ^= terms.pair(half - 1 - c).take(pairs[c])
-        ok[rows] = crc == crc_field[rows]
-    return ok
+        half = (c + 1) // 2
+        window = windows.get(half)
+        if window is None:
+            window = windows[half] = sliding_window_view(buf, 2 * half)
+        start = first[rows]
+        pairs = window[start].view("<u2").T.copy()
+        acc = np.full(rows.size, terms.init[c], dtype=np.uint16)
+        if c & 1:
+            acc ^= g[c][buf[start]]  # the marker is not under the CRC
+        for j in range(half):
+            acc ^= terms.pair(half - 1 - j).take(pairs[j])
+        crc[rows] = acc
+    crc = (crc >> 8) ^ g[0][(crc ^ extra.astype(np.uint16)) & 0xFF]  # then crc_extra
+    return crc == crc_field

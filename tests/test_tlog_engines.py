@@ -11,7 +11,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pymavlink.generator.mavcrc import x25crc
-from tlog_helpers import REAL_TLOG, SAMPLE_LOGS, assert_same_record, history, write
+from tlog_helpers import (
+    REAL_TLOG,
+    SAMPLE_LOGS,
+    assert_same_record,
+    assert_same_scan,
+    history,
+    write,
+)
 
 from parsers import LogError, ReadOptions, read_log
 from parsers._mavlink_fast import scan_fast, x25_crc
@@ -20,38 +27,6 @@ from parsers._tlog_assemble import DEFAULT_MESSAGES, assemble
 from parsers._tlog_scan import TlogScan
 from parsers.mavlink_tlog import read_tlog
 from parsers.writers.tlog import entry_offsets, flip_bit, insert_bytes
-
-_SCALARS = (
-    "size",
-    "type_counts",
-    "valid_frames",
-    "bad_frames",
-    "first_bad_offset",
-    "skipped_bytes",
-    "first_skip_offset",
-    "truncated_offset",
-    "unknown_counts",
-    "first_unknown_offset",
-    "duplicates",
-    "first_duplicate_offset",
-)
-
-
-def assert_same_scan(a: TlogScan, b: TlogScan) -> None:
-    for name in _SCALARS:
-        assert getattr(a, name) == getattr(b, name), name
-    assert a.tables.keys() == b.tables.keys()
-    for name, ta in a.tables.items():
-        tb = b.tables[name]
-        for col in ("rx_us", "offset", "sysid", "compid", "seq", "crc"):
-            np.testing.assert_array_equal(getattr(ta, col), getattr(tb, col), err_msg=f"{name}.{col}")
-        assert ta.fields.keys() == tb.fields.keys()
-        for fld, va in ta.fields.items():
-            vb = tb.fields[fld]
-            assert va.dtype == vb.dtype, f"{name}.{fld}"
-            # Bit-identical: compare the raw bytes of the values (NaN payloads included).
-            assert va.tobytes() == vb.tobytes(), f"{name}.{fld}"
-
 
 def both(path: Path) -> tuple[TlogScan, TlogScan]:
     return scan_fast(path, DEFAULT_MESSAGES), scan_pymavlink(path, DEFAULT_MESSAGES)

@@ -12,6 +12,7 @@ from flight_helpers import flight_signals
 
 from parsers import LogRecord
 from parsers._mavlink_dialect import dialect
+from parsers._tlog_scan import TlogScan
 from parsers.writers import FlightHistory
 from parsers.writers.tlog import entry_offsets, write_tlog
 
@@ -75,3 +76,36 @@ def assert_same_record(a: LogRecord, b: LogRecord) -> None:
         b.start_time_unix_s,
         b.vehicle,
     )
+
+
+_SCALARS = (
+    "size",
+    "type_counts",
+    "valid_frames",
+    "bad_frames",
+    "first_bad_offset",
+    "skipped_bytes",
+    "first_skip_offset",
+    "truncated_offset",
+    "unknown_counts",
+    "first_unknown_offset",
+    "duplicates",
+    "first_duplicate_offset",
+)
+
+
+def assert_same_scan(a: TlogScan, b: TlogScan) -> None:
+    """Two scans are the same: damage ledger, counts, and every decoded value bit for bit."""
+    for name in _SCALARS:
+        assert getattr(a, name) == getattr(b, name), name
+    assert a.tables.keys() == b.tables.keys()
+    for name, ta in a.tables.items():
+        tb = b.tables[name]
+        for col in ("rx_us", "offset", "sysid", "compid", "seq", "crc"):
+            np.testing.assert_array_equal(getattr(ta, col), getattr(tb, col), err_msg=f"{name}.{col}")
+        assert ta.fields.keys() == tb.fields.keys()
+        for fld, va in ta.fields.items():
+            vb = tb.fields[fld]
+            assert va.dtype == vb.dtype, f"{name}.{fld}"
+            # Bit-identical: compare the raw bytes of the values (NaN payloads included).
+            assert va.tobytes() == vb.tobytes(), f"{name}.{fld}"

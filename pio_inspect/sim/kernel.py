@@ -3,7 +3,9 @@
 :func:`run_loop` is plain scalar Python: it runs as written when given Python lists (the
 reference loop, see :func:`run_loop_python`) and is compiled by numba (``cache=True``) for the
 fast path :data:`run_loop_numba`; both execute the same operations in the same order.
-:func:`run_batch` runs many parameter sets in parallel (``numba.prange``).
+:func:`run_batch` runs many parameter sets in parallel (``numba.prange``). numba is imported, and
+the kernels compiled (or loaded from its cache), on the first use of a compiled kernel, not when
+this module is imported: a command that never simulates never pays for numba.
 
 Step ``k`` (time ``k dt``), in the order of the loop:
 
@@ -27,17 +29,26 @@ batches.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
-import numba
 import numpy as np
 
 from parsers.record import FloatArray
 
 from ..loop.rate_limiter import pcrl_step
 
-#: The rate limiter's step, compiled (called from the compiled loop; plain Python calls it too).
-_pcrl_step: Any = numba.njit(cache=True, inline="always")(pcrl_step)
+#: The rate limiter's step: plain Python until the kernels are compiled, then the compiled step
+#: (numba reads this global when it compiles :func:`run_loop`).
+_pcrl_step: Any = pcrl_step
+#: ``range`` until the kernels are compiled, then ``numba.prange`` (read by :func:`run_batch`).
+prange: Any = range
+#: The loop :func:`run_batch` runs: the compiled loop once the kernels are compiled.
+_loop: Any = None
+#: The compiled loop (numba, cached): see :func:`_compiled`.
+run_loop_numba: Any
+#: Many runs in parallel, compiled (numba, cached): see :func:`_run_batch`.
+run_batch: Any
 
 __all__ = [
     "IP_LEN",
@@ -330,12 +341,7 @@ def run_loop(
     stats[S_NDONE] = done
 
 
-#: The compiled loop (numba, cached on disk next to this module).
-run_loop_numba: Any = numba.njit(cache=True, nogil=True)(run_loop)
-
-
-@numba.njit(cache=True, parallel=True)
-def run_batch(
+def _run_batch(
     n: Any,
     p: Any,
     ip: Any,
@@ -365,7 +371,7 @@ def run_batch(
     runs = p.shape[0]
     dummy = np.zeros(1)
     store = 1 if store_pitch else 0
-    for r in numba.prange(runs):
+    for r in prange(runs):
         nx = ip[r, IP_NX]
         pbuf = np.zeros(ip[r, IP_TAU_N] + 2)
         ubuf = np.zeros(ip[r, IP_VD_N] + 2)
@@ -373,7 +379,7 @@ def run_batch(
         xt = np.zeros(nx)
         zbp = np.zeros(2 * nsec)
         st = np.zeros(S_LEN)
-        run_loop_numba(
+        _loop(
             n,
             p[r],
             ip[r],
@@ -495,7 +501,32 @@ def _rate_limited_actuator(
     return y_out
 
 
-_rate_limited_actuator_numba: Any = numba.njit(cache=True)(_rate_limited_actuator)
+@functools.cache
+def _compiled() -> dict[str, Any]:
+    """Import numba and wrap the kernels (compiled on their first call, or loaded from the cache).
+
+    The compiled functions also become this module's globals ``run_loop_numba`` and ``run_batch``.
+    """
+    import numba
+
+    global _pcrl_step, prange, _loop
+    _pcrl_step = numba.njit(cache=True, inline="always")(pcrl_step)
+    prange = numba.prange
+    _loop = numba.njit(cache=True, nogil=True)(run_loop)
+    kernels = {
+        "run_loop_numba": _loop,
+        "run_batch": numba.njit(cache=True, parallel=True)(_run_batch),
+        "actuator": numba.njit(cache=True)(_rate_limited_actuator),
+    }
+    globals()["run_loop_numba"] = kernels["run_loop_numba"]
+    globals()["run_batch"] = kernels["run_batch"]
+    return kernels
+
+
+def __getattr__(name: str) -> Any:
+    if name in ("run_loop_numba", "run_batch"):
+        return _compiled()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def rate_limited_actuator(
@@ -532,5 +563,5 @@ def rate_limited_actuator(
     rate = np.inf if rate_limit_rad_s is None else rate_limit_rad_s
     pos = np.inf if position_limit_rad is None else position_limit_rad
     u = np.ascontiguousarray(command_rad, dtype=float)
-    out: FloatArray = _rate_limited_actuator_numba(u, dt_s, phi, g0, g1, rate, pos)
+    out: FloatArray = _compiled()["actuator"](u, dt_s, phi, g0, g1, rate, pos)
     return out
