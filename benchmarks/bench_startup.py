@@ -16,9 +16,10 @@ the median wall and CPU (user + system) times are kept. The baselines, measured 
 3. ``analyse sample_logs/pio_flight.csv`` as a whole process, with ``--compare DIR`` also for the
    checkout DIR (e.g. an export of the commit before a change): no slower than before.
 
-It also reports numba's cost in a fresh process beside the warm figure: ``import numba``, then the
-tlog walker's kernels and the simulator's actuator kernel loaded from the cache on their first call,
-against the same call warm. On a shared, loaded machine the CPU times are the fairer comparison; the
+It also reports numba's cost in a fresh process beside the warm figure: the sample tlog read as
+``info`` reads it (the numpy walk of clean stretches, which must not load numba), ``import numba``,
+then the compiled tlog walker (used only for damaged stretches) and the simulator's actuator kernel
+loaded from the cache on their first call, against the same call warm. On a shared, loaded machine the CPU times are the fairer comparison; the
 targets are judged on them (wall times are printed beside).
 """
 
@@ -71,24 +72,33 @@ def cli(*args: str) -> list[str]:
 
 
 def numba_load(root: Path) -> dict[str, float]:
-    """numba in a fresh process: import, first (cache-loading) and warm calls of two kernels. [s]"""
+    """numba in a fresh process: import, first (cache-loading) and warm calls of two kernels. [s]
+
+    First the sample tlog is read as ``info`` reads it (the numpy walk: numba must not load), then
+    numba is imported, then the compiled tlog walker (``walker="compiled"``, the walk of damaged
+    stretches) and the simulator's actuator kernel are called twice each. A checkout whose reader
+    has no ``walker`` argument (before the numpy walk) always walks with the compiled walker.
+    """
     code = textwrap.dedent(
         f"""
-        import sys, time
+        import inspect, sys, time
         sys.path.insert(0, {str(root)!r})
         import numpy as np
         import pio_inspect  # sets numba's cache folder
         pc = time.perf_counter
-        t0 = pc(); import numba; t1 = pc()
         from parsers._mavlink_fast import scan_fast
         names = ["ATTITUDE", "RC_CHANNELS", "SERVO_OUTPUT_RAW", "HEARTBEAT"]
-        t2 = pc(); scan_fast({str(SAMPLE_TLOG)!r}, names); t3 = pc()
-        scan_fast({str(SAMPLE_TLOG)!r}, names); t4 = pc()
+        t0 = pc(); scan_fast({str(SAMPLE_TLOG)!r}, names); t1 = pc()
+        loaded = "numba" in sys.modules
+        t2 = pc(); import numba; t3 = pc()
+        kw = {{"walker": "compiled"}} if "walker" in inspect.signature(scan_fast).parameters else {{}}
+        t4 = pc(); scan_fast({str(SAMPLE_TLOG)!r}, names, **kw); t5 = pc()
+        scan_fast({str(SAMPLE_TLOG)!r}, names, **kw); t6 = pc()
         from pio_inspect.sim.kernel import rate_limited_actuator
         u = np.sin(np.arange(2000) * 0.01)
-        t5 = pc(); rate_limited_actuator(u, 0.01, 0.05, 0.5); t6 = pc()
-        rate_limited_actuator(u, 0.01, 0.05, 0.5); t7 = pc()
-        print(t1 - t0, t3 - t2, t4 - t3, t6 - t5, t7 - t6)
+        t7 = pc(); rate_limited_actuator(u, 0.01, 0.05, 0.5); t8 = pc()
+        rate_limited_actuator(u, 0.01, 0.05, 0.5); t9 = pc()
+        print(t1 - t0, int(loaded), t3 - t2, t5 - t4, t6 - t5, t8 - t7, t9 - t8)
         """
     )
     _run([sys.executable, "-c", code], root)  # warm-up: compiles into the cache where it is cold
@@ -96,8 +106,12 @@ def numba_load(root: Path) -> dict[str, float]:
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=root, env=env, capture_output=True, text=True, check=True
     )
-    imp, walk_first, walk_warm, act_first, act_warm = (float(v) for v in out.stdout.split())
+    auto, loaded, imp, walk_first, walk_warm, act_first, act_warm = (
+        float(v) for v in out.stdout.split()
+    )
     return {
+        "auto": auto,
+        "auto_loaded_numba": loaded,
         "import": imp,
         "walk_first": walk_first,
         "walk_warm": walk_warm,
@@ -172,10 +186,12 @@ def main() -> int:
     for label, root in roots:
         n = numba_load(root)
         print(
-            f"numba in a fresh process ({label}): import {n['import']:.3f} s; tlog walker on the "
-            f"sample {n['walk_first']:.3f} s first call (numba's start and the kernels from the "
-            f"cache) vs {n['walk_warm']:.3f} s warm; actuator kernel {n['act_first']:.3f} s first "
-            f"vs {n['act_warm']:.4f} s warm (wall)"
+            f"numba in a fresh process ({label}): the sample tlog read as info reads it "
+            f"{n['auto']:.3f} s ({'numba loaded' if n['auto_loaded_numba'] else 'numba not loaded'}); "
+            f"import numba {n['import']:.3f} s; compiled tlog walker (damaged stretches) "
+            f"{n['walk_first']:.3f} s first call (the kernels from the cache) vs "
+            f"{n['walk_warm']:.3f} s warm; actuator kernel {n['act_first']:.3f} s first vs "
+            f"{n['act_warm']:.4f} s warm (wall)"
         )
     return 0 if ok else 1
 

@@ -1,7 +1,11 @@
-"""The fast tlog engine: a compiled frame walker and structured-dtype decoding, in fixed-size chunks.
+"""The fast tlog engine: a frame walk and structured-dtype decoding, in fixed-size chunks.
 
-The walker (numba, cached) follows the framing rules of :mod:`parsers._tlog_scan`: it locates entries,
-checks each frame's X.25 CRC with pymavlink's own ``crc_extra`` table and resynchronises after damage.
+The walk follows the framing rules of :mod:`parsers._tlog_scan`: it locates entries, checks each
+frame's X.25 CRC with pymavlink's own ``crc_extra`` table and resynchronises after damage. Clean
+stretches are walked in numpy (:mod:`parsers._tlog_chain`); from the first entry that walk would not
+keep, the compiled walker (numba, cached: :mod:`parsers._mavlink_kernels`, imported only then) takes
+over until the walk is in sync again. Files larger than :data:`COMPILED_FROM_BYTES`, where the
+compiled walk's speed outweighs numba's one-off cost, are walked by the compiled walker throughout.
 Only the wanted message ids are then decoded: their payloads are gathered into a zero-padded byte
 matrix (MAVLink 2 truncates trailing zero bytes of a payload; MAVLink 1 frames lack the extension
 fields) and viewed through the dialect's packed structured dtype. The file is read in chunks of
@@ -25,13 +29,17 @@ from ._mavlink_dialect import crc_extra_table, message_name, spec_by_id, spec_by
 from ._tlog_chain import CrcTerms, walk_clean
 from ._tlog_scan import MAX_ENTRY, MessageTable, TlogScan, finish_tables
 
-__all__ = ["CHUNK_BYTES", "Walker", "scan_fast", "x25_crc"]
+__all__ = ["CHUNK_BYTES", "COMPILED_FROM_BYTES", "Walker", "scan_fast", "x25_crc"]
 
 #: How clean stretches are walked (see :func:`scan_fast`).
 Walker = Literal["auto", "compiled"]
 
 #: Bytes read per chunk.
-CHUNK_BYTES = 8 * 1024 * 1024
+CHUNK_BYTES = 2 * 1024 * 1024
+#: From this file size on, ``walker="auto"`` uses the compiled walker throughout: it walks an hour
+#: of telemetry (about 36 MB) in about 0.3 s of CPU less than the numpy walk, and numba's import
+#: and cache loading cost about 1 s once, so it pays off from about three hours. [bytes]
+COMPILED_FROM_BYTES = 128 * 1024 * 1024
 # The walker stops this far before the end of a chunk that is not the last one.
 _MARGIN = MAX_ENTRY + 9
 _MIN_ENTRY = 16  # timestamp 8 + MAVLink 1 frame with an empty payload 8
@@ -271,8 +279,9 @@ def scan_fast(
     """Walk the tlog at ``path`` and decode the ``wanted`` message types (see module docstring).
 
     ``walker="auto"`` walks clean stretches in numpy (:mod:`parsers._tlog_chain`) and hands damaged
-    ones to the compiled walker; ``"compiled"`` uses the compiled walker throughout (the reference,
-    slower to start). Both give the same scan.
+    ones to the compiled walker (files from :data:`COMPILED_FROM_BYTES` on: the compiled walker
+    throughout); ``"compiled"`` uses the compiled walker throughout (the reference, slower to
+    start). Both give the same scan.
 
     Raises
     ------
@@ -289,6 +298,8 @@ def scan_fast(
     collector = _Collector(wanted)
     p = Path(path)
     size = p.stat().st_size
+    if size >= COMPILED_FROM_BYTES:
+        walker = "compiled"
     with p.open("rb") as fh:
         carry = b""
         base = 0

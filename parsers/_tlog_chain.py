@@ -256,7 +256,7 @@ def _crc_matches(
     bounds = np.concatenate(([0], np.cumsum(sizes[counts])))
     crc = np.empty(pos.size, dtype=np.uint16)
     g = terms.byte_terms
-    windows = {}
+    windows: dict[int, npt.NDArray[np.uint8]] = {}
     for c, lo, hi in zip(counts.tolist(), bounds[:-1].tolist(), bounds[1:].tolist(), strict=True):
         rows = order[lo:hi]
         half = (c + 1) // 2
@@ -272,4 +272,5 @@ def _crc_matches(
             acc ^= terms.pair(half - 1 - j).take(pairs[j])
         crc[rows] = acc
     crc = (crc >> 8) ^ g[0][(crc ^ extra.astype(np.uint16)) & 0xFF]  # then crc_extra
-    return crc == crc_field
+    ok: npt.NDArray[np.bool_] = crc == crc_field
+    return ok

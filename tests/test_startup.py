@@ -193,3 +193,14 @@ def test_info_loads_numba_only_for_a_format_that_uses_it(sample: str) -> None:
     assert "numba" not in loaded
     assert "scipy" not in loaded
     assert "pio_inspect.report" not in loaded
+
+
+def test_simulator_kernels_import_numba_on_first_use() -> None:
+    """Importing the simulator's kernels does not import numba; calling one does, and it still runs."""
+    assert "numba" not in _loaded_after("import pio_inspect.sim.kernel\nimport pio_inspect.sim")
+    loaded = _loaded_after(
+        "import numpy as np\nfrom pio_inspect.sim.kernel import rate_limited_actuator\n"
+        "y = rate_limited_actuator(np.ones(50), 0.01, 0.05, 1.0)\n"
+        "assert abs(y[-1] - 0.49) < 1e-9, y[-1]"  # from rest, the 1 rad/s rate limit binds for 0.49 s
+    )
+    assert "numba" in loaded

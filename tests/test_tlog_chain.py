@@ -69,7 +69,9 @@ def test_sample_tlog_is_walked_alike() -> None:
         pytest.skip("sample_logs/pio_flight.tlog is absent")
     scan = assert_walkers_agree(SAMPLE_TLOG)
     assert scan.valid_frames > 1000
-    assert scan.bad_frames == 0 and scan.skipped_bytes == 0 and scan.truncated_offset is None
+    assert scan.bad_frames == 0
+    assert scan.skipped_bytes == 0
+    assert scan.truncated_offset is None
     for chunk in (1200, 4099, 65_536):  # chunk edges anywhere: the carry and the margin
         assert_same_scan(scan_fast(SAMPLE_TLOG, DEFAULT_MESSAGES, chunk_bytes=chunk), scan)
 
@@ -118,7 +120,31 @@ def test_clean_logs_never_need_the_compiled_walker(
         for chunk in (None, 1500, 65_536):
             kw = {} if chunk is None else {"chunk_bytes": chunk}
             scan = scan_fast(path, DEFAULT_MESSAGES, **kw)  # type: ignore[arg-type]
-            assert scan.valid_frames > 100 and scan.skipped_bytes == 0
+            assert scan.valid_frames > 100
+            assert scan.skipped_bytes == 0
+
+
+def test_a_large_file_is_walked_by_the_compiled_walker(
+    mav1_and_2: tuple[Path, Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """From COMPILED_FROM_BYTES on, numba's one-off cost pays off: the compiled walker walks it all."""
+    import parsers._mavlink_fast as fast
+    import parsers._mavlink_kernels as kernels
+
+    path = mav1_and_2[1]
+    calls: list[int] = []
+    real_walk = kernels.walk
+
+    def spy(*args: object) -> object:
+        calls.append(1)
+        return real_walk(*args)
+
+    monkeypatch.setattr(kernels, "walk", spy)
+    before = scan_fast(path, DEFAULT_MESSAGES)
+    assert not calls
+    monkeypatch.setattr(fast, "COMPILED_FROM_BYTES", path.stat().st_size)
+    assert_same_scan(scan_fast(path, DEFAULT_MESSAGES), before)
+    assert calls
 
 
 def test_known_damage_gives_the_recovery_counts_of_the_compiled_walker(

@@ -28,6 +28,7 @@ from parsers._tlog_scan import TlogScan
 from parsers.mavlink_tlog import read_tlog
 from parsers.writers.tlog import entry_offsets, flip_bit, insert_bytes
 
+
 def both(path: Path) -> tuple[TlogScan, TlogScan]:
     return scan_fast(path, DEFAULT_MESSAGES), scan_pymavlink(path, DEFAULT_MESSAGES)
 
