@@ -260,7 +260,7 @@ def _concat(
     parts: list[tuple[Any, ...]],
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.uint64], npt.NDArray[np.uint8], npt.NDArray[np.int64]]:
     if len(parts) == 1:
-        return parts[0]  # type: ignore[return-value]
+        return parts[0]
     return tuple(np.concatenate(cols) for cols in zip(*parts, strict=True))  # type: ignore[return-value]
 
 
