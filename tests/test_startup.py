@@ -181,9 +181,10 @@ def test_a_good_output_path_still_works(tmp_path: Path, capsys: pytest.CaptureFi
     assert set(COMMAND_MODULES) >= {"info", "analyse", "batch"}
 
 
-@pytest.mark.parametrize("sample", ["pio_flight.csv", "pio_flight.bin"])
+@pytest.mark.parametrize("sample", ["pio_flight.csv", "pio_flight.bin", "pio_flight.tlog"])
 def test_info_loads_numba_only_for_a_format_that_uses_it(sample: str) -> None:
-    """A CSV or DataFlash log is read without numba's kernels (nor scipy): nothing loads unused."""
+    """A CSV, DataFlash or clean tlog is read without numba's kernels (nor scipy): nothing loads
+    unused (a tlog needs the compiled walker only for damaged stretches)."""
     code = (
         "import contextlib, io\nfrom pio_inspect.cli import main\n"
         "with contextlib.redirect_stdout(io.StringIO()):\n"
