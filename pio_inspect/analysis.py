@@ -630,6 +630,7 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         :mod:`pio_inspect.plausibility`); fewer such samples are left out and counted as damage.
     """
     opts = options or AnalyseOptions()
+    user_window = (opts.start_s, opts.end_s)  # the flight events honour the user's window only
     names = AXIS_SIGNALS[opts.axis]
     notes: list[Diagnostic] = []
     axis_signals = (names.stick, names.attitude, names.rate, names.target, names.command, names.surface)
@@ -681,7 +682,13 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         notes.append(
             _note("what-if: not run (not requested: --no-whatif, or a command that does not replay)")
         )
-    events = find_flight_events(record, surface=sat)
+    found = find_flight_events(
+        record,
+        surface=sat,
+        episodes=detection.episodes if detection is not None and detection.supported else None,
+        axis=opts.axis,
+    )
+    events = found.within(user_window[0], user_window[1])
     notes.extend(_note(f"flight events: {n}") for n in events.notes)
     return AnalysisResult(
         file=record.file,

@@ -3,13 +3,22 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from parsers import LogRecord
 
+from ..detect import Episode
 from ..identify.saturation import SaturationReport
+from .departure import (
+    RateEnvelope,
+    divergence_departures,
+    merge_departures,
+    rate_departures,
+    rate_envelope,
+)
 from .ending import log_ends_in_flight
 from .model import EVENT_KINDS, EventsConfig, FlightEvent
 from .runs import gaps
@@ -34,12 +43,15 @@ class FlightEvents:
         The attitude limit used. [rad]
     angle_max_source
         ``"ANGLE_MAX"`` (or the parameter used), or the default's name.
+    rate_envelope
+        The body-rate envelope used (None when the log has no body rates).
     """
 
     events: tuple[FlightEvent, ...]
     notes: tuple[str, ...]
     angle_max_rad: float
     angle_max_source: str
+    rate_envelope: RateEnvelope | None = None
 
     def of_kind(self, kind: str) -> tuple[FlightEvent, ...]:
         return tuple(e for e in self.events if e.kind == kind)
@@ -48,6 +60,52 @@ class FlightEvents:
     def loss_of_control(self) -> FlightEvent | None:
         loc = self.of_kind("loss_of_control")
         return loc[0] if loc else None
+
+    def within(self, start_s: float | None, end_s: float | None) -> FlightEvents:
+        """The events inside an analysis window: those wholly outside left out, those across an
+        edge clipped to it (their evidence keeps the whole span as ``clipped_from_s``), with a
+        note saying how many. The events are found on the whole log first, so a clipped event's
+        thresholds and its start (for a loss of control, the moment control was lost) are those
+        of the whole flight.
+
+        Parameters
+        ----------
+        start_s, end_s
+            The window; None for the log's own start or end. [s]
+        """
+        if start_s is None and end_s is None:
+            return self
+        lo = -math.inf if start_s is None else start_s
+        hi = math.inf if end_s is None else end_s
+        kept: list[FlightEvent] = []
+        left_out = clipped = 0
+        for e in self.events:
+            if e.end_s < lo or e.start_s > hi:
+                left_out += 1
+                continue
+            if e.start_s < lo or e.end_s > hi:
+                clipped += 1
+                ev = dict(e.evidence)
+                ev["clipped_from_s"] = [round(e.start_s, 3), round(e.end_s, 3)]
+                e = replace(
+                    e,
+                    start_s=max(e.start_s, lo),
+                    end_s=min(e.end_s, hi),
+                    text=f"{e.text} (clipped to the analysis window; the whole event spans "
+                    f"{e.start_s:.1f}-{e.end_s:.1f} s)",
+                    evidence=ev,
+                )
+            kept.append(e)
+        notes = list(self.notes)
+        if left_out or clipped:
+            a = "the start" if start_s is None else f"{lo:.1f} s"
+            b = "the end" if end_s is None else f"{hi:.1f} s"
+            shown = f"{a} to {b}"
+            notes.append(
+                f"{left_out} flight event(s) outside the analysis window {shown} left out, "
+                f"{clipped} clipped to it (--start/--end; without them the events cover the whole log)."
+            )
+        return replace(self, events=tuple(kept), notes=tuple(notes))
 
 
 def angle_limit(record: LogRecord, config: EventsConfig) -> tuple[float, str]:
@@ -69,6 +127,8 @@ def find_flight_events(
     *,
     config: EventsConfig | None = None,
     surface: SaturationReport | None = None,
+    episodes: Sequence[Episode] | None = None,
+    axis: str = "pitch",
 ) -> FlightEvents:
     """Loss of control, control saturation, attitude tracking and a log that ends in flight.
 
@@ -81,6 +141,10 @@ def find_flight_events(
         Thresholds; the documented defaults when None.
     surface
         The rate-saturation analysis of the axis's control surface, where one was made.
+    episodes
+        The PIO detector's episodes on ``axis`` (``"pitch"`` or ``"roll"``), for a departure
+        the detector can no longer follow; None when no detection was run (that trigger is then
+        not examined, and a note says so).
 
     Returns
     -------
@@ -101,6 +165,7 @@ def find_flight_events(
     flying = flying_mask(record, flying_t, cfg, motors, limits, notes)
     known = [n for n in ("armed", "landed") if n in record.signals] + (["motors"] if motors else [])
     events: list[FlightEvent] = []
+    departures: list[FlightEvent] = []
     loop = attitude_loop(record, notes)
     if loop is not None:
         broken = gaps(loop.time_s, cfg.max_gap_s)
@@ -110,7 +175,7 @@ def find_flight_events(
                 f"{n_gaps} gap(s) longer than {cfg.max_gap_s:g} s in the attitude (missing or "
                 "damaged samples the reader left out): no event spans them."
             )
-        events += loss_of_control(loop, flying, broken, cfg, angle_max, angle_src)
+        departures += loss_of_control(loop, flying, broken, cfg, angle_max, angle_src)
         if loop.desired_kind == "target":
             notes.append(
                 "attitude tracking: not examined, the log has a tracking task's target but no "
@@ -124,6 +189,25 @@ def find_flight_events(
                 ev["motors_clipping"] = clipping
                 e = FlightEvent(e.kind, e.start_s, e.end_s, e.severity, e.text, ev)
             events.append(e)
+    envelope: RateEnvelope | None = None
+    if any(n in record.signals for n in ("pitch_rate", "roll_rate")):
+        envelope = rate_envelope(record, cfg)
+        if envelope.default:
+            notes.append(f"rate envelope: {envelope.source}.")
+        departures += rate_departures(record, flying_t, flying, cfg, envelope)
+    else:
+        notes.append(
+            "loss of control: the log has no body rates; rates beyond the vehicle's envelope not "
+            "examined."
+        )
+    if episodes is None:
+        notes.append(
+            "loss of control: no PIO detection was given, so a departure the detector can no "
+            "longer follow was not examined."
+        )
+    else:
+        departures += divergence_departures(record, episodes, axis, flying_t, flying, cfg, angle_max)
+    events += merge_departures(departures)
     events += motor_clipping(motors, limits, flying_t, flying, cfg)
     events += rate_output_pinned(record, flying_t, flying, cfg)
     events += surface_rate_limit(surface, flying_t, flying, cfg)
@@ -132,4 +216,4 @@ def find_flight_events(
         events.append(end)
     order = {k: i for i, k in enumerate(EVENT_KINDS)}
     events.sort(key=lambda e: (order[e.kind], e.start_s))
-    return FlightEvents(tuple(events), tuple(notes), angle_max, angle_src)
+    return FlightEvents(tuple(events), tuple(notes), angle_max, angle_src, envelope)

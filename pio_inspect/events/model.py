@@ -80,6 +80,18 @@ class EventsConfig:
         How far past the attitude limit the achieved attitude must go, with the command inside
         the limit, to be a loss of control (a vehicle overshoots a commanded limit by a few
         degrees in normal flying). [rad]
+    rate_envelope_factor
+        How many times the vehicle's rate envelope (the fastest body rate its controller would
+        command, :func:`pio_inspect.events.departure.rate_envelope`) a pitch or roll rate must
+        reach to be a loss of control: half as fast again, beyond a controller's overshoot. [-]
+    rate_min_s
+        How long the rate must stay beyond that (a landing's impact spike is shorter). [s]
+    rate_envelope_default_rad_s
+        The envelope when the log has no rate parameter (ArduCopter's ``ACRO_RP_RATE`` default,
+        360 deg/s). [rad/s]
+    divergence_follow_cycles, divergence_follow_min_s
+        How long after an episode's end a departure still belongs to it: this many of its cycles,
+        at least this long. [-], [s]
     motor_clip_fraction
         A motor within this share of its output range from the lower or upper limit clips. [-]
     rate_out_pinned
@@ -102,6 +114,11 @@ class EventsConfig:
     departure_min_s: float = 0.5
     angle_max_default_rad: float = math.radians(30.0)
     beyond_limit_margin_rad: float = math.radians(15.0)
+    rate_envelope_factor: float = 1.5
+    rate_min_s: float = 0.25
+    rate_envelope_default_rad_s: float = math.radians(360.0)
+    divergence_follow_cycles: float = 2.0
+    divergence_follow_min_s: float = 5.0
     motor_clip_fraction: float = 0.01
     rate_out_pinned: float = 0.99
     saturation_min_s: float = 0.25

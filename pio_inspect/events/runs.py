@@ -8,7 +8,7 @@ import numpy.typing as npt
 from parsers import Signal
 from parsers.record import FloatArray
 
-__all__ = ["BoolArray", "at_times", "gaps", "run_end", "runs", "step_at", "wrap"]
+__all__ = ["BoolArray", "at_times", "flying_at", "gaps", "run_end", "runs", "step_at", "wrap"]
 
 BoolArray = npt.NDArray[np.bool_]
 
@@ -84,4 +84,14 @@ def at_times(sig: Signal, time_s: FloatArray, *, angle: bool = False) -> FloatAr
     j = np.clip(np.searchsorted(t, time_s), 1, t.size - 1)
     near = np.minimum(np.abs(time_s - t[j - 1]), np.abs(t[j] - time_s))
     out[(time_s < t[0]) | (time_s > t[-1]) | (near > 0.5)] = np.nan
+    return out
+
+
+def flying_at(time_s: FloatArray, flying_t: FloatArray, flying: BoolArray) -> BoolArray:
+    """The flying mask (given on ``flying_t``) at other times: the state in force at each, False
+    outside the span of ``flying_t``."""
+    if flying_t.size == 0:
+        return np.zeros(time_s.size, dtype=bool)
+    idx = np.clip(np.searchsorted(flying_t, time_s, side="right") - 1, 0, flying_t.size - 1)
+    out: BoolArray = flying[idx] & (time_s >= flying_t[0]) & (time_s <= flying_t[-1])
     return out

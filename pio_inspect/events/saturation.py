@@ -15,7 +15,7 @@ from parsers.record import FloatArray
 
 from ..identify.saturation import SaturationReport
 from .model import EventsConfig, FlightEvent
-from .runs import BoolArray, at_times, gaps, run_end, runs, step_at
+from .runs import BoolArray, at_times, flying_at, gaps, run_end, runs, step_at
 from .state import MotorLimits
 
 __all__ = ["motor_clipping", "motors_clipping_between", "rate_output_pinned", "surface_rate_limit"]
@@ -66,14 +66,6 @@ def motors_clipping_between(
     return out
 
 
-def _flying_at(record_time: FloatArray, flying_t: FloatArray, flying: BoolArray) -> BoolArray:
-    if flying_t.size == 0:
-        return np.zeros(record_time.size, dtype=bool)
-    idx = np.clip(np.searchsorted(flying_t, record_time, side="right") - 1, 0, flying_t.size - 1)
-    out: BoolArray = flying[idx] & (record_time >= flying_t[0]) & (record_time <= flying_t[-1])
-    return out
-
-
 def motor_clipping(
     motors: list[Signal],
     limits: MotorLimits | None,
@@ -92,7 +84,7 @@ def motor_clipping(
             low = step_at(Signal(m.name, m.time_s, low.astype(np.float64), "1", m.source), t) > 0.5
             high = step_at(Signal(m.name, m.time_s, high.astype(np.float64), "1", m.source), t) > 0.5
         per.append((m.name, low, high))
-    fly = _flying_at(t, flying_t, flying)
+    fly = flying_at(t, flying_t, flying)
     if _floorless(limits, config):
         upper: BoolArray = np.zeros(t.size, dtype=bool)
         mid = limits.low + 0.5 * limits.span
@@ -187,7 +179,7 @@ def rate_output_pinned(
         t = sig.time_s
         with np.errstate(invalid="ignore"):
             pinned = np.abs(sig.values) >= config.rate_out_pinned
-        fly = _flying_at(t, flying_t, flying)
+        fly = flying_at(t, flying_t, flying)
         broken = gaps(t, config.max_gap_s)
         for a, b in runs(pinned & fly, broken):
             end = run_end(t, b, broken)
@@ -223,7 +215,7 @@ def surface_rate_limit(
     out: list[FlightEvent] = []
     for a_s, b_s in report.intervals_s:
         mid = np.asarray([a_s, 0.5 * (a_s + b_s), b_s])
-        if not _flying_at(mid, flying_t, flying).any() and flying_t.size:
+        if not flying_at(mid, flying_t, flying).any() and flying_t.size:
             continue
         if b_s - a_s < config.saturation_min_s:
             continue
