@@ -217,3 +217,35 @@ def test_nothing_counts_before_the_vehicle_flies(record: LogRecord, events: Flig
     assert armed.values[-1] == 1.0
     assert took_off > float(armed.time_s[-1])
     assert all(e.start_s >= took_off for e in events.events)
+
+
+def test_the_tumble_is_also_beyond_the_rate_envelope_and_still_starts_at_239_08(
+    record: LogRecord,
+) -> None:
+    """Through the analysis (the detector's episodes given, every trigger on): one loss of
+    control, still from 239.08 s of the boot clock. Its rates pass the envelope later: ACRO_RP_P 8
+    is 8 x 45 = 360 deg/s at full stick (ArduCopter 3.3's ACRO), and RATE.P reads 1528.9 deg/s at
+    239.181 s, the first sample past 1.5 x 360 deg/s."""
+    from pio_inspect.analysis import AnalyseOptions, analyse_record
+
+    origin = record.time_origin_s
+    assert origin is not None
+    res = analyse_record(record, AnalyseOptions(whatif=False))
+    fe = res.flight_events
+    assert fe is not None
+    assert res.detection is not None
+    assert res.detection.supported
+    assert len(fe.of_kind("loss_of_control")) == 1
+    loc = fe.loss_of_control
+    assert loc is not None
+    assert loc.start_s + origin == pytest.approx(239.079, abs=0.001)
+    assert loc.evidence["triggers"] == ["attitude", "rates"]
+    assert loc.evidence["rate_envelope_source"] == "ACRO_RP_P 8 (360 deg/s)"
+    q = record.signals["pitch_rate"]
+    i = int(np.argmin(np.abs(q.time_s - (239.181 - origin))))
+    assert math.degrees(q.values[i]) == pytest.approx(1528.9, abs=0.05)
+    assert loc.evidence["max_pitch_rate_deg_s"] == pytest.approx(1528.89, abs=0.01)
+    # before the tumble no rate comes near 1.5 x 360 deg/s: the fastest, 281 deg/s at 238.98 s,
+    # is the pitch-up the pilot commanded (desired 85.6 deg, achieved 85.8 deg)
+    before = q.time_s < 239.0 - origin
+    assert math.degrees(float(np.max(np.abs(q.values[before])))) < 300.0

@@ -24,23 +24,78 @@ def _need(rel: str) -> Path:
     return p
 
 
-@pytest.mark.parametrize(
-    "rel",
-    [
-        "ardupilot-bin/test.BIN",
-        "mavlink-tlog/fs-batt.log",
-        "mavlink-tlog/ArduCopter-DynamicNotches-autotest-1746714528149261.tlog",
-        "px4-ulog/sample.ulg",
-        "px4-ulog/sample_log_small.ulg",
-        "px4-ulog/test_ulog.ulg",
-        "px4-ulog/sample_appended_multiple.ulg",
-        "ros1-bag/tilt_laser.bag",
-        "ros2-db3/joy_recording",
-    ],
+#: Every real log a reader opens (the MCAP conformance files are JSON descriptions, not logs).
+EVERY_LOG = (
+    "ardupilot-bin/log171.bin",
+    "ardupilot-bin/test.BIN",
+    "mavlink-tlog/ArduCopter-DynamicNotches-autotest-1746714528149261.tlog",
+    "mavlink-tlog/capture.mav2.battery_status.tlog",
+    "mavlink-tlog/fs-batt.log",
+    "mavlink-tlog/vtol.tlog",
+    "px4-ulog/sample.ulg",
+    "px4-ulog/sample_log_small.ulg",
+    "px4-ulog/test_ulog.ulg",
+    "px4-ulog/sample_appended_multiple.ulg",
+    "ros1-bag/tilt_laser.bag",
+    "ros1-bag/example.bag",
+    "ros2-db3/joy_recording",
+    "ros2-db3/imu_recording",
+    "mcap/cdr_test/cdr_test_0.mcap",
+    "mcap/derived/joy_recording_mcap/joy_recording_mcap.mcap",
+    "mcap/derived/tilt_laser_mcap/tilt_laser_mcap.mcap",
+    "mcap/multiple_files/multiple_files_0.mcap",
+    "mcap/multiple_files/multiple_files_1.mcap",
+    "mcap/multiple_files/multiple_files_2.mcap",
+    "mcap/talker/talker.mcap",
+    "mcap/wrong_rmw_test/wrong_rmw_test_0.mcap",
 )
-def test_no_event_on_a_flight_that_has_none(rel: str) -> None:
-    fe = find_flight_events(read_log(_need(rel)))
-    assert fe.events == (), [(e.kind, e.start_s, e.text) for e in fe.events]
+#: The events each log has (docs/events.md says why); every other log has none.
+HAS_EVENTS = {
+    "ardupilot-bin/log171.bin": {
+        "loss_of_control",
+        "control_saturation",
+        "attitude_tracking",
+        "log_ends_in_flight",
+    },
+    "mavlink-tlog/vtol.tlog": {"control_saturation"},
+}
+
+
+def test_every_real_log_is_listed() -> None:
+    """A log added to the shared set must be added here (and to docs/events.md)."""
+    if not REAL.is_dir():
+        pytest.skip("the shared real logs are not available")
+    found = {
+        str(p.relative_to(REAL))
+        for p in REAL.rglob("*")
+        if p.is_file()
+        and (p.suffix.lower() in (".bin", ".tlog", ".ulg", ".bag", ".mcap") or p.name == "fs-batt.log")
+    }
+    listed = set(EVERY_LOG)
+    assert found <= listed | {p for p in found if p.startswith("ros2-db3/")}
+    assert all((REAL / p).exists() for p in listed)
+
+
+@pytest.mark.parametrize("rel", EVERY_LOG)
+def test_no_false_event_on_any_real_log(rel: str) -> None:
+    """Every trigger on, the PIO detector's episodes on both axes given: no event where the
+    flight has none, and the loss of control only on log171 (at 239.08 s of its boot clock)."""
+    from pio_inspect.detect.record import detect_in_record
+
+    rec = read_log(_need(rel))
+    kinds: set[str] = set()
+    for axis in ("pitch", "roll"):
+        d = detect_in_record(rec, axis=axis)
+        fe = find_flight_events(rec, episodes=d.episodes if d.supported else (), axis=axis)
+        assert not any("no PIO detection was given" in n for n in fe.notes)
+        kinds |= {e.kind for e in fe.events}
+        if rel.endswith("log171.bin"):
+            loc = fe.loss_of_control
+            assert loc is not None
+            assert rec.time_origin_s is not None
+            assert loc.start_s + rec.time_origin_s == pytest.approx(239.079, abs=0.001)
+            assert len(fe.of_kind("loss_of_control")) == 1
+    assert kinds == HAS_EVENTS.get(rel, set()), rel
 
 
 def test_a_bench_log_without_arming_is_not_a_flight() -> None:

@@ -153,3 +153,207 @@ def test_the_mixer_limited_vehicle_loses_control_past_angle_max(mixer: Simulatio
     # the mixer is pinned inside the departure (the motors cannot bring the attitude back)
     clips = [e for e in fe.of_kind("control_saturation") if e.evidence.get("source") == "motors"]
     assert any(loc.start_s <= e.start_s <= loc.end_s for e in clips)
+
+
+# --- a departure the PIO detector can no longer follow ----------------------------------------
+
+
+def _untargeted(r: SimulationResult) -> LogRecord:
+    """The run as a simulator's log without its tracking target: stick, attitude and pitch rate.
+
+    With no command to compare with, the attitude criteria cannot examine the loop; only the
+    detector's episodes can say where the oscillation turned into a departure.
+    """
+    rec = _record(r, multirotor=False)
+    t = rec.signals["pitch"].time_s
+    k = slice(None, 4 * t.size, 4)
+    sigs = {
+        "pitch": rec.signals["pitch"],
+        "stick_pitch": Signal("stick_pitch", t, r.pilot_out_rad[k][: t.size], "rad", "sim.stick"),
+        "pitch_rate": Signal("pitch_rate", t, r.pitch_rate_rad_s[k][: t.size], "rad/s", "sim.q"),
+    }
+    return LogRecord("sim.csv", "csv", sigs, duration_s=rec.duration_s)
+
+
+def _episodes(rec: LogRecord) -> tuple[Episode, ...]:
+    from pio_inspect.detect.record import detect_in_record
+
+    d = detect_in_record(rec)
+    assert d.supported, d.reason
+    return d.episodes
+
+
+def test_a_diverging_pio_the_detector_loses_is_a_loss_of_control(
+    diverging: SimulationResult,
+) -> None:
+    rec = _untargeted(diverging)
+    episodes = _episodes(rec)
+    assert len(episodes) == 1
+    ep = episodes[0]
+    t = rec.signals["pitch"].time_s
+    # the detector tracked the PIO, then lost it: the log goes on after its episode ends
+    assert ep.start_s > GAIN_UP_S
+    assert ep.end_s < float(t[-1]) - 2.0
+    # without the episodes nothing can tell this log's departure from a manoeuvre
+    blind = find_flight_events(rec)
+    assert blind.loss_of_control is None
+    assert any("no PIO detection was given" in n for n in blind.notes)
+    fe = find_flight_events(rec, episodes=episodes)
+    loc = fe.loss_of_control
+    assert loc is not None
+    assert loc.evidence["triggers"] == ["divergence"]
+    assert loc.evidence["recovered"] is False
+    assert loc.end_s == pytest.approx(float(t[-1]))
+    # it starts where the pitch last left the oscillation the detector tracked (its peak
+    # amplitude about the episode's centre) before first swinging 20 deg beyond it
+    p = rec.signals["pitch"].values
+    inside = (t >= ep.start_s) & (t <= ep.end_s)
+    dev = np.abs(p - float(np.median(p[inside])))
+    amp = ep.amplitude_deg * DEG
+    first_far = int(np.flatnonzero(dev > amp + 20 * DEG)[0])
+    i = int(np.searchsorted(t, loc.start_s))
+    assert i <= first_far
+    assert np.all(dev[i : first_far + 1] > amp)
+    assert dev[i - 1] <= amp
+    # after the growth the detector tracked (its largest cycle), before the pitch passes 80 deg
+    peak_s = max(ep.track, key=lambda c: c[1])[0]
+    assert peak_s < loc.start_s < float(t[-1])
+    assert float(loc.evidence["max_departure_deg"]) > ep.amplitude_deg + 20.0  # type: ignore[arg-type]
+    assert loc.evidence["departure_from"] == "episode median"
+
+
+@pytest.mark.parametrize("kp_factor", [1.0, 2.0])
+def test_a_bounded_pio_or_none_is_no_departure(kp_factor: float) -> None:
+    """Kp x2 oscillates at about 5 deg and stays bounded (three episodes); Kp x1 is the stable loop."""
+    r = _run(kp_factor)
+    assert float(np.max(np.abs(r.pitch_rad))) < 10 * DEG
+    rec = _untargeted(r)
+    episodes = _episodes(rec)
+    assert (len(episodes) > 0) == (kp_factor > 1.0)
+    fe = find_flight_events(rec, episodes=episodes)
+    assert fe.loss_of_control is None
+    assert fe.events == ()
+
+
+def test_with_a_target_the_triggers_make_one_event(diverging: SimulationResult) -> None:
+    """The attitude criterion and the divergence fire on the same departure: one event, the
+    earlier start (the error's rise) kept, both triggers named."""
+    rec = _record(diverging, multirotor=False)
+    t = rec.signals["pitch"].time_s
+    k = slice(None, 4 * t.size, 4)
+    rec.signals["stick_pitch"] = Signal(
+        "stick_pitch", t, diverging.pilot_out_rad[k][: t.size], "rad", "sim.stick"
+    )
+    alone = find_flight_events(rec).loss_of_control
+    assert alone is not None
+    fe = find_flight_events(rec, episodes=_episodes(rec))
+    assert len(fe.of_kind("loss_of_control")) == 1
+    loc = fe.loss_of_control
+    assert loc is not None
+    assert loc.start_s == alone.start_s
+    assert loc.evidence["triggers"] == ["attitude", "divergence"]
+    assert "diverged from the PIO the detector tracked" in loc.text
+
+
+# --- rates beyond the vehicle's envelope: a spin-like rotation -------------------------------
+
+SPIN_T0_S, SPIN_P0, SPIN_TAU_S, SPIN_CAP = 10.0, 20.0 * DEG, 0.8, 720.0 * DEG
+PX4_RATES = {
+    "MC_ROLLRATE_MAX": 220.0,
+    "MC_PITCHRATE_MAX": 220.0,
+    "MC_ACRO_R_MAX": 360.0,
+    "MC_ACRO_P_MAX": 360.0,
+    "PWM_MAIN_MIN": 1000.0,
+    "PWM_MAIN_MAX": 2000.0,
+}
+
+
+def _rotation(
+    rate_rad_s: np.ndarray, t: np.ndarray, *, params: dict[str, float], armed: float = 1.0
+) -> LogRecord:
+    """A PX4-like log of a vehicle rolling at ``rate_rad_s``: the roll angle is its integral, the
+    motors run at hover, no desired attitude (nothing to compare the attitude with)."""
+    dt = float(t[1] - t[0])
+    roll = (np.cumsum(rate_rad_s) * dt + np.pi) % (2 * np.pi) - np.pi
+    sigs = {
+        "pitch": Signal("pitch", t, 0.02 * np.sin(t), "rad", "vehicle_attitude.q"),
+        "roll": Signal("roll", t, roll, "rad", "vehicle_attitude.q"),
+        "pitch_rate": Signal(
+            "pitch_rate", t, 0.02 * np.cos(t), "rad/s", "vehicle_angular_velocity.xyz[1]"
+        ),
+        "roll_rate": Signal("roll_rate", t, rate_rad_s, "rad/s", "vehicle_angular_velocity.xyz[0]"),
+        "armed": Signal(
+            "armed", np.asarray([0.0]), np.asarray([armed]), "1", "vehicle_status.arming_state"
+        ),
+    }
+    for n in range(1, 5):
+        sigs[f"motor_{n}"] = Signal(
+            f"motor_{n}", t, np.full(t.size, 1500.0), "us", f"actuator_outputs.output[{n - 1}]"
+        )
+    return LogRecord("spin.ulg", "ulog", sigs, parameters=params, duration_s=float(t[-1]))
+
+
+def _spin(t: np.ndarray, stop_s: float | None = None) -> np.ndarray:
+    """Roll rate growing as p0 (exp((t - t0) / tau) - 1) from t0 to a steady 720 deg/s (the
+    autorotation of a spin), back to zero from ``stop_s``."""
+    p = np.where(t > SPIN_T0_S, SPIN_P0 * np.expm1((t - SPIN_T0_S) / SPIN_TAU_S), 0.0)
+    p = np.minimum(p, SPIN_CAP)
+    if stop_s is not None:
+        p[t >= stop_s] = 0.0
+    return p
+
+
+T_SPIN = np.arange(0.0, 20.0, 0.02)
+#: Where the rate passes the 360 deg/s envelope (MC_ACRO_R_MAX), in closed form. [s]
+SPIN_ENVELOPE_S = SPIN_T0_S + SPIN_TAU_S * math.log1p(360.0 * DEG / SPIN_P0)
+
+
+def test_a_spin_like_rate_excursion_is_a_loss_of_control() -> None:
+    fe = find_flight_events(_rotation(_spin(T_SPIN), T_SPIN, params=PX4_RATES))
+    loc = fe.loss_of_control
+    assert loc is not None
+    assert loc.evidence["triggers"] == ["rates"]
+    # it starts where the rate passes the envelope (one 50 Hz sample), not where the 1.5x
+    # threshold fires (0.31 s later) nor where the log ends
+    assert loc.start_s == pytest.approx(SPIN_ENVELOPE_S, abs=0.021)
+    assert loc.evidence["rate_envelope_roll_deg_s"] == 360.0
+    assert loc.evidence["rate_envelope_source"] == (
+        "MC_PITCHRATE_MAX 220 deg/s, MC_ACRO_P_MAX 360 deg/s, MC_ROLLRATE_MAX 220 deg/s, "
+        "MC_ACRO_R_MAX 360 deg/s"
+    )
+    assert loc.evidence["max_roll_rate_deg_s"] == pytest.approx(720.0)
+    assert loc.evidence["recovered"] is False
+    assert loc.end_s == pytest.approx(float(T_SPIN[-1]))
+
+
+def test_a_spin_that_stops_is_recovered_and_the_default_envelope_is_named() -> None:
+    pwm = {"PWM_MAIN_MIN": 1000.0, "PWM_MAIN_MAX": 2000.0}  # no rate parameter
+    fe = find_flight_events(_rotation(_spin(T_SPIN, stop_s=15.0), T_SPIN, params=pwm))
+    loc = fe.loss_of_control
+    assert loc is not None
+    assert loc.start_s == pytest.approx(SPIN_ENVELOPE_S, abs=0.021)  # the default is also 360
+    assert loc.evidence["recovered"] is True
+    assert loc.end_s == pytest.approx(15.0, abs=0.021)
+    assert loc.evidence["rate_envelope_source"] == (
+        "default 360 deg/s (the log has no rate limit parameter)"
+    )
+    assert any("rate envelope: default 360 deg/s" in n for n in fe.notes)
+
+
+def _pulse(a: float, b: float, rate_deg_s: float) -> np.ndarray:
+    t = T_SPIN
+    return np.where((t >= a) & (t < b), rate_deg_s * DEG, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("what", "rate", "armed"),
+    [
+        ("a commanded roll at 300 deg/s, a full turn", _pulse(5.0, 6.2, 300.0), 1.0),
+        ("a flip overshooting the 360 deg/s command by 30 %", _pulse(5.0, 5.8, 468.0), 1.0),
+        ("a landing's impact spike of 0.1 s", _pulse(5.0, 5.1, 2000.0), 1.0),
+        ("a spin while disarmed (carried by hand)", _spin(T_SPIN), 0.0),
+    ],
+)
+def test_what_rates_beyond_the_envelope_are_not(what: str, rate: np.ndarray, armed: float) -> None:
+    fe = find_flight_events(_rotation(rate, T_SPIN, params=PX4_RATES, armed=armed))
+    assert fe.loss_of_control is None, what
