@@ -73,3 +73,50 @@ def test_score_of_the_tumble_is_capped(tmp_path: Path, capsys: pytest.CaptureFix
     (bob,) = doc["pilots"]
     assert bob["losses_of_control"] == 1
     assert bob["mean_score"] == pytest.approx(20.0)
+
+
+def test_flight_events_honour_the_window(
+    tmp_path: Path, analysed: tuple[dict[str, object], str]
+) -> None:
+    """``--start 100 --end 228``: events wholly outside are left out, the tumble's loss of control
+    (from 227.62 s) is clipped at 228 s and keeps its whole span; a note counts both, checked
+    against the whole log's events."""
+    whole, _ = analysed
+    events = whole["flight_events"]
+    assert isinstance(events, list)
+    lo, hi = 100.0, 228.0
+    outside = [e for e in events if e["end_s"] < lo or e["start_s"] > hi]
+    across = [e for e in events if e not in outside and (e["start_s"] < lo or e["end_s"] > hi)]
+    assert outside
+    assert across
+    out = tmp_path / "w.json"
+    args = ["analyse", str(LOG171), "--no-whatif", "--start", "100", "--end", "228", "--json", str(out)]
+    assert main(args) == 0
+    doc = json.loads(out.read_text(encoding="utf-8"))
+    got = doc["flight_events"]
+    assert len(got) == len(events) - len(outside)
+    assert all(lo <= e["start_s"] and e["end_s"] <= hi for e in got)
+    loc = got[0]
+    assert loc["kind"] == "loss_of_control"
+    assert loc["start_s"] == pytest.approx(227.62, abs=0.01)
+    assert loc["end_s"] == pytest.approx(hi)
+    assert loc["evidence"]["clipped_from_s"] == [events[0]["start_s"], events[0]["end_s"]]
+    notes = [d["message"] for d in doc["diagnostics"]]
+    line = f"{len(outside)} flight event(s) outside the analysis window 100.0 s to 228.0 s left out, "
+    assert any(n.startswith(f"flight events: {line}{len(across)} clipped to it") for n in notes), notes
+
+
+def test_a_window_before_the_tumble_has_no_loss_of_control(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    if not LOG171.is_file():
+        pytest.skip("the shared real logs are not available")
+    out = tmp_path / "e.json"
+    assert main(["analyse", str(LOG171), "--no-whatif", "--end", "121", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text(encoding="utf-8"))
+    kinds = {e["kind"] for e in doc["flight_events"]}
+    assert "loss_of_control" not in kinds
+    assert "log_ends_in_flight" not in kinds
+    assert all(e["end_s"] <= 121.0 for e in doc["flight_events"])
+    verdict = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("verdict"))
+    assert "control lost" not in verdict
