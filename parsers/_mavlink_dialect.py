@@ -90,6 +90,9 @@ class MessageSpec:
         wire order; char fields are ``S<n>``, numeric arrays are sub-arrays.
     fields
         Field names usable as signal sources: scalar numeric fields and char (string) fields.
+    arrays
+        Numeric array fields (ATTITUDE_TARGET's quaternion ``q``), decoded as ``(n, length)``
+        columns beside ``fields`` but not usable as a ``--map`` source.
     """
 
     msgid: int
@@ -97,6 +100,12 @@ class MessageSpec:
     crc_extra: int
     dtype: np.dtype[Any]
     fields: tuple[str, ...]
+    arrays: tuple[str, ...] = ()
+
+    @property
+    def decoded(self) -> tuple[str, ...]:
+        """Every field a reader decodes into its table: ``fields`` then ``arrays``."""
+        return self.fields + self.arrays
 
     @property
     def size(self) -> int:
@@ -113,6 +122,7 @@ def _build_spec(cls: Any) -> MessageSpec:
         raise ValueError(f"{cls.msgname}: format {fmt!r} does not match fields {names}")
     descr: list[Any] = []
     usable: list[str] = []
+    arrays: list[str] = []
     for name, (count, code) in zip(names, items, strict=True):
         n = int(count) if count else 1
         if code == "s":
@@ -123,10 +133,13 @@ def _build_spec(cls: Any) -> MessageSpec:
             usable.append(name)
         else:
             descr.append((name, _STRUCT_TO_NUMPY[code], (n,)))
+            arrays.append(name)
     dtype = np.dtype(descr)
     if dtype.itemsize != cls.unpacker.size:
         raise ValueError(f"{cls.msgname}: dtype size {dtype.itemsize} != {cls.unpacker.size}")
-    return MessageSpec(int(cls.id), str(cls.msgname), int(cls.crc_extra), dtype, tuple(usable))
+    return MessageSpec(
+        int(cls.id), str(cls.msgname), int(cls.crc_extra), dtype, tuple(usable), tuple(arrays)
+    )
 
 
 @functools.cache

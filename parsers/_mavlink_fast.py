@@ -351,7 +351,7 @@ class _Collector:
                 "__seq": head[:, 3].astype(np.uint8),
                 "__crc": head[:, 4].astype(np.uint16),
             }
-            for f in spec.fields:
+            for f in spec.decoded:
                 part[f] = rec[f].copy()
             self.parts[name].append(part)
 
@@ -376,7 +376,7 @@ class _Collector:
                     "__seq": np.zeros(0, np.uint8),
                     "__crc": np.zeros(0, np.uint16),
                 }
-                cat.update({f: np.zeros(0, spec.dtype[f]) for f in spec.fields})
+                cat.update({f: _empty(spec.dtype[f]) for f in spec.decoded})
             out[name] = MessageTable(
                 name,
                 cat.pop("__rx"),
@@ -457,3 +457,11 @@ def scan_fast(
         duplicates=dups,
         first_duplicate_offset=first_dup,
     )
+
+
+def _empty(dtype: np.dtype[Any]) -> npt.NDArray[Any]:
+    """A column of no rows: ``(0,)`` for a scalar field, ``(0, n)`` for an array field."""
+    if dtype.subdtype is not None:
+        base, shape = dtype.subdtype
+        return np.zeros((0, *shape), base)
+    return np.zeros(0, dtype)

@@ -18,11 +18,12 @@ import contextlib
 import functools
 import io
 import struct
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from ._mavlink_dialect import dialect, import_mavutil, spec_by_name
 from ._tlog_scan import RESYNC_WINDOW_US, MessageTable, TlogScan, finish_tables
@@ -206,7 +207,7 @@ def scan_pymavlink(
                     last_ts = rx
                     if name in specs:
                         values = tuple(
-                            getattr(msg, f"_{f}_raw", getattr(msg, f)) for f in specs[name].fields
+                            getattr(msg, f"_{f}_raw", getattr(msg, f)) for f in specs[name].decoded
                         )
                         rows[name].append((rx, pos, sysid, compid, seq, msg.get_crc(), *values))
                 pos += length
@@ -216,7 +217,7 @@ def scan_pymavlink(
         progress(size, size)
     tables: dict[str, MessageTable] = {}
     for name, spec in specs.items():
-        cols = list(zip(*rows[name], strict=True)) if rows[name] else [()] * (6 + len(spec.fields))
+        cols = list(zip(*rows[name], strict=True)) if rows[name] else [()] * (6 + len(spec.decoded))
         tables[name] = MessageTable(
             name,
             np.array(cols[0], dtype=np.uint64),
@@ -225,7 +226,7 @@ def scan_pymavlink(
             np.array(cols[3], dtype=np.uint8),
             np.array(cols[4], dtype=np.uint8),
             np.array(cols[5], dtype=np.uint16),
-            {f: np.array(cols[6 + i], dtype=spec.dtype[f]) for i, f in enumerate(spec.fields)},
+            {f: _column(cols[6 + i], spec.dtype[f]) for i, f in enumerate(spec.decoded)},
         )
     tables, counts, dups, first_dup = finish_tables(tables, counts)
     text = chatter.getvalue()
@@ -245,3 +246,11 @@ def scan_pymavlink(
         first_duplicate_offset=first_dup,
         chatter_lines=text.count("\n") + (1 if text and not text.endswith("\n") else 0),
     )
+
+
+def _column(values: Sequence[Any], dtype: np.dtype[Any]) -> npt.NDArray[Any]:
+    """One table column: ``(n,)`` of a scalar field, ``(n, length)`` of an array field."""
+    if dtype.subdtype is not None:
+        base, shape = dtype.subdtype
+        return np.asarray(values, dtype=base).reshape(-1, *shape)
+    return np.array(values, dtype=dtype)

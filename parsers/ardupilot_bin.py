@@ -581,7 +581,10 @@ class _Builder:
             v = (arm.column("ArmState") > 0).astype(np.float64)
             keep = t >= 0.0
             if keep.any():
-                self.signals["armed"] = Signal("armed", t[keep], v[keep], "1", "ARM.ArmState")
+                t, v = t[keep], v[keep]
+                if t[0] > 0.0:  # the opposite state held before the first change, as for EV
+                    t, v = np.concatenate(([0.0], t)), np.concatenate(([1.0 - v[0]], v))
+                self.signals["armed"] = Signal("armed", t, v, "1", "ARM.ArmState")
         msg = self.d.messages.get("EV")
         if msg is None or not msg.has("Id") or msg.count == 0:
             return
