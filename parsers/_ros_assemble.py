@@ -240,7 +240,7 @@ def assemble(
     clock = _clock(streams)
     by_topic = {s.topic: s for s in streams}
     times: dict[str, FloatArray] = {}
-    order = sorted(streams, key=lambda s: -s.size)
+    order = sorted(streams, key=lambda s: (_rank(s.type_name), -s.size))
     for s in order:
         seq = s.joined("seq")
         t, _which = _stream_time(b, s, clock, seq)
@@ -350,6 +350,11 @@ def assemble(
         time_origin_s=t0_ns * 1e-9,
         time_origin_clock="log time (the recorder's clock)",
     )
+
+
+def _rank(type_name: str) -> int:
+    prof = profile_for(type_name)
+    return prof.rank if prof is not None else 0
 
 
 def _mapped_names(b: _Builder, topic: str) -> list[str]:

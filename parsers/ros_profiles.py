@@ -24,11 +24,33 @@ sensor_msgs/Joy                    stick_pitch, stick_roll         with 5 or mor
                                                                    for right, hence the signs.
 mavros_msgs/RCIn                   stick_roll, stick_pitch         channels[0], channels[1] (PWM, AETR
                                                                    order, 1100/1500/1900 us)
-mavros_msgs/RCOut                  (raw only)                      channels[i] [us]
+mavros_msgs/RCOut                  motor_1 .. motor_8              channels[0..7] [us], every channel
+                                                                   that carries a value; a note says
+                                                                   they are taken as motors (a
+                                                                   vehicle with surfaces on them
+                                                                   needs ``--map``)
+mavros_msgs/AttitudeTarget         pitch_desired, roll_desired     orientation (x, y, z, w), as Imu
+                                                                   (mavros gives FLU in ENU); a
+                                                                   message with type_mask
+                                                                   IGNORE_ATTITUDE (128) or a zero
+                                                                   quaternion has no attitude
+mavros_msgs/State                  armed                           armed
+mavros_msgs/ExtendedState          landed                          landed_state == 1 (ON_GROUND);
+                                                                   0 (UNDEFINED) is no sample
 px4_msgs/VehicleAttitude           pitch, roll                     q (w, x, y, z), FRD to NED
 px4_msgs/VehicleAngularVelocity    pitch_rate, roll_rate           xyz[1], xyz[0] (FRD)
 px4_msgs/ManualControlSetpoint     stick_pitch, stick_roll         -pitch, roll (else -x, y: before
                                                                    PX4 v1.14)
+px4_msgs/VehicleAttitudeSetpoint   pitch_desired, roll_desired     q_d (w, x, y, z), FRD to NED
+px4_msgs/ActuatorMotors            motor_1 .. motor_8              control[0..7] (normalised 0 to 1;
+                                                                   NaN, a stopped motor, is no
+                                                                   sample)
+px4_msgs/ActuatorOutputs           motor_1 .. motor_8              output[i] for i < noutputs [us],
+                                                                   only where no ActuatorMotors
+                                                                   topic gives the motors (a note
+                                                                   says they are taken as motors)
+px4_msgs/VehicleStatus             armed                           arming_state == 2 (ARMED)
+px4_msgs/VehicleLandDetected       landed                          landed
 geometry_msgs/Twist(Stamped)       (raw only)                      linear.x, angular.x/y/z: a Twist is
                                                                    a command on one topic and a
                                                                    measured velocity on another, so
@@ -64,9 +86,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from .mapping import PwmRange, normalise_pwm
-from .record import FloatArray
+from .record import MAX_MOTORS, FloatArray
 
 __all__ = [
     "PROFILES",
@@ -128,12 +151,17 @@ class Profile:
         Columns (by path) to derived signals and notes (``(kind, message, count)``).
     stamped
         True when the type has a ``header.stamp``.
+    rank
+        Topics of a lower rank give their canonical signals first (a signal two topics give is
+        kept canonical from the first, raw from the other): px4_msgs ActuatorOutputs (rank 1)
+        gives the motors only where no ActuatorMotors topic does.
     """
 
     type_name: str
     columns: tuple[str, ...]
     build: Callable[[dict[str, FloatArray]], tuple[list[Derived], list[tuple[str, str, int]]]]
     stamped: bool = True
+    rank: int = 0
 
 
 def normalise_type(name: str) -> str:
@@ -317,8 +345,73 @@ def _rcin(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, s
     return out + _raw(cols, _RC, "us"), []
 
 
+def _motors(
+    cols: dict[str, FloatArray], names: Sequence[str], unit: str, what: str
+) -> tuple[list[Derived], list[tuple[str, str, int]]]:
+    """``motor_<n>`` from the columns ``names`` that carry a value, with a note naming them."""
+    out: list[Derived] = []
+    for n, c in enumerate(names[:MAX_MOTORS], start=1):
+        v = cols[c]
+        if bool(np.isfinite(v).any()):
+            out.append(Derived(f"motor_{n}", v, unit, c))
+    if not out:
+        return [], []
+    note = (
+        f"{what} {', '.join(d.field for d in out)} taken as motors 1-{len(out)} (a multicopter's "
+        "outputs; a vehicle with control surfaces on them needs --map)"
+    )
+    return out, [("note", note, len(out))]
+
+
 def _rcout(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, str, int]]]:
-    return _raw(cols, _RC, "us"), []
+    pwm = {c: np.where(cols[c] > 0, cols[c], np.nan) for c in _RC}  # 0: no output on the channel
+    out, notes = _motors(pwm, _RC, "us", "the RCOut channels")
+    return out + _raw(cols, _RC, "us"), notes
+
+
+_MAVROS_Q = ("orientation.x", "orientation.y", "orientation.z", "orientation.w")
+_IGNORE_ATTITUDE = 128  # mavros_msgs/AttitudeTarget type_mask bit
+
+
+def _desired(
+    q_wxyz: FloatArray, has: npt.NDArray[np.bool_], field: str, flu: bool, what: str
+) -> tuple[list[Derived], list[tuple[str, str, int]]]:
+    """``pitch_desired``/``roll_desired`` from the rows of ``q_wxyz`` that carry an attitude."""
+    pitch = np.full(q_wxyz.shape[0], np.nan)
+    roll = np.full(q_wxyz.shape[0], np.nan)
+    notes: list[tuple[str, str, int]] = []
+    if has.any():
+        att, notes = _attitude(q_wxyz[has], field, flu)
+        pitch[has], roll[has] = att[0].values, att[1].values
+    n = int(np.count_nonzero(~has))
+    if n:
+        notes.append(("note", f"{n} {what} message(s) carry no attitude (left out)", n))
+    return [
+        Derived("pitch_desired", pitch, "rad", field),
+        Derived("roll_desired", roll, "rad", field),
+    ], notes
+
+
+def _attitude_target(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, str, int]]]:
+    q = np.column_stack([cols[_MAVROS_Q[3]], cols[_MAVROS_Q[0]], cols[_MAVROS_Q[1]], cols[_MAVROS_Q[2]]])
+    mask = np.nan_to_num(cols["type_mask"], nan=0.0).astype(np.int64)
+    with np.errstate(invalid="ignore"):
+        has = ((mask & _IGNORE_ATTITUDE) == 0) & (np.nan_to_num(np.linalg.norm(q, axis=1)) > 0)
+    out, notes = _desired(q, has, "orientation", True, "AttitudeTarget")
+    return out + _raw(cols, (*_MAVROS_Q, "type_mask"), ""), notes
+
+
+def _state(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, str, int]]]:
+    return [Derived("armed", (np.nan_to_num(cols["armed"]) != 0).astype(np.float64), "1", "armed")], []
+
+
+_LANDED_ON_GROUND = 1  # mavros_msgs/ExtendedState (and MAVLink) LANDED_STATE_ON_GROUND
+
+
+def _extended_state(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, str, int]]]:
+    state = cols["landed_state"]
+    landed = np.where(state > 0, (state == _LANDED_ON_GROUND).astype(np.float64), np.nan)
+    return [Derived("landed", landed, "1", "landed_state")], []
 
 
 _PX4_Q = ("q[0]", "q[1]", "q[2]", "q[3]")
@@ -328,6 +421,48 @@ def _px4_attitude(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tupl
     q = np.column_stack([cols[c] for c in _PX4_Q])
     out, notes = _attitude(q, "q", flu=False)
     return out + _raw(cols, _PX4_Q, ""), notes
+
+
+_PX4_QD = ("q_d[0]", "q_d[1]", "q_d[2]", "q_d[3]")
+_PX4_CONTROL = tuple(f"control[{i}]" for i in range(MAX_MOTORS))
+_PX4_OUTPUT = tuple(f"output[{i}]" for i in range(MAX_MOTORS))
+_ARMING_STATE_ARMED = 2  # px4_msgs/VehicleStatus ARMING_STATE_ARMED (v1.13 to main)
+
+
+def _px4_setpoint(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, str, int]]]:
+    q = np.column_stack([cols[c] for c in _PX4_QD])
+    has = np.all(np.isfinite(q), axis=1) & (np.nan_to_num(np.linalg.norm(q, axis=1)) > 0)
+    out, notes = _desired(q, has, "q_d", False, "VehicleAttitudeSetpoint")
+    return out + _raw(cols, _PX4_QD, ""), notes
+
+
+def _px4_motors(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, str, int]]]:
+    out = [
+        Derived(f"motor_{i + 1}", cols[c], "1", c)
+        for i, c in enumerate(_PX4_CONTROL)
+        if bool(np.isfinite(cols[c]).any())
+    ]
+    return out, []
+
+
+def _px4_outputs(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, str, int]]]:
+    n = int(np.nanmax(cols["noutputs"])) if bool(np.isfinite(cols["noutputs"]).any()) else 0
+    used = {c: np.where(cols[c] > 0, cols[c], np.nan) for c in _PX4_OUTPUT[:n]}
+    out, notes = _motors(used, _PX4_OUTPUT[:n], "us", "the ActuatorOutputs outputs")
+    return out + _raw(cols, _PX4_OUTPUT, "us"), notes
+
+
+def _px4_status(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, str, int]]]:
+    state = cols["arming_state"]
+    armed = np.where(np.isfinite(state), (state == _ARMING_STATE_ARMED).astype(np.float64), np.nan)
+    return [Derived("armed", armed, "1", "arming_state")], []
+
+
+def _px4_land(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, str, int]]]:
+    v = cols["landed"]
+    return [
+        Derived("landed", np.where(np.isfinite(v), (v != 0).astype(np.float64), np.nan), "1", "landed")
+    ], []
 
 
 def _px4_rates(cols: dict[str, FloatArray]) -> tuple[list[Derived], list[tuple[str, str, int]]]:
@@ -391,6 +526,16 @@ PROFILES: dict[str, Profile] = {
         Profile("sensor_msgs/Joy", _JOY, _joy),
         Profile("mavros_msgs/RCIn", _RC, _rcin),
         Profile("mavros_msgs/RCOut", _RC, _rcout),
+        Profile("mavros_msgs/AttitudeTarget", (*_MAVROS_Q, "type_mask"), _attitude_target),
+        Profile("mavros_msgs/State", ("armed",), _state),
+        Profile("mavros_msgs/ExtendedState", ("landed_state",), _extended_state),
+        Profile("px4_msgs/VehicleAttitudeSetpoint", _PX4_QD, _px4_setpoint, stamped=False),
+        Profile("px4_msgs/ActuatorMotors", _PX4_CONTROL, _px4_motors, stamped=False),
+        Profile(
+            "px4_msgs/ActuatorOutputs", ("noutputs", *_PX4_OUTPUT), _px4_outputs, stamped=False, rank=1
+        ),
+        Profile("px4_msgs/VehicleStatus", ("arming_state",), _px4_status, stamped=False),
+        Profile("px4_msgs/VehicleLandDetected", ("landed",), _px4_land, stamped=False),
         Profile("px4_msgs/VehicleAttitude", _PX4_Q, _px4_attitude, stamped=False),
         Profile("px4_msgs/VehicleAngularVelocity", ("xyz[0]", "xyz[1]"), _px4_rates, stamped=False),
         Profile(

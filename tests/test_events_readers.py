@@ -191,3 +191,282 @@ def _tlog_without_target(path: Path) -> Path:
         )
     )
     return path
+
+
+# --- ROS 2 (MCAP) with px4_msgs, ROS 1 (bag) with mavros -------------------------------------
+
+#: The ROS flights: 20 s at 50 Hz. Armed 2-18 s, on the ground until 4 s and from 16 s. The
+#: autopilot asks for 5 deg of pitch and -10 deg of roll; the vehicle flies it except for 12 deg
+#: more pitch at 12-12.6 s (an attitude tracking failure) and at 1-1.5 s (disarmed: not one).
+#: Motors 1 and 3 are at full output at 9-10 s (clipping high) while 2 and 4 run low.
+ROS_T = np.arange(0.0, 20.0, 0.02)
+ROS_T0_NS = 1_700_000_000 * 10**9
+ARMED_S, LANDED_S = (2.0, 18.0), ((0.0, 4.0), (16.0, 20.0))
+ROS_OFF = ((1.0, 1.5), (12.0, 12.6))
+CLIP_S = (9.0, 10.0)
+
+
+def _ros_pitch(t: float) -> float:
+    return 5.0 + (12.0 if any(a <= t < b for a, b in ROS_OFF) else 0.0)
+
+
+def _armed_at(t: float) -> bool:
+    return ARMED_S[0] <= t < ARMED_S[1]
+
+
+def _landed_at(t: float) -> bool:
+    return any(a <= t < b for a, b in LANDED_S)
+
+
+def _motor(n: int, t: float, hover: float, top: float, low: float, off: float) -> float:
+    if not _armed_at(t):
+        return off
+    if CLIP_S[0] <= t < CLIP_S[1]:
+        return top if n in (1, 3) else low
+    return hover
+
+
+_NED_Q = "float32[4] q"
+PX4_DEFS = {
+    "px4_msgs/msg/VehicleAttitude": "uint64 timestamp\nuint64 timestamp_sample\nfloat32[4] q\n"
+    "float32[4] delta_q_reset\nuint8 quat_reset_counter\n",
+    "px4_msgs/msg/VehicleAttitudeSetpoint": "uint64 timestamp\nfloat32 roll_body\nfloat32 pitch_body\n"
+    "float32 yaw_body\nfloat32 yaw_sp_move_rate\nfloat32[4] q_d\nfloat32[3] thrust_body\n"
+    "bool reset_integral\nbool fw_control_yaw_wheel\n",
+    "px4_msgs/msg/ActuatorMotors": "uint64 timestamp\nuint64 timestamp_sample\nuint16 reversible_flags\n"
+    "float32[12] control\n",
+    "px4_msgs/msg/ActuatorOutputs": "uint64 timestamp\nuint32 noutputs\nfloat32[16] output\n",
+    "px4_msgs/msg/VehicleStatus": "uint64 timestamp\nuint64 armed_time\nuint64 takeoff_time\n"
+    "uint8 arming_state\nuint8 nav_state\n",
+    "px4_msgs/msg/VehicleLandDetected": "uint64 timestamp\nbool freefall\nbool ground_contact\n"
+    "bool maybe_landed\nbool landed\nbool in_ground_effect\n",
+}
+
+
+def _write_px4_mcap(path: Path, topics: tuple[str, ...]) -> Path:
+    from mcap_ros2.writer import Writer
+
+    with path.open("wb") as fh:
+        w = Writer(fh)
+        sch = {k: w.register_msgdef(k, v) for k, v in PX4_DEFS.items()}
+        for k, t in enumerate(ROS_T.tolist()):
+            ns = ROS_T0_NS + k * 20_000_000
+            us = 3_000_000 + k * 20_000  # PX4's boot clock
+            t = round(t, 3)
+
+            def put(topic: str, kind: str, msg: dict[str, object], dt_ns: int = 0, ns: int = ns) -> None:
+                if topic in topics:
+                    w.write_message(topic, sch[f"px4_msgs/msg/{kind}"], msg, log_time=ns + dt_ns,
+                                    publish_time=ns + dt_ns)  # fmt: skip
+
+            put("/fmu/out/vehicle_attitude", "VehicleAttitude",
+                {"timestamp": us, "timestamp_sample": us, "q": _q(40, _ros_pitch(t), -10),
+                 "delta_q_reset": [1.0, 0, 0, 0], "quat_reset_counter": 0})  # fmt: skip
+            put("/fmu/out/vehicle_attitude_setpoint", "VehicleAttitudeSetpoint",
+                {"timestamp": us, "roll_body": 0.0, "pitch_body": 0.0, "yaw_body": 0.0,
+                 "yaw_sp_move_rate": 0.0, "q_d": _q(40, 5, -10), "thrust_body": [0.0, 0.0, -0.5],
+                 "reset_integral": False, "fw_control_yaw_wheel": False}, 1000)  # fmt: skip
+            nan = float("nan")
+            control = [_motor(n, t, 0.5, 1.0, 0.3, nan) for n in range(1, 5)] + [nan] * 8
+            put("/fmu/out/actuator_motors", "ActuatorMotors",
+                {"timestamp": us, "timestamp_sample": us, "reversible_flags": 0,
+                 "control": control}, 2000)  # fmt: skip
+            pwm = [_motor(n, t, 1500.0, 1950.0, 1300.0, 900.0) for n in range(1, 5)]
+            put("/fmu/out/actuator_outputs", "ActuatorOutputs",
+                {"timestamp": us, "noutputs": 4, "output": pwm + [0.0] * 12}, 3000)  # fmt: skip
+            if k % 25 == 0:  # 2 Hz
+                put("/fmu/out/vehicle_status", "VehicleStatus",
+                    {"timestamp": us, "armed_time": 0, "takeoff_time": 0,
+                     "arming_state": 2 if _armed_at(t) else 1, "nav_state": 2}, 4000)  # fmt: skip
+                put("/fmu/out/vehicle_land_detected", "VehicleLandDetected",
+                    {"timestamp": us, "freefall": False, "ground_contact": _landed_at(t),
+                     "maybe_landed": _landed_at(t), "landed": _landed_at(t),
+                     "in_ground_effect": False}, 5000)  # fmt: skip
+        w.finish()  # type: ignore[no-untyped-call]
+    return path
+
+
+PX4_ALL = (
+    "/fmu/out/vehicle_attitude",
+    "/fmu/out/vehicle_attitude_setpoint",
+    "/fmu/out/actuator_motors",
+    "/fmu/out/actuator_outputs",
+    "/fmu/out/vehicle_status",
+    "/fmu/out/vehicle_land_detected",
+)
+
+
+def _events_of_the_ros_flight(rec: object, motor_source: str) -> None:
+    """The events the ROS flights must give (the same flight in both formats)."""
+    fe = find_flight_events(rec)  # type: ignore[arg-type]
+    track = fe.of_kind("attitude_tracking")
+    assert [(round(e.start_s, 2), round(e.end_s, 2), e.severity) for e in track] == [
+        (12.0, 12.6, "fail")
+    ]
+    assert track[0].evidence["max_error_deg"] == pytest.approx(12.0, abs=0.01)
+    sat = fe.of_kind("control_saturation")
+    assert len(sat) == 1
+    assert (round(sat[0].start_s, 2), round(sat[0].end_s, 2)) == CLIP_S
+    assert sat[0].evidence["clipping_high"] == ["motor 1", "motor 3"]
+    assert sat[0].evidence["clipping_low"] == []
+    assert motor_source in str(sat[0].evidence["series"])
+    assert fe.loss_of_control is None
+    assert fe.of_kind("log_ends_in_flight") == ()  # disarmed and landed at the end
+    assert not any("no armed state" in n or "no desired attitude" in n for n in fe.notes)
+
+
+def test_mcap_px4_msgs_fill_the_event_signals(tmp_path: Path) -> None:
+    rec = read_log(_write_px4_mcap(tmp_path / "px4.mcap", PX4_ALL))
+    s = rec.signals
+    assert s["pitch_desired"].source == "/fmu/out/vehicle_attitude_setpoint.q_d"
+    np.testing.assert_allclose(s["pitch_desired"].values, 5 * DEG, atol=1e-6)
+    np.testing.assert_allclose(s["roll_desired"].values, -10 * DEG, atol=1e-6)
+    # ActuatorMotors gives the motors (normalised, NaN while disarmed is no sample); the
+    # ActuatorOutputs topic stays raw
+    assert [s[f"motor_{n}"].source for n in range(1, 5)] == [
+        f"/fmu/out/actuator_motors.control[{i}]" for i in range(4)
+    ]
+    assert "motor_5" not in s
+    assert s["motor_1"].unit == "1"
+    assert s["motor_1"].time_s[0] == pytest.approx(ARMED_S[0], abs=0.03)
+    assert "raw:/fmu/out/actuator_outputs.output[0]" in s
+    armed, landed = s["armed"], s["landed"]
+    assert armed.source == "/fmu/out/vehicle_status.arming_state"
+    np.testing.assert_array_equal(armed.values, [1.0 if _armed_at(t) else 0.0 for t in armed.time_s])
+    assert set(np.round(armed.time_s[np.flatnonzero(np.diff(armed.values)) + 1], 2)) == set(ARMED_S)
+    assert landed.source == "/fmu/out/vehicle_land_detected.landed"
+    np.testing.assert_array_equal(landed.values, [1.0 if _landed_at(t) else 0.0 for t in landed.time_s])
+    _events_of_the_ros_flight(rec, "actuator_motors")
+
+
+def test_mcap_actuator_outputs_give_the_motors_only_without_actuator_motors(tmp_path: Path) -> None:
+    topics = tuple(t for t in PX4_ALL if t != "/fmu/out/actuator_motors")
+    rec = read_log(_write_px4_mcap(tmp_path / "out.mcap", topics))
+    assert [rec.signals[f"motor_{n}"].source for n in range(1, 5)] == [
+        f"/fmu/out/actuator_outputs.output[{i}]" for i in range(4)
+    ]
+    assert "motor_5" not in rec.signals  # noutputs 4
+    assert any("taken as motors 1-4" in d.message for d in rec.diagnostics)
+    _events_of_the_ros_flight(rec, "actuator_outputs")
+
+
+def test_a_ros_log_without_the_signals_says_so(tmp_path: Path) -> None:
+    rec = read_log(_write_px4_mcap(tmp_path / "att.mcap", ("/fmu/out/vehicle_attitude",)))
+    assert not {"pitch_desired", "armed", "landed", "motor_1"} & set(rec.signals)
+    fe = find_flight_events(rec)
+    assert fe.events == ()
+    assert any("no desired attitude" in n for n in fe.notes)
+    assert any("no armed state; every sample is taken as armed" in n for n in fe.notes)
+    assert any("no motor outputs" in n for n in fe.notes)
+
+
+MAVROS_DEFS = {
+    "mavros_msgs/msg/State": "std_msgs/Header header\nbool connected\nbool armed\nbool guided\n"
+    "bool manual_input\nstring mode\nuint8 system_status\n",
+    "mavros_msgs/msg/ExtendedState": "std_msgs/Header header\nuint8 vtol_state\nuint8 landed_state\n",
+    "mavros_msgs/msg/AttitudeTarget": "std_msgs/Header header\nuint8 type_mask\n"
+    "geometry_msgs/Quaternion orientation\ngeometry_msgs/Vector3 body_rate\nfloat32 thrust\n",
+    "mavros_msgs/msg/RCOut": "std_msgs/Header header\nuint16[] channels\n",
+}
+
+
+def _enu_flu(yaw_deg: float, pitch_deg: float, roll_deg: float) -> dict[str, float]:
+    """mavros's orientation (body FLU in ENU, x y z w) of an aviation attitude, by scipy: the
+    FRD-in-NED rotation conjugated by the NED->ENU and FRD->FLU axis swaps."""
+    ned = Rotation.from_euler("ZYX", [yaw_deg, pitch_deg, roll_deg], degrees=True)
+    swap = Rotation.from_matrix([[0, 1, 0], [1, 0, 0], [0, 0, -1]])  # NED <-> ENU
+    flip = Rotation.from_matrix([[1, 0, 0], [0, -1, 0], [0, 0, -1]])  # FRD <-> FLU
+    x, y, z, w = (swap * ned * flip).as_quat()
+    return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}
+
+
+def _write_mavros_bag(path: Path) -> Path:
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    for name, text in MAVROS_DEFS.items():
+        store.register(get_types_from_msg(text, name))
+    ty = store.types
+    Header, Time = ty["std_msgs/msg/Header"], ty["builtin_interfaces/msg/Time"]
+    Quat, Vec = ty["geometry_msgs/msg/Quaternion"], ty["geometry_msgs/msg/Vector3"]
+    with Writer(path) as w:
+        conns = {
+            "/mavros/imu/data": w.add_connection(
+                "/mavros/imu/data", "sensor_msgs/msg/Imu", typestore=store
+            ),
+            "/mavros/setpoint_raw/target_attitude": w.add_connection(
+                "/mavros/setpoint_raw/target_attitude", "mavros_msgs/msg/AttitudeTarget", typestore=store
+            ),
+            "/mavros/rc/out": w.add_connection(
+                "/mavros/rc/out", "mavros_msgs/msg/RCOut", typestore=store
+            ),
+            "/mavros/state": w.add_connection("/mavros/state", "mavros_msgs/msg/State", typestore=store),
+            "/mavros/extended_state": w.add_connection(
+                "/mavros/extended_state", "mavros_msgs/msg/ExtendedState", typestore=store
+            ),
+        }
+
+        def put(topic: str, ns: int, msg: object) -> None:
+            w.write(conns[topic], ns, store.serialize_ros1(msg, conns[topic].msgtype))
+
+        for k, t in enumerate(ROS_T.tolist()):
+            t = round(t, 3)
+            ns = ROS_T0_NS + k * 20_000_000
+            hdr = Header(seq=k, stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="base_link")
+            imu = ty["sensor_msgs/msg/Imu"](
+                header=hdr, orientation=Quat(**_enu_flu(40, _ros_pitch(t), -10)),
+                orientation_covariance=np.zeros(9), angular_velocity=Vec(x=0.0, y=0.0, z=0.0),
+                angular_velocity_covariance=np.zeros(9), linear_acceleration=Vec(x=0.0, y=0.0, z=9.8),
+                linear_acceleration_covariance=np.zeros(9),
+            )  # fmt: skip
+            put("/mavros/imu/data", ns, imu)
+            # the first second's targets carry no attitude (type_mask IGNORE_ATTITUDE)
+            ignore = t < 0.5
+            q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 0.0} if ignore else _enu_flu(40, 5, -10)
+            target = ty["mavros_msgs/msg/AttitudeTarget"](
+                header=hdr, type_mask=128 if ignore else 7, orientation=Quat(**q),
+                body_rate=Vec(x=0.0, y=0.0, z=0.0), thrust=0.5,
+            )  # fmt: skip
+            put("/mavros/setpoint_raw/target_attitude", ns + 1000, target)
+            pwm = [int(_motor(n, t, 1500, 1900, 1300, 1000)) for n in range(1, 5)] + [0] * 4
+            rc = ty["mavros_msgs/msg/RCOut"](header=hdr, channels=np.asarray(pwm, dtype=np.uint16))
+            put("/mavros/rc/out", ns + 2000, rc)
+            if k % 50 == 0:  # 1 Hz
+                state = ty["mavros_msgs/msg/State"](
+                    header=hdr, connected=True, armed=_armed_at(t), guided=False, manual_input=True,
+                    mode="STABILIZE", system_status=4,
+                )  # fmt: skip
+                put("/mavros/state", ns + 3000, state)
+                landed = 1 if _landed_at(t) else (4 if t >= 15.0 else 2)
+                ext = ty["mavros_msgs/msg/ExtendedState"](header=hdr, vtol_state=0, landed_state=landed)
+                put("/mavros/extended_state", ns + 4000, ext)
+    return path
+
+
+def test_ros1_bag_mavros_fills_the_event_signals(tmp_path: Path) -> None:
+    rec = read_log(_write_mavros_bag(tmp_path / "mavros.bag"))
+    s = rec.signals
+    assert s["pitch"].source == "/mavros/imu/data.orientation"
+    np.testing.assert_allclose(s["pitch"].values[(ROS_T >= 3) & (ROS_T < 5)], 5 * DEG, atol=1e-6)
+    pd = s["pitch_desired"]
+    assert pd.source == "/mavros/setpoint_raw/target_attitude.orientation"
+    assert pd.samples == ROS_T.size - 25  # the 25 targets without an attitude are left out
+    np.testing.assert_allclose(pd.values, 5 * DEG, atol=1e-6)
+    np.testing.assert_allclose(s["roll_desired"].values, -10 * DEG, atol=1e-6)
+    assert any("25 AttitudeTarget message(s) carry no attitude" in d.message for d in rec.diagnostics)
+    assert not any(d.damage for d in rec.diagnostics)
+    assert [s[f"motor_{n}"].source for n in range(1, 5)] == [
+        f"/mavros/rc/out.channels[{i}]" for i in range(4)
+    ]
+    assert "motor_5" not in s  # channels 5-8 carry no output
+    assert any("taken as motors 1-4" in d.message for d in rec.diagnostics)
+    assert s["armed"].source == "/mavros/state.armed"
+    np.testing.assert_array_equal(
+        s["armed"].values, [1.0 if _armed_at(t) else 0.0 for t in s["armed"].time_s]
+    )
+    landed = s["landed"]
+    assert landed.source == "/mavros/extended_state.landed_state"
+    # ON_GROUND only: IN_AIR and LANDING (15 s) are not landed
+    np.testing.assert_array_equal(landed.values, [1.0 if _landed_at(t) else 0.0 for t in landed.time_s])
+    _events_of_the_ros_flight(rec, "/mavros/rc/out")
