@@ -470,3 +470,63 @@ def test_ros1_bag_mavros_fills_the_event_signals(tmp_path: Path) -> None:
     # ON_GROUND only: IN_AIR and LANDING (15 s) are not landed
     np.testing.assert_array_equal(landed.values, [1.0 if _landed_at(t) else 0.0 for t in landed.time_s])
     _events_of_the_ros_flight(rec, "/mavros/rc/out")
+
+
+def test_ros2_bag_with_its_definitions(tmp_path: Path) -> None:
+    """A rosbag2 (rosbags' writer, version 8: it stores the definitions) with px4_msgs and mavros
+    state topics: both give ``armed``; the larger topic's is canonical, the other kept raw."""
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    for name, text in {**MAVROS_DEFS, **PX4_DEFS}.items():
+        store.register(get_types_from_msg(text, name))
+    ty = store.types
+    out = tmp_path / "bag2"
+    with Writer(out, version=8) as w:
+        st = w.add_connection("/mavros/state", "mavros_msgs/msg/State", typestore=store)
+        vs = w.add_connection("/fmu/out/vehicle_status", "px4_msgs/msg/VehicleStatus", typestore=store)
+        ld = w.add_connection(
+            "/fmu/out/vehicle_land_detected", "px4_msgs/msg/VehicleLandDetected", typestore=store
+        )
+        sp = w.add_connection(
+            "/fmu/out/vehicle_attitude_setpoint", "px4_msgs/msg/VehicleAttitudeSetpoint", typestore=store
+        )
+        for k in range(20):
+            t = float(k)
+            ns = ROS_T0_NS + k * 10**9
+            stamp = ty["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=0)
+            hdr = ty["std_msgs/msg/Header"](stamp=stamp, frame_id="base_link")
+            m = ty["mavros_msgs/msg/State"](
+                header=hdr, connected=True, armed=_armed_at(t), guided=False, manual_input=True,
+                mode="MANUAL", system_status=4,
+            )  # fmt: skip
+            w.write(st, ns, store.serialize_cdr(m, st.msgtype))
+            for half in (0, 500_000_000):  # 2 Hz: the larger topic
+                v = ty["px4_msgs/msg/VehicleStatus"](
+                    timestamp=k, armed_time=0, takeoff_time=0,
+                    arming_state=2 if _armed_at(t) else 1, nav_state=2,
+                )  # fmt: skip
+                w.write(vs, ns + half + 1, store.serialize_cdr(v, vs.msgtype))
+            land = ty["px4_msgs/msg/VehicleLandDetected"](
+                timestamp=k, freefall=False, ground_contact=False, maybe_landed=False,
+                landed=_landed_at(t), in_ground_effect=False,
+            )  # fmt: skip
+            w.write(ld, ns + 2, store.serialize_cdr(land, ld.msgtype))
+            s = ty["px4_msgs/msg/VehicleAttitudeSetpoint"](
+                timestamp=k, roll_body=0.0, pitch_body=0.0, yaw_body=0.0, yaw_sp_move_rate=0.0,
+                q_d=np.asarray(_q(0, -7, 3), dtype=np.float32), thrust_body=np.zeros(3, np.float32),
+                reset_integral=False, fw_control_yaw_wheel=False,
+            )  # fmt: skip
+            w.write(sp, ns + 3, store.serialize_cdr(s, sp.msgtype))
+    rec = read_log(out)
+    s = rec.signals
+    assert s["armed"].source == "/fmu/out/vehicle_status.arming_state"
+    assert s["raw:/mavros/state.armed"].samples == 20
+    for sig in (s["armed"], s["raw:/mavros/state.armed"]):
+        np.testing.assert_array_equal(
+            sig.values, [float(_armed_at(math.floor(t + 1e-6))) for t in sig.time_s]
+        )
+    np.testing.assert_array_equal(s["landed"].values, [float(_landed_at(t)) for t in s["landed"].time_s])
+    np.testing.assert_allclose(s["pitch_desired"].values, -7 * DEG, atol=1e-6)
+    np.testing.assert_allclose(s["roll_desired"].values, 3 * DEG, atol=1e-6)
