@@ -143,16 +143,21 @@ def rate_departures(
     (the vehicle rotating faster than its controller would ask), and ends where both rates stay
     inside the envelope for a second (``recovered``), else at the last sample.
     """
-    q_sig = record.signals.get("pitch_rate")
-    p_sig = record.signals.get("roll_rate")
-    usable = [s for s in (q_sig, p_sig) if s is not None and s.samples >= 2 and s.unit == "rad/s"]
-    if not usable:
+    axes = {
+        axis: sig
+        for axis in ("pitch", "roll")
+        if (sig := record.signals.get(f"{axis}_rate")) is not None
+        and sig.samples >= 2
+        and sig.unit == "rad/s"
+    }
+    if not axes:
         return []
+    usable = list(axes.values())
     t = usable[0].time_s
     ratio = np.zeros(t.size)
-    for sig, env in ((q_sig, envelope.pitch_rad_s), (p_sig, envelope.roll_rad_s)):
-        if sig is None or sig not in usable:
-            continue
+    limits = {"pitch": envelope.pitch_rad_s, "roll": envelope.roll_rad_s}
+    for axis, sig in axes.items():
+        env = limits[axis]
         with np.errstate(invalid="ignore"):
             r = np.nan_to_num(np.abs(at_times(sig, t)) / env, nan=0.0)
         ratio = np.maximum(ratio, r)
@@ -174,12 +179,12 @@ def rate_departures(
         resume = settle if settle is not None else t.size
         seg = slice(a, b + 1)
         ev: Evidence = {"trigger": "rates"}
-        for name, sig in (("pitch", q_sig), ("roll", p_sig)):
-            if sig is not None and sig in usable:
-                v = np.abs(at_times(sig, t[seg]))
-                ev[f"max_{name}_rate_deg_s"] = (
-                    _deg(float(np.nanmax(v))) if np.isfinite(v).any() else None
-                )
+        peaks: list[float] = []
+        for name, sig in axes.items():
+            v = np.abs(at_times(sig, t[seg]))
+            top = _deg(float(np.nanmax(v))) if np.isfinite(v).any() else None
+            ev[f"max_{name}_rate_deg_s"] = top
+            peaks += [top] if top is not None else []
         k = a + int(np.argmax(ratio[seg]))
         ev.update(
             {
@@ -193,10 +198,7 @@ def rate_departures(
                 "series": [s.source for s in usable],
             }
         )
-        peak = max(
-            (float(x) for x in (ev.get("max_pitch_rate_deg_s"), ev.get("max_roll_rate_deg_s")) if x),
-            default=0.0,
-        )
+        peak = max(peaks, default=0.0)
         out.append(
             FlightEvent(
                 "loss_of_control",
