@@ -269,7 +269,12 @@ PX4_RATES = {
 
 
 def _rotation(
-    rate_rad_s: np.ndarray, t: np.ndarray, *, params: dict[str, float], armed: float = 1.0
+    rate_rad_s: np.ndarray,
+    t: np.ndarray,
+    *,
+    params: dict[str, float],
+    armed: float | None = 1.0,
+    fmt: str = "ulog",
 ) -> LogRecord:
     """A PX4-like log of a vehicle rolling at ``rate_rad_s``: the roll angle is its integral, the
     motors run at hover, no desired attitude (nothing to compare the attitude with)."""
@@ -290,7 +295,9 @@ def _rotation(
         sigs[f"motor_{n}"] = Signal(
             f"motor_{n}", t, np.full(t.size, 1500.0), "us", f"actuator_outputs.output[{n - 1}]"
         )
-    return LogRecord("spin.ulg", "ulog", sigs, parameters=params, duration_s=float(t[-1]))
+    if armed is None:
+        del sigs["armed"]
+    return LogRecord("spin", fmt, sigs, parameters=params, duration_s=float(t[-1]))  # type: ignore[arg-type]
 
 
 def _spin(t: np.ndarray, stop_s: float | None = None) -> np.ndarray:
@@ -357,3 +364,17 @@ def _pulse(a: float, b: float, rate_deg_s: float) -> np.ndarray:
 def test_what_rates_beyond_the_envelope_are_not(what: str, rate: np.ndarray, armed: float) -> None:
     fe = find_flight_events(_rotation(rate, T_SPIN, params=PX4_RATES, armed=armed))
     assert fe.loss_of_control is None, what
+
+
+def test_a_ros_sensor_recording_without_an_armed_state_is_not_examined_for_rates() -> None:
+    """An IMU waved by hand in a ROS bag is not a vehicle: with no armed topic the rate trigger
+    says it did not look; with one (mavros State, px4_msgs VehicleStatus) it does."""
+    spin = _spin(T_SPIN)
+    fe = find_flight_events(_rotation(spin, T_SPIN, params=PX4_RATES, armed=None, fmt="mcap"))
+    assert fe.loss_of_control is None
+    assert any("the ROS log has no armed state" in n for n in fe.notes)
+    fe = find_flight_events(_rotation(spin, T_SPIN, params=PX4_RATES, fmt="mcap"))
+    assert fe.loss_of_control is not None
+    # a simulator's CSV, taken as armed throughout, is examined
+    fe = find_flight_events(_rotation(spin, T_SPIN, params=PX4_RATES, armed=None, fmt="csv"))
+    assert fe.loss_of_control is not None

@@ -190,7 +190,13 @@ def find_flight_events(
                 e = FlightEvent(e.kind, e.start_s, e.end_s, e.severity, e.text, ev)
             events.append(e)
     envelope: RateEnvelope | None = None
-    if any(n in record.signals for n in ("pitch_rate", "roll_rate")):
+    has_rates = any(n in record.signals for n in ("pitch_rate", "roll_rate"))
+    if has_rates and record.format in ("rosbag1", "rosbag2", "mcap") and "armed" not in record.signals:
+        notes.append(
+            "loss of control: rates beyond the vehicle's envelope not examined, the ROS log has no "
+            "armed state (a sensor's recording, not necessarily a flight)."
+        )
+    elif has_rates:
         envelope = rate_envelope(record, cfg)
         if envelope.default:
             notes.append(f"rate envelope: {envelope.source}.")
