@@ -229,9 +229,9 @@ def divergence_departures(
 
     The attitude's distance from its reference (the autopilot's desired attitude or a tracking
     target where the log has one, else the attitude's median over the episode) grows more than
-    ``departure_rad`` beyond the episode's peak amplitude and stays there for ``departure_min_s`` while flying, starting inside the episode
-    or within ``divergence_follow_cycles`` of its cycles after it ends. Without a command to
-    compare with, the attitude must also be beyond the attitude limit (a manoeuvre after a PIO is
+    ``departure_rad`` beyond the episode's peak amplitude and stays there for ``departure_min_s``
+    while flying, starting inside the episode or within ``divergence_follow_cycles`` of its
+    cycles (at least ``divergence_follow_min_s``) after it ends. Without a command to compare with, the attitude must also be beyond the attitude limit (a manoeuvre after a PIO is
     not a departure). The event starts where the attitude last left the oscillation's envelope
     (its peak amplitude about the reference) before the departure, and ends where it comes back
     inside for a second (``recovered``), else at the last sample.
