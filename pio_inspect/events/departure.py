@@ -20,7 +20,7 @@ from parsers.record import FloatArray
 
 from ..detect import Episode
 from .model import EventsConfig, Evidence, FlightEvent
-from .runs import BoolArray, at_times, flying_at, gaps, run_end, runs, wrap
+from .runs import BoolArray, at_times, departures, flying_at, gaps, wrap
 
 __all__ = [
     "RATE_PARAMETERS",
@@ -121,14 +121,6 @@ def _deg(x: float) -> float:
     return round(math.degrees(x), 2)
 
 
-def _settle(t: FloatArray, inside: BoolArray, b: int, hold_s: float = 1.0) -> int | None:
-    """First sample after ``b`` from which ``inside`` holds for ``hold_s``."""
-    for a2, b2 in runs(inside[b + 1 :]):
-        if float(t[b + 1 + b2]) - float(t[b + 1 + a2]) >= hold_s:
-            return b + 1 + a2
-    return None
-
-
 def rate_departures(
     record: LogRecord,
     flying_t: FloatArray,
@@ -164,19 +156,13 @@ def rate_departures(
     fly = flying_at(t, flying_t, flying)
     broken = gaps(t, config.max_gap_s)
     out: list[FlightEvent] = []
-    resume = -1
-    for a, b in runs((ratio > config.rate_envelope_factor) & fly, broken):
-        if a <= resume:
-            continue
-        end_run = run_end(t, b, broken)
-        if end_run - float(t[a]) < config.rate_min_s:
-            continue
-        start = a
-        while start > 0 and ratio[start - 1] > 1.0 and not broken[start - 1] and fly[start - 1]:
-            start -= 1
-        settle = _settle(t, ratio <= 1.0, b)
+    back = (ratio > 1.0) & fly
+    found = departures(
+        t, (ratio > config.rate_envelope_factor) & fly, back, ratio <= 1.0, broken, config.rate_min_s
+    )
+    for dep in found:
+        a, b, start, settle = dep.first, dep.last, dep.start, dep.settle
         end = float(t[settle]) if settle is not None else float(t[-1])
-        resume = settle if settle is not None else t.size
         seg = slice(a, b + 1)
         ev: Evidence = {"trigger": "rates"}
         peaks: list[float] = []
@@ -206,7 +192,7 @@ def rate_departures(
                 end,
                 "fail",
                 f"control lost: body rates beyond the vehicle's envelope (up to {peak:.0f} deg/s for "
-                f"{end_run - float(t[a]):.1f} s, against {config.rate_envelope_factor:g} x "
+                f"{dep.run_s:.1f} s, against {config.rate_envelope_factor:g} x "
                 f"{max(_deg(envelope.pitch_rad_s), _deg(envelope.roll_rad_s)):g} deg/s from "
                 f"{envelope.source})"
                 + ("" if settle is not None else "; not recovered before the log ends"),
@@ -270,19 +256,14 @@ def divergence_departures(
                 far &= np.abs(x) > angle_max_rad
         cycle_s = 2.0 * math.pi / e.frequency_rad_s if e.frequency_rad_s > 0 else 0.0
         follow_s = max(config.divergence_follow_min_s, config.divergence_follow_cycles * cycle_s)
-        resume = -1
-        for a, b in runs(far & fly, broken):
-            if a <= resume or not (e.start_s <= float(t[a]) <= e.end_s + follow_s):
-                continue
-            end_run = run_end(t, b, broken)
-            if end_run - float(t[a]) < config.departure_min_s:
-                continue
-            start = a
-            while start > 0 and d[start - 1] > amp and not broken[start - 1] and fly[start - 1]:
-                start -= 1
-            settle = _settle(t, d <= amp, b)
+        window = (e.start_s, e.end_s + follow_s)
+        found = departures(
+            t, far & fly, (d > amp) & fly, d <= amp, broken, config.departure_min_s,
+            starts_within_s=window,
+        )  # fmt: skip
+        for dep in found:
+            start, settle = dep.start, dep.settle
             end = float(t[settle]) if settle is not None else float(t[-1])
-            resume = settle if settle is not None else t.size
             span = slice(start, (settle if settle is not None else t.size - 1) + 1)
             k = start + int(np.argmax(d[span]))
             ev: Evidence = {

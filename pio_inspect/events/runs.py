@@ -2,13 +2,26 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import numpy.typing as npt
 
 from parsers import Signal
 from parsers.record import FloatArray
 
-__all__ = ["BoolArray", "at_times", "flying_at", "gaps", "run_end", "runs", "step_at", "wrap"]
+__all__ = [
+    "BoolArray",
+    "Departure",
+    "at_times",
+    "departures",
+    "flying_at",
+    "gaps",
+    "run_end",
+    "runs",
+    "step_at",
+    "wrap",
+]
 
 BoolArray = npt.NDArray[np.bool_]
 
@@ -94,4 +107,83 @@ def flying_at(time_s: FloatArray, flying_t: FloatArray, flying: BoolArray) -> Bo
         return np.zeros(time_s.size, dtype=bool)
     idx = np.clip(np.searchsorted(flying_t, time_s, side="right") - 1, 0, flying_t.size - 1)
     out: BoolArray = flying[idx] & (time_s >= flying_t[0]) & (time_s <= flying_t[-1])
+    return out
+
+
+@dataclass(frozen=True)
+class Departure:
+    """One stretch of a loss-of-control trigger, as :func:`departures` finds it.
+
+    Attributes
+    ----------
+    first, last
+        The trigger's run (sample indices, inclusive).
+    start
+        Where control was lost: the first sample of the unbroken stretch of ``back`` that leads
+        into the run.
+    run_s
+        How long the trigger held. [s]
+    settle
+        The first sample after the run from which ``inside`` holds for the hold time (the
+        recovery), or None (not recovered before the data ends).
+    """
+
+    first: int
+    last: int
+    start: int
+    run_s: float
+    settle: int | None
+
+
+def departures(
+    time_s: FloatArray,
+    trigger: BoolArray,
+    back: BoolArray,
+    inside: BoolArray,
+    broken: BoolArray,
+    min_s: float,
+    *,
+    hold_s: float = 1.0,
+    starts_within_s: tuple[float, float] | None = None,
+) -> list[Departure]:
+    """The runs of ``trigger`` lasting at least ``min_s``, each walked back through ``back`` to
+    where control was lost and forward to where ``inside`` holds for ``hold_s``; a run before
+    that recovery belongs to the same departure. No stretch crosses a ``broken`` sample.
+
+    Parameters
+    ----------
+    time_s
+        Sample times. [s]
+    trigger, back, inside
+        Masks on ``time_s``: the trigger itself, the condition that leads into it (the error
+        beyond the warning threshold, the rate beyond the envelope), the recovered state.
+    broken
+        :func:`gaps` of ``time_s``.
+    min_s, hold_s
+        Shortest trigger run that counts, and how long ``inside`` must hold to recover. [s]
+    starts_within_s
+        Only runs starting inside this span count (None: any). [s]
+    """
+    out: list[Departure] = []
+    resume = -1
+    for a, b in runs(trigger, broken):
+        if a <= resume:
+            continue
+        if starts_within_s is not None and not (
+            starts_within_s[0] <= float(time_s[a]) <= starts_within_s[1]
+        ):
+            continue
+        run_s = run_end(time_s, b, broken) - float(time_s[a])
+        if run_s < min_s:
+            continue
+        start = a
+        while start > 0 and back[start - 1] and not broken[start - 1]:
+            start -= 1
+        settle = None
+        for a2, b2 in runs(inside[b + 1 :]):
+            if float(time_s[b + 1 + b2]) - float(time_s[b + 1 + a2]) >= hold_s:
+                settle = b + 1 + a2
+                break
+        resume = settle if settle is not None else time_s.size
+        out.append(Departure(a, b, start, run_s, settle))
     return out

@@ -15,7 +15,7 @@ from parsers import LogRecord
 from parsers.record import FloatArray
 
 from .model import EventsConfig, FlightEvent
-from .runs import BoolArray, at_times, run_end, runs, wrap
+from .runs import BoolArray, at_times, departures, run_end, runs, wrap
 
 __all__ = ["AttitudeLoop", "attitude_loop", "loss_of_control", "tracking_events"]
 
@@ -172,17 +172,9 @@ def loss_of_control(
             beyond_limit |= (np.abs(ach) > past) & (np.abs(des) <= angle_max_rad)
     trigger = (far | beyond_limit) & flying
     out: list[FlightEvent] = []
-    resume = -1
-    for a, b in runs(trigger, broken):
-        if a <= resume:
-            continue
-        end_run = run_end(t, b, broken)
-        if end_run - float(t[a]) < config.departure_min_s:
-            continue
-        start = a
-        while start > 0 and err[start - 1] > config.tracking_warn_rad and not broken[start - 1]:
-            start -= 1
-        settle = _settled(t, err, b, config)
+    warn = err > config.tracking_warn_rad
+    for dep in departures(t, trigger, warn, ~warn, broken, config.departure_min_s):
+        a, b, start, settle = dep.first, dep.last, dep.start, dep.settle
         end = float(t[settle]) if settle is not None else float(t[-1])
         seg = slice(a, b + 1)
         _, ev = _peak(loop, a, b)
@@ -203,7 +195,6 @@ def loss_of_control(
                 "series": loop.series,
             }
         )
-        resume = settle if settle is not None else t.size
         out.append(
             FlightEvent(
                 "loss_of_control",
@@ -211,7 +202,7 @@ def loss_of_control(
                 end,
                 "fail",
                 f"control lost: the achieved attitude left the {loop.desired_kind} one ({why} for "
-                f"{end_run - float(t[a]):.1f} s; up to {ev['max_error_deg']:.0f} deg off, pitch reached "
+                f"{dep.run_s:.1f} s; up to {ev['max_error_deg']:.0f} deg off, pitch reached "
                 f"{ev['max_abs_pitch_deg']:.0f} deg and roll {ev['max_abs_roll_deg']:.0f} deg)"
                 + ("" if settle is not None else "; not recovered before the log ends"),
                 ev,
@@ -234,12 +225,3 @@ def _frozen(loop: AttitudeLoop, a: int, b: int) -> bool:
         if v.size and float(np.ptp(v)) > FROZEN_RAD:
             return False
     return True
-
-
-def _settled(t: FloatArray, err: FloatArray, b: int, config: EventsConfig) -> int | None:
-    """First sample after ``b`` from which the error stays below the warning threshold for 1 s."""
-    inside = err <= config.tracking_warn_rad
-    for a2, b2 in runs(inside[b + 1 :]):
-        if float(t[b + 1 + b2]) - float(t[b + 1 + a2]) >= 1.0:
-            return b + 1 + a2
-    return None
