@@ -378,3 +378,21 @@ def test_a_ros_sensor_recording_without_an_armed_state_is_not_examined_for_rates
     # a simulator's CSV, taken as armed throughout, is examined
     fe = find_flight_events(_rotation(spin, T_SPIN, params=PX4_RATES, armed=None, fmt="csv"))
     assert fe.loss_of_control is not None
+
+
+def test_the_analysis_gives_the_detector_its_episodes(diverging: SimulationResult) -> None:
+    """Through ``analyse_record``: the untargeted diverging session gets the loss of control from
+    its own detection, and the verdict names the PIO before it."""
+    from pio_inspect.analysis import AnalyseOptions, analyse_record
+
+    res = analyse_record(_untargeted(diverging), AnalyseOptions(whatif=False))
+    assert res.flight_events is not None
+    loc = res.flight_events.loss_of_control
+    assert loc is not None
+    assert loc.evidence["triggers"] == ["divergence"]
+    (ep,) = res.episodes
+    assert loc.evidence["episode_start_s"] == pytest.approx(ep.start_s, abs=1e-3)
+    h = headline(res.episodes, res.flight_events, Clock())
+    assert h.text.startswith(
+        f"PIO at {ep.frequency_rad_s:.2f} rad/s from {ep.start_s:.1f} s; control lost at "
+    )
