@@ -119,6 +119,22 @@ def _px4_note(col: _Collect) -> Diagnostic:
     )
 
 
+def _undefined(topic: str, msgtype: str, profiled: bool) -> Diagnostic:
+    """The note for a topic whose type neither the bag nor this project defines (not damage)."""
+    why = (
+        " (a profile reads it: its signals are missing from this record; record with a rosbag2 "
+        "that stores definitions, Iron or later, or as MCAP)"
+        if profiled
+        else ""
+    )
+    return Diagnostic(
+        "note",
+        f"{topic}: type {msgtype} is in no typestore and the bag carries no definition of it; its "
+        f"messages are counted but not read{why}.",
+        damage=False,
+    )
+
+
 def _typestore() -> Any:
     store = get_typestore(Stores.ROS2_HUMBLE)
     missing = {k: v for k, v in shipped_types().items() if k not in store.fielddefs}
@@ -330,12 +346,19 @@ def _read_any(
                 cols += [c for c in wanted.get(conn.topic, []) if c not in cols]
                 if not cols:
                     continue
+                bare = conn.msgdef.format == MessageDefinitionFormat.NONE
+                layouts = _shipped_px4(reader.typestore, conn.msgtype) if bare else ()
+                if bare and conn.msgtype not in reader.typestore.fielddefs:
+                    note = _undefined(conn.topic, conn.msgtype, prof is not None)
+                    if note not in diags:  # once, however many files of a split bag
+                        diags.append(note)
+                    continue
                 stream = streams.setdefault(
                     conn.topic, TopicStream(conn.topic, conn.msgtype, tuple(cols))
                 )
                 col = _Collect(stream)
-                if conn.msgdef.format == MessageDefinitionFormat.NONE:
-                    col.layouts = _shipped_px4(reader.typestore, conn.msgtype)
+                if bare:
+                    col.layouts = layouts
                     col.chooser = chooser
                 collectors[conn.id] = col
             chosen = [c for c in reader.connections if c.id in collectors]

@@ -530,3 +530,67 @@ def test_ros2_bag_with_its_definitions(tmp_path: Path) -> None:
     np.testing.assert_array_equal(s["landed"].values, [float(_landed_at(t)) for t in s["landed"].time_s])
     np.testing.assert_allclose(s["pitch_desired"].values, -7 * DEG, atol=1e-6)
     np.testing.assert_allclose(s["roll_desired"].values, 3 * DEG, atol=1e-6)
+
+
+def test_a_bare_ros2_bag_uses_the_shipped_mavros_definitions(tmp_path: Path) -> None:
+    """A Humble-style ``.db3`` carries no definitions (here: rosbags' version 8 bag with its
+    message_definitions rows deleted). The mavros State, ExtendedState and AttitudeTarget types
+    are shipped (parsers/msg_defs/mavros_msgs), so they decode; a px4_msgs VehicleStatus is not,
+    and gets a note, not a damage count."""
+    import sqlite3
+
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    for name, text in {**MAVROS_DEFS, **PX4_DEFS}.items():
+        store.register(get_types_from_msg(text, name))
+    ty = store.types
+    out = tmp_path / "bare"
+    with Writer(out, version=8) as w:
+        conns = {
+            n: w.add_connection(f"/t/{n.split('/')[-1]}", n, typestore=store)
+            for n in (
+                "mavros_msgs/msg/State",
+                "mavros_msgs/msg/ExtendedState",
+                "mavros_msgs/msg/AttitudeTarget",
+                "px4_msgs/msg/VehicleStatus",
+            )
+        }
+        for k in range(20):
+            t = float(k)
+            ns = ROS_T0_NS + k * 10**9
+            stamp = ty["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=0)
+            hdr = ty["std_msgs/msg/Header"](stamp=stamp, frame_id="base_link")
+            msgs = {
+                "mavros_msgs/msg/State": ty["mavros_msgs/msg/State"](
+                    header=hdr, connected=True, armed=_armed_at(t), guided=False,
+                    manual_input=True, mode="STABILIZE", system_status=4,
+                ),
+                "mavros_msgs/msg/ExtendedState": ty["mavros_msgs/msg/ExtendedState"](
+                    header=hdr, vtol_state=0, landed_state=1 if _landed_at(t) else 2
+                ),
+                "mavros_msgs/msg/AttitudeTarget": ty["mavros_msgs/msg/AttitudeTarget"](
+                    header=hdr, type_mask=7,
+                    orientation=ty["geometry_msgs/msg/Quaternion"](**_enu_flu(10, 4, -6)),
+                    body_rate=ty["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0), thrust=0.5,
+                ),
+                "px4_msgs/msg/VehicleStatus": ty["px4_msgs/msg/VehicleStatus"](
+                    timestamp=k, armed_time=0, takeoff_time=0, arming_state=2, nav_state=2
+                ),
+            }  # fmt: skip
+            for n, m in msgs.items():
+                w.write(conns[n], ns, store.serialize_cdr(m, n))
+    with sqlite3.connect(out / "bare.db3") as db:
+        db.execute("DELETE FROM message_definitions")
+    rec = read_log(out)
+    s = rec.signals
+    np.testing.assert_array_equal(s["armed"].values, [float(_armed_at(t)) for t in s["armed"].time_s])
+    np.testing.assert_array_equal(s["landed"].values, [float(_landed_at(t)) for t in s["landed"].time_s])
+    np.testing.assert_allclose(s["pitch_desired"].values, 4 * DEG, atol=1e-6)
+    np.testing.assert_allclose(s["roll_desired"].values, -6 * DEG, atol=1e-6)
+    assert not any(d.damage for d in rec.diagnostics)
+    (note,) = [d for d in rec.diagnostics if "no typestore" in d.message]
+    assert note.message.startswith(
+        "/t/VehicleStatus: type px4_msgs/msg/VehicleStatus is in no typestore"
+    )
