@@ -12,15 +12,18 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from parsers import LogRecord
 from parsers.record import FloatArray
 
-from ..detect import Episode
 from .model import EventsConfig, Evidence, FlightEvent
 from .runs import BoolArray, at_times, departures, flying_at, gaps, wrap
+
+if TYPE_CHECKING:
+    from ..detect import Episode
 
 __all__ = [
     "RATE_PARAMETERS",

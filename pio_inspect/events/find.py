@@ -5,12 +5,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from parsers import LogRecord
 
-from ..detect import Episode
 from ..identify.saturation import SaturationReport
 from .departure import (
     RateEnvelope,
@@ -25,6 +25,9 @@ from .runs import gaps
 from .saturation import motor_clipping, motors_clipping_between, rate_output_pinned, surface_rate_limit
 from .state import flying_mask, motor_limits, motor_signals
 from .tracking import attitude_loop, loss_of_control, tracking_events
+
+if TYPE_CHECKING:
+    from ..detect import Episode
 
 __all__ = ["FlightEvents", "angle_limit", "find_flight_events"]
 
