@@ -21,6 +21,7 @@ import numpy as np
 from .errors import ConfigError
 from .loop.pcd import PCD
 from .loop.pilot import Pilot
+from .loop.vehicle import Vehicle
 
 __all__ = [
     "ActuatorConfig",
@@ -37,25 +38,8 @@ __all__ = [
 _DEG = math.pi / 180.0
 
 
-@dataclass(frozen=True)
-class VehicleConfig:
-    """Stick (actuator output) to pitch rate, without the actuator.
-
-    Attributes
-    ----------
-    num, den
-        Polynomial coefficients, highest power first (proper: ``len(num) <= len(den)``).
-    delay_s
-        Pure (link and processing) delay. [s]
-    airspeed_m_s
-        True airspeed of the flight condition, where known (the CAP criterion and the normal
-        acceleration of the Smith-Geddes criterion need it). [m/s]
-    """
-
-    num: tuple[float, ...]
-    den: tuple[float, ...]
-    delay_s: float = 0.0
-    airspeed_m_s: float | None = None
+#: The configuration's ``[vehicle]`` is the loop's one vehicle type (stick to body rate).
+VehicleConfig = Vehicle
 
 
 @dataclass(frozen=True)

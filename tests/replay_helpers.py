@@ -20,6 +20,7 @@ from pio_inspect.config import load_model_config
 from pio_inspect.identify.pilot import PilotModelFit, PilotParams
 from pio_inspect.identify.synthetic import record_from_simulation
 from pio_inspect.identify.vehicle import ActuatorFit, SurfacePath, VehicleModelFit
+from pio_inspect.loop import Vehicle
 from pio_inspect.replay import WhatIfPrediction, predict_whatif
 from pio_inspect.sim import GainSchedule, Remnant, simulate
 
@@ -109,9 +110,7 @@ def truth_replay(session: Session, unit_rad: float = 1.0) -> WhatIfPrediction:
     base = load_model_config(ROOT / "docs" / "examples" / "paper_uav.toml")
     unit = "rad" if unit_rad == 1.0 else "1"
     airframe = VehicleModelFit(
-        num=tuple(c * unit_rad for c in base.vehicle.num),
-        den=base.vehicle.den,
-        delay_s=0.0,
+        vehicle=Vehicle(tuple(c * unit_rad for c in base.vehicle.num), base.vehicle.den, 0.0),
         vaf=1.0,
         order="second-order",
         input_signal="elevator",

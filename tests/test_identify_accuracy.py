@@ -96,22 +96,15 @@ def test_pilot_vehicle_and_saturation_against_the_simulator(case: SyntheticCase)
 
 def test_pilot_loop_margins_match_the_truth() -> None:
     """The crossover and phase margin of the fitted loop are those of the true loop."""
-    from pio_inspect.identify import VehicleModelFit, loop_margins
+    from pio_inspect.identify import loop_margins
+    from pio_inspect.loop import Vehicle
 
     case = CASES[0]
     session = simulate_case(case)
     result = analyse_record(session.record, AnalyseOptions(sliding_window_s=0, whatif=False))
     assert result.pilot_model is not None
-    true_v = VehicleModelFit(
-        case.num,
-        tuple(np.polymul(case.den, [case.actuator_tc_s, 1.0])),
-        case.vehicle_delay_s,
-        1.0,
-        "second-order",
-        "stick_pitch",
-        (0.0, 1.0),
-        1.0,
-        50.0,
+    true_v = Vehicle(
+        case.num, tuple(np.polymul(case.den, [case.actuator_tc_s, 1.0])), case.vehicle_delay_s
     )
     wc, pm = loop_margins(PilotParams(case.kp, case.tl_s, case.ti_s, case.tau_s), true_v)
     assert wc is not None

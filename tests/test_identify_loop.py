@@ -6,11 +6,12 @@ import control
 import numpy as np
 import pytest
 
-from pio_inspect.identify import PilotParams, VehicleModelFit, loop_margins
+from pio_inspect.identify import PilotParams, loop_margins
+from pio_inspect.loop import Vehicle
 
 
-def _vehicle(num: tuple[float, ...], den: tuple[float, ...], delay_s: float) -> VehicleModelFit:
-    return VehicleModelFit(num, den, delay_s, 1.0, "second-order", "stick_pitch", (0.0, 1.0), 1.0, 50.0)
+def _vehicle(num: tuple[float, ...], den: tuple[float, ...], delay_s: float) -> Vehicle:
+    return Vehicle(num, den, delay_s)
 
 
 @pytest.mark.parametrize(

@@ -38,7 +38,6 @@ from ..loop.margins import crossover_frequency
 from ..loop.margins import phase_at as _phase_at
 from ..loop.margins import unwrapped_phase as _unwrapped_phase
 from ..loop.pilot import pilot_frequency_response
-from ..loop.response import rational_response
 from .describing import PCDVariant, pcd_df
 
 __all__ = [
@@ -72,10 +71,9 @@ def default_grid(
 
 
 def vehicle_rate_tf(vehicle: VehicleConfig, actuator: ActuatorConfig) -> control.TransferFunction:
-    """Stick to pitch rate, actuator included, without the delay (python-control)."""
-    g = control.tf(list(vehicle.num), list(vehicle.den))
-    a = control.tf([1.0], [actuator.time_constant_s, 1.0])
-    return g * a
+    """Stick to pitch rate, actuator included, without the delay, as a python-control transfer
+    function (of :meth:`pio_inspect.loop.vehicle.Vehicle.rate_tf`)."""
+    return control.tf(*(list(c) for c in vehicle.rate_tf(actuator.time_constant_s)))
 
 
 def vehicle_attitude_tf(vehicle: VehicleConfig, actuator: ActuatorConfig) -> control.TransferFunction:
@@ -86,20 +84,14 @@ def vehicle_attitude_tf(vehicle: VehicleConfig, actuator: ActuatorConfig) -> con
 def vehicle_attitude_function(
     vehicle: VehicleConfig, actuator: ActuatorConfig | None, *, include_actuator: bool = True
 ) -> FrequencyFunction:
-    """Frequency response stick to pitch attitude with the vehicle's delay.
+    """Frequency response stick to pitch attitude with the vehicle's delay
+    (:meth:`pio_inspect.loop.vehicle.Vehicle.attitude_function`).
 
     With ``include_actuator=False`` (or no actuator) the actuator is left out, for loops where it is
     replaced by a describing function.
     """
-    den = [*vehicle.den, 0.0]  # the attitude integrator
-    if include_actuator and actuator is not None:
-        den = list(np.polymul(den, [actuator.time_constant_s, 1.0]))
-    num, tau = list(vehicle.num), vehicle.delay_s
-
-    def fn(omega: NDArray[np.float64]) -> NDArray[np.complex128]:
-        return rational_response(num, den, tau, omega)
-
-    return fn
+    tau_a = actuator.time_constant_s if include_actuator and actuator is not None else None
+    return vehicle.attitude_function(tau_a)
 
 
 def pilot_response(pilot: PilotConfig, omega: ArrayLike) -> NDArray[np.complex128]:

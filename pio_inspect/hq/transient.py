@@ -1,7 +1,9 @@
 """The transient criterion on the pitch-rate response to a stick step (docs/frequency-domain.md, 5).
 
 From the step response ``q(t)`` of stick to pitch rate (actuator and vehicle delay included; the
-rational part by ``control.step_response``, the delay applied as an exact time shift):
+rational part is the loop's one vehicle transfer function,
+:meth:`pio_inspect.loop.vehicle.Vehicle.rate_tf`, stepped exactly by :func:`scipy.signal.step`,
+and the delay is applied as an exact time shift):
 
 * ``omega_ss``: the steady rate (the DC gain times the step); [rad/s]
 * ``d_omega1 = q_max - omega_ss`` (first overshoot) and ``d_omega2 = omega_ss - q_min`` with
@@ -19,11 +21,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import control
 import numpy as np
+from scipy import signal
 
 from ..config import ModelConfig
-from ..freq.loop import vehicle_rate_tf
 from .levels import LevelsTable, TransientLevels, transient_levels
 
 __all__ = ["TransientResult", "transient_criterion"]
@@ -146,13 +147,13 @@ def transient_criterion(
         Level limits (:func:`~pio_inspect.hq.levels.load_levels`); the packaged ones by default.
     """
     limits = transient_levels(levels_table)
-    sys = vehicle_rate_tf(config.vehicle, config.actuator)
-    poles = np.asarray(sys.poles())
+    num, den = config.vehicle.rate_tf(config.actuator.time_constant_s)
+    poles = np.roots(den) if len(den) > 1 else np.zeros(0, dtype=complex)
     if np.any(np.abs(poles) < 1e-12):
         return _not_applicable(
             "not applicable: the pitch rate has a pole at the origin (no steady rate)", step_rad, limits
         )
-    gain = float(np.real(control.dcgain(sys)))
+    gain = float(num[-1] / den[-1]) if len(num) and den[-1] != 0 else math.inf
     if gain == 0.0 or not math.isfinite(gain):
         return _not_applicable(
             "not applicable: the steady pitch rate of a stick step is zero", step_rad, limits
@@ -162,8 +163,8 @@ def transient_criterion(
         duration_s = min(max(10.0 / max(slowest, 1e-9), 5.0), 120.0)
     delay = config.vehicle.delay_s
     t = np.arange(0.0, duration_s + delay + dt_s, dt_s)
-    resp = control.step_response(sys, T=t)
-    y = np.asarray(resp.outputs, dtype=float).reshape(-1)
+    _, y_step = signal.step((list(num), list(den)), T=t)
+    y = np.asarray(y_step, dtype=float).reshape(-1)
     q = np.interp(t - delay, t, y, left=0.0) * math.copysign(1.0, gain)
     q_ss = abs(gain)
     slope = np.gradient(q, t)

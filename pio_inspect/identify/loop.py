@@ -10,21 +10,25 @@ from __future__ import annotations
 
 import numpy as np
 
-from .pilot import PilotParams, pilot_response
+from ..loop.vehicle import Vehicle
+from .pilot import PilotParams
 from .vehicle import VehicleModelFit
 
 __all__ = ["loop_margins", "open_loop"]
 
 
-def open_loop(pilot: PilotParams, vehicle: VehicleModelFit, omega_rad_s: np.ndarray) -> np.ndarray:
-    """``Wp G / (j w)`` at ``omega_rad_s``. [complex, -]"""
+def open_loop(
+    pilot: PilotParams, vehicle: Vehicle | VehicleModelFit, omega_rad_s: np.ndarray
+) -> np.ndarray:
+    """``Wp G / (j w)`` at ``omega_rad_s`` (the vehicle a :class:`Vehicle` or a fit of one). [complex, -]"""
     w = np.asarray(omega_rad_s, dtype=float)
-    return np.asarray(pilot_response(pilot, w) * vehicle.response(w) / (1j * w))
+    v = vehicle.vehicle if isinstance(vehicle, VehicleModelFit) else vehicle
+    return np.asarray(pilot.response(w) * v.response(w) / (1j * w))
 
 
 def loop_margins(
     pilot: PilotParams,
-    vehicle: VehicleModelFit,
+    vehicle: Vehicle | VehicleModelFit,
     *,
     band_rad_s: tuple[float, float] = (0.01, 100.0),
 ) -> tuple[float | None, float | None]:

@@ -27,7 +27,8 @@ from scipy import optimize
 
 from parsers.record import FloatArray
 
-from .lti import delay, freqresp, lsim_tf, lstsq
+from ..loop.vehicle import Vehicle
+from .lti import delay, lsim_tf, lstsq
 
 __all__ = [
     "ActuatorFit",
@@ -67,15 +68,14 @@ class ActuatorFit:
 
 @dataclass(frozen=True)
 class VehicleModelFit:
-    """A fitted vehicle model.
+    """A fitted vehicle model: the loop's :class:`~pio_inspect.loop.vehicle.Vehicle` with its
+    quality figures.
 
     Attributes
     ----------
-    num, den
-        Transfer function from ``input_signal`` to pitch (or roll) rate, highest power first.
-        [rad/s per input unit]
-    delay_s
-        Pure delay. [s]
+    vehicle
+        The fitted transfer function from ``input_signal`` to pitch (or roll) rate, with its
+        delay; ``num``, ``den`` and ``delay_s`` read through to it. [rad/s per input unit], [s]
     vaf
         VAF of the rate over the samples used. [-]
     order
@@ -98,9 +98,7 @@ class VehicleModelFit:
         limit sits where the surface shows it, after the actuator's lag.
     """
 
-    num: tuple[float, ...]
-    den: tuple[float, ...]
-    delay_s: float
+    vehicle: Vehicle
     vaf: float
     order: VehicleOrder
     input_signal: str
@@ -111,9 +109,31 @@ class VehicleModelFit:
     notes: tuple[str, ...] = ()
     surface_path: SurfacePath | None = None
 
+    @property
+    def num(self) -> tuple[float, ...]:
+        """Numerator, highest power first. [rad/s per input unit]"""
+        return self.vehicle.num
+
+    @property
+    def den(self) -> tuple[float, ...]:
+        """Denominator, highest power first."""
+        return self.vehicle.den
+
+    @property
+    def delay_s(self) -> float:
+        """Pure delay. [s]"""
+        return self.vehicle.delay_s
+
+    @property
+    def actuator_time_constant_s(self) -> float | None:
+        """The fitted actuator's time constant, where one was fitted (a positive finite one). [s]"""
+        tau = None if self.actuator is None else self.actuator.time_constant_s
+        return tau if tau is not None and math.isfinite(tau) and tau > 0 else None
+
     def response(self, omega_rad_s: FloatArray) -> np.ndarray:
-        """Frequency response at ``omega_rad_s``. [complex, rad/s per input unit]"""
-        return freqresp(self.num, self.den, self.delay_s, omega_rad_s)
+        """Frequency response at ``omega_rad_s`` (:meth:`Vehicle.response`).
+        [complex, rad/s per input unit]"""
+        return self.vehicle.response(omega_rad_s)
 
     def with_actuator(self, actuator: ActuatorFit | None) -> VehicleModelFit:
         """A copy carrying ``actuator``."""
@@ -323,9 +343,7 @@ def fit_vehicle(
         notes.append(f"the delay sits at its bound ({td:.2f} s): the data do not pin it down.")
     order_t: VehicleOrder = "second-order" if order == "second-order" else "first-order"
     return VehicleModelFit(
-        num=tuple(num),
-        den=tuple(den),
-        delay_s=td,
+        vehicle=Vehicle(num=tuple(num), den=tuple(den), delay_s=td),
         vaf=fit_vaf,
         order=order_t,
         input_signal=input_signal,

@@ -1,4 +1,6 @@
-"""One model of the loop's correctors: the :class:`Compensator` protocol and its implementations.
+"""One model of the loop: the pilot (:class:`Pilot`), the vehicle (:class:`Vehicle`), their
+responses (:mod:`.response`), and the correctors: the :class:`Compensator` protocol and its
+implementations.
 
 - :class:`PCD` (:mod:`.pcd`): the paper's pseudo-linear corrector;
 - :class:`CommandGain` (:mod:`.command_gain`): a stick-gain reduction;
@@ -20,7 +22,9 @@ from .compensator import (
     CompensatorError,
 )
 from .pcd import PCD
+from .pilot import Pilot
 from .rate_limiter import PhaseCompensatedRateLimiter, pcrl_df, plain_rate_limiter_df
+from .vehicle import Vehicle
 
 __all__ = [
     "KERNEL_SLOTS",
@@ -33,6 +37,8 @@ __all__ = [
     "Compensator",
     "CompensatorError",
     "PhaseCompensatedRateLimiter",
+    "Pilot",
+    "Vehicle",
     "gain_for_resonance_bound",
     "pcrl_df",
     "plain_rate_limiter_df",
