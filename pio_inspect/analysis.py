@@ -593,7 +593,7 @@ def _closed_loop_plant(
         return None
     if saturation is not None and saturation.saturated_fraction > CLOSED_LOOP_MAX_SATURATION:
         return None
-    return replace(vehicle, num=tuple(sign * c for c in vehicle.num))
+    return vehicle.with_vehicle(vehicle.vehicle.scaled(sign))
 
 
 def _with_loop(
@@ -601,8 +601,7 @@ def _with_loop(
 ) -> PilotModelFit:
     if vehicle is None or vehicle.input_signal != names.stick:
         return fit
-    v = replace(vehicle, num=tuple(sign * c for c in vehicle.num))
-    wc, pm = loop_margins(fit.params, v)
+    wc, pm = loop_margins(fit.params, vehicle.vehicle.scaled(sign))
     return fit.with_loop(wc, pm)
 
 

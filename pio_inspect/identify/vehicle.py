@@ -135,6 +135,10 @@ class VehicleModelFit:
         [complex, rad/s per input unit]"""
         return self.vehicle.response(omega_rad_s)
 
+    def with_vehicle(self, vehicle: Vehicle) -> VehicleModelFit:
+        """A copy carrying ``vehicle`` (same quality figures)."""
+        return replace(self, vehicle=vehicle)
+
     def with_actuator(self, actuator: ActuatorFit | None) -> VehicleModelFit:
         """A copy carrying ``actuator``."""
         return replace(self, actuator=actuator)

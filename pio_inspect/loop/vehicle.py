@@ -9,7 +9,7 @@ transfer functions and frequency responses are computed in :mod:`.response`, onc
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,6 +39,10 @@ class Vehicle:
     den: tuple[float, ...]
     delay_s: float = 0.0
     airspeed_m_s: float | None = None
+
+    def scaled(self, gain: float) -> Vehicle:
+        """The same vehicle with its numerator times ``gain`` (a stick sign, a unit scale). [-]"""
+        return replace(self, num=tuple(gain * c for c in self.num))
 
     def rate_tf(
         self, actuator_time_constant_s: float | None = None

@@ -556,8 +556,7 @@ def episode_pilot(
         ),
     )
     if vehicle is not None:
-        v = replace(vehicle, num=tuple(stick_sign * c for c in vehicle.num))
-        fit = fit.with_loop(*loop_margins(params, v))
+        fit = fit.with_loop(*loop_margins(params, vehicle.vehicle.scaled(stick_sign)))
     return fit, point
 
 
