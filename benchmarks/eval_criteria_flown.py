@@ -126,15 +126,23 @@ def criteria_of(vehicle_model: dict[str, Any]) -> dict[str, Any]:
 
     from pio_inspect.hq.bandwidth import bandwidth_criterion
     from pio_inspect.report.derive import pio_criteria, vehicle_attitude_response
-    from pio_inspect.report.model import VehicleModelSummary
+    from pio_inspect.identify.vehicle import ActuatorFit, VehicleModelFit
+    from pio_inspect.loop import Vehicle
 
     tau_a = vehicle_model.get("actuator_time_constant_s")
-    summary = VehicleModelSummary(
-        num=tuple(float(x) for x in vehicle_model["num"]),
-        den=tuple(float(x) for x in vehicle_model["den"]),
-        delay_s=float(vehicle_model.get("delay_s") or 0.0),
+    summary = VehicleModelFit(
+        vehicle=Vehicle(
+            num=tuple(float(x) for x in vehicle_model["num"]),
+            den=tuple(float(x) for x in vehicle_model["den"]),
+            delay_s=float(vehicle_model.get("delay_s") or 0.0),
+        ),
         vaf=float(vehicle_model.get("vaf") or math.nan),
-        actuator_time_constant_s=None if not tau_a else float(tau_a),
+        order=vehicle_model.get("order") or "second-order",
+        input_signal=str(vehicle_model.get("input") or ""),
+        window_s=(math.nan, math.nan),
+        used_fraction=math.nan,
+        sample_rate_hz=math.nan,
+        actuator=None if not tau_a else ActuatorFit(float(tau_a), math.nan, math.nan, math.nan),
     )
     bw = bandwidth_criterion(
         lambda w: vehicle_attitude_response(summary, np.asarray(w, dtype=float)), category="A"

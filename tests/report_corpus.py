@@ -16,6 +16,9 @@ import pytest
 
 from parsers import Diagnostic, Event, LogRecord, Signal
 from parsers.writers import FlightHistory
+from pio_inspect.identify.pilot import PilotModelFit
+from pio_inspect.identify.vehicle import ActuatorFit, VehicleModelFit
+from pio_inspect.loop import Pilot, Vehicle
 
 JS = "document.documentElement.dataset.pwned=1"
 
@@ -278,3 +281,41 @@ def check_safe_html(html: str) -> None:
         if tag == "path":
             assert "nan" not in str(attrs.get("d")).lower()
             assert "inf" not in str(attrs.get("d")).lower()
+
+
+def vehicle_fit(
+    num: tuple[float, ...],
+    den: tuple[float, ...],
+    delay_s: float = 0.0,
+    actuator_time_constant_s: float | None = None,
+    vaf: float = 1.0,
+) -> VehicleModelFit:
+    """A vehicle fit of known coefficients (and, where given, a first-order actuator [s])."""
+    return VehicleModelFit(
+        vehicle=Vehicle(num, den, delay_s),
+        vaf=vaf,
+        order="second-order" if len(den) > 2 else "first-order",
+        input_signal="stick_pitch",
+        window_s=(0.0, 1.0),
+        used_fraction=1.0,
+        sample_rate_hz=50.0,
+        actuator=None
+        if actuator_time_constant_s is None
+        else ActuatorFit(actuator_time_constant_s, 0.0, 1.0, 1.0),
+    )
+
+
+def pilot_window(start_s: float, end_s: float, kp: float, confidence: str = "low") -> PilotModelFit:
+    """A sliding-window pilot fit with the given span [s], gain and confidence word."""
+    nan = math.nan
+    return PilotModelFit(
+        params=Pilot(kp, 0.0, 0.0, 0.2),
+        std=Pilot(nan, nan, nan, nan),
+        covariance=(),
+        vaf=0.5,
+        window_s=(start_s, end_s),
+        method="time-domain",
+        confidence=confidence,  # type: ignore[arg-type]
+        response_std_db=nan,
+        response_std_deg=nan,
+    )

@@ -288,13 +288,13 @@ def test_hq_text_shows_the_three_criteria_with_their_provenance(
 
 def test_the_report_path_judges_an_identified_vehicle_as_hq_judges_its_config() -> None:
     from pio_inspect.report.derive import pio_criteria
-    from pio_inspect.report.model import VehicleModelSummary
+    from tests.report_corpus import vehicle_fit
 
     paper = load_model_config(PAPER)
-    summary = VehicleModelSummary(
-        num=paper.vehicle.num,
-        den=paper.vehicle.den,
-        delay_s=paper.vehicle.delay_s,
+    summary = vehicle_fit(
+        paper.vehicle.num,
+        paper.vehicle.den,
+        paper.vehicle.delay_s,
         actuator_time_constant_s=paper.actuator.time_constant_s,
     )
     a = pio_criteria(summary)
@@ -329,9 +329,9 @@ def test_the_report_shows_the_criteria_of_the_identified_vehicle(tmp_path: Path)
     assert "Neal-Smith" in card
     assert "Smith-Geddes" in card
     from pio_inspect.report.derive import pio_criteria
-    from pio_inspect.report.model import VehicleModelSummary
+    from pio_inspect.loop import Vehicle
 
     vm = json.loads((tmp_path / "a.json").read_text(encoding="utf-8"))["vehicle_model"]
-    summary = VehicleModelSummary(num=tuple(vm["num"]), den=tuple(vm["den"]), delay_s=vm["delay_s"])
+    summary = Vehicle(num=tuple(vm["num"]), den=tuple(vm["den"]), delay_s=vm["delay_s"])
     c = pio_criteria(summary)
     assert f"phase {c.smith_geddes.phase_deg:.0f}°" in card

@@ -15,13 +15,8 @@ from scipy import signal
 
 from parsers import Diagnostic, LogRecord
 from pio_inspect.freq.describing import pcd_df
-from pio_inspect.report import (
-    PilotModelSummary,
-    ReportInput,
-    VehicleModelSummary,
-    render_report,
-    report_input_from_result,
-)
+from pio_inspect.loop import Pilot
+from pio_inspect.report import ReportInput, render_report, report_input_from_result
 from pio_inspect.report.derive import pilot_response, vehicle_attitude_response
 from pio_inspect.report.svg import reduce_minmax
 from tests.report_corpus import (
@@ -32,6 +27,7 @@ from tests.report_corpus import (
     analysis_doc,
     pio_history,
     record_from_history,
+    vehicle_fit,
 )
 
 
@@ -106,10 +102,8 @@ def test_roll_axis_uses_the_roll_signals() -> None:
     assert "Pitch attitude" not in html
 
 
-PILOT = PilotModelSummary(kp=0.6, tl_s=0.49, ti_s=0.6, tau_s=0.18)
-VEHICLE = VehicleModelSummary(
-    num=(29.1, 126.585), den=(1.0, 7.3, 25.6), delay_s=0.17, actuator_time_constant_s=0.076
-)
+PILOT = Pilot(kp=0.6, tl_s=0.49, ti_s=0.6, tau_s=0.18)
+VEHICLE = vehicle_fit((29.1, 126.585), (1.0, 7.3, 25.6), 0.17, actuator_time_constant_s=0.076)
 
 
 def test_pilot_and_vehicle_responses_match_closed_forms() -> None:
@@ -189,7 +183,7 @@ def test_pilot_fit_replays_a_known_pilot_on_the_logged_error() -> None:
         },
         duration_s=float(t[-1]),
     )
-    fit, why = pilot_fit(rec, PilotModelSummary(0.6, 0.49, 0.6, 0.18, window_s=(5.0, 35.0)), VEHICLE)
+    fit, why = pilot_fit(rec, Pilot(0.6, 0.49, 0.6, 0.18), VEHICLE, window_s=(5.0, 35.0))
     assert fit is not None, why
     vaf = 1 - np.var(fit.measured - fit.model) / np.var(fit.measured)
     assert vaf > 0.99
@@ -238,7 +232,7 @@ def test_bandwidth_chart_of_a_delayed_integrator_matches_its_closed_form() -> No
     from pio_inspect.report.derive import bandwidth_chart
 
     tau = 0.1
-    chart = bandwidth_chart(VehicleModelSummary(num=(1.0,), den=(1.0,), delay_s=tau))
+    chart = bandwidth_chart(vehicle_fit((1.0,), (1.0,), tau))
     assert chart.applicable
     assert chart.w_bw_rad_s == pytest.approx(math.pi / (4 * tau), rel=1e-4)
     assert chart.tau_p_s == pytest.approx(tau / 2, rel=1e-4)
@@ -246,7 +240,7 @@ def test_bandwidth_chart_of_a_delayed_integrator_matches_its_closed_form() -> No
     html = render_report(
         ReportInput(
             record=record_from_history(pio_history(duration_s=20.0, rate_hz=10.0)),
-            vehicle_model=VehicleModelSummary(num=(1.0,), den=(1.0,), delay_s=tau),
+            vehicle_model=vehicle_fit((1.0,), (1.0,), tau),
         )
     )
     assert 'id="bandwidth"' in html
@@ -351,6 +345,6 @@ def test_pilot_fit_is_well_conditioned_when_the_lag_is_far_below_the_sample_inte
     )
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        fit, why = pilot_fit(rec, PilotModelSummary(kp, tl, ti, tau, window_s=(5.0, 25.0)), None)
+        fit, why = pilot_fit(rec, Pilot(kp, tl, ti, tau), None, window_s=(5.0, 25.0))
     assert fit is not None, why
     assert 1 - np.var(fit.measured - fit.model) / np.var(fit.measured) > 0.98

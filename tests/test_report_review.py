@@ -17,24 +17,28 @@ from parsers import LogRecord
 from pio_inspect.config import load_model_config
 from pio_inspect.freq.plots import lagging_phase_deg
 from pio_inspect.report import (
-    PilotModelSummary,
     ReportInput,
-    VehicleModelSummary,
     render_report,
     report_input_from_result,
 )
 from pio_inspect.report.derive import bandwidth_chart, bode_curves, default_omega
 from pio_inspect.report.from_result import replay_log_start_s
-from pio_inspect.report.model import PilotWindow
 from pio_inspect.report.safety import display_text
 from pio_inspect.sim import whatif
-from tests.report_corpus import analysis_doc, pio_history, record_from_history
+from pio_inspect.loop import Pilot
+from tests.report_corpus import (
+    analysis_doc,
+    pio_history,
+    pilot_window,
+    record_from_history,
+    vehicle_fit,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
 # log171.bin's identified vehicle (stick to pitch rate, analyse's text): a right-half-plane zero
 # and a negative static gain, so stick to attitude starts near -270 deg (or +90 deg)
-LOG171 = VehicleModelSummary(num=(44.78, -11.97), den=(1.0, 5.637, 63.95), delay_s=0.373)
+LOG171 = vehicle_fit((44.78, -11.97), (1.0, 5.637, 63.95), 0.373)
 
 
 def _svg(page: str, chart_id: str) -> str:
@@ -51,7 +55,7 @@ def _small_record() -> LogRecord:
 
 
 def test_level_1_and_level_2_boundaries_have_distinct_styles_and_legend_entries() -> None:
-    vehicle = VehicleModelSummary(num=(1.0,), den=(1.0,), delay_s=0.1)
+    vehicle = vehicle_fit((1.0,), (1.0,), 0.1)
     page = render_report(ReportInput(record=_small_record(), vehicle_model=vehicle))
     svg = _svg(page, "bandwidth")
     # a legend entry is a short line then its text: the line's class is the series' style
@@ -206,7 +210,7 @@ def test_vehicle_phase_is_drawn_on_the_branch_of_the_bandwidth_text() -> None:
 
 
 def test_a_pilot_lead_keeps_its_positive_phase() -> None:
-    pilot = PilotModelSummary(kp=1.0, tl_s=1.0, ti_s=0.01, tau_s=0.05)
+    pilot = Pilot(kp=1.0, tl_s=1.0, ti_s=0.01, tau_s=0.05)
     curves = {c.label: c for c in bode_curves(pilot, LOG171, default_omega())}
     p = curves["pilot Wp"]
     assert p.phase_deg is None  # drawn unwrapped from its lowest frequency
@@ -256,9 +260,9 @@ def test_window_kp_caption_is_conditional_and_says_what_the_windows_show() -> No
     ep = doc["episodes"][0]
     mid = 0.5 * (ep["start_s"] + ep["end_s"])
     falling = (
-        PilotWindow(0.0, 20.0, 2.0, "low"),
-        PilotWindow(mid - 10.0, mid + 10.0, 0.5, "low"),
-        PilotWindow(100.0, 120.0, 2.2, "low"),
+        pilot_window(0.0, 20.0, 2.0, "low"),
+        pilot_window(mid - 10.0, mid + 10.0, 0.5, "low"),
+        pilot_window(100.0, 120.0, 2.2, "low"),
     )
     from dataclasses import replace
 

@@ -15,17 +15,16 @@ from scipy import signal
 
 from parsers.record import FloatArray
 
+from ..loop.discrete import fractional_delay
+
 __all__ = ["bilinear", "delay", "freqresp", "lsim_tf", "lstsq", "residual_inflation", "vaf"]
 
 ComplexArray = np.ndarray
 
 
-def delay(x: FloatArray, dt_s: float, delay_s: float) -> FloatArray:
-    """``x`` delayed by ``delay_s`` (fractional, linear interpolation; the first value is held). [same unit]"""
-    if delay_s <= 0.0:
-        return x
-    n = np.arange(x.size, dtype=float) - delay_s / dt_s
-    return np.interp(n, np.arange(x.size, dtype=float), x)
+#: ``x`` delayed by ``delay_s`` (fractional, linear interpolation; the first value is held):
+#: :func:`pio_inspect.loop.discrete.fractional_delay`.
+delay = fractional_delay
 
 
 def bilinear(num: Sequence[float], den: Sequence[float], dt_s: float) -> tuple[FloatArray, FloatArray]:

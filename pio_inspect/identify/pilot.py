@@ -27,7 +27,7 @@ from scipy import optimize, signal
 from parsers.record import FloatArray
 
 from ..loop.pilot import Pilot
-from .lti import delay, lstsq, residual_inflation, vaf
+from .lti import lstsq, residual_inflation, vaf
 
 __all__ = [
     "PilotFitMethod",
@@ -68,18 +68,14 @@ def pilot_response(p: PilotParams, omega_rad_s: FloatArray) -> np.ndarray:
 
 
 def simulate_pilot(p: PilotParams, error: FloatArray, dt_s: float, offset: float = 0.0) -> FloatArray:
-    """The model's stick for the sampled ``error`` [rad], plus ``offset``. [stick unit]"""
-    return p.kp * _shape(error, dt_s, p.tl_s, p.ti_s, p.tau_s) + offset
+    """The model's stick for the sampled ``error`` [rad], plus ``offset`` (:meth:`Pilot.simulate`). [stick unit]"""
+    return p.simulate(error, dt_s, offset)
 
 
 def _shape(error: FloatArray, dt_s: float, tl: float, ti: float, tau: float) -> FloatArray:
-    """Unit-gain lead-lag ``(TL s + 1)/(TI s + 1)`` of the delayed error (Tustin, from steady state)."""
-    x = delay(error, dt_s, tau)
-    a0 = 2.0 * ti / dt_s + 1.0
-    b = np.array([2.0 * tl / dt_s + 1.0, 1.0 - 2.0 * tl / dt_s]) / a0
-    a = np.array([1.0, (1.0 - 2.0 * ti / dt_s) / a0])
-    y, _ = signal.lfilter(b, a, x, zi=[(1.0 - b[0]) * x[0]])
-    return np.asarray(y, dtype=float)
+    """Unit-gain lead-lag ``(TL s + 1)/(TI s + 1)`` of the delayed error, from steady state
+    (:meth:`Pilot.simulate` with ``Kp = 1``)."""
+    return Pilot(1.0, tl, ti, tau).simulate(error, dt_s)
 
 
 @dataclass(frozen=True)

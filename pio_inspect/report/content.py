@@ -24,7 +24,8 @@ from .derive import (
     pilot_fit,
     pio_criteria,
 )
-from .model import PilotWindow, ReportInput, Section, WhatIfSummary
+from ..identify.pilot import PilotModelFit
+from .model import ReportInput, Section, WhatIfSummary, kp_unit_text
 from .safety import display_text
 from .svg import Band, ChartFrame, Series, line_chart
 
@@ -124,7 +125,7 @@ def _num(v: float, fmt: str = ".2f", unit: str = "") -> str:
 
 def _kp_unit(inp: ReportInput) -> str:
     """The pilot gain's unit as written (``/rad``, ``rad/rad``), "" when the report has no fit."""
-    return "" if inp.pilot_model is None else inp.pilot_model.kp_unit_text
+    return "" if inp.pilot_model is None else kp_unit_text(inp.kp_unit)
 
 
 def _pct(v: float) -> str:
@@ -206,43 +207,48 @@ def _prediction(inp: ReportInput) -> str:
 
 def _findings(inp: ReportInput) -> tuple[Finding, ...]:
     out: list[Finding] = []
-    p = inp.pilot_model
-    if p is None:
+    fit = inp.pilot_model
+    if fit is None:
         out.append(Finding("pilot_model", "Pilot model", "", missing=inp.reason("pilot_model")))
     else:
-        conf = p.confidence
+        p, conf, unit = fit.params, fit.confidence, _kp_unit(inp)
+        wc = math.nan if fit.crossover_rad_s is None else fit.crossover_rad_s
+        pm_deg = math.nan if fit.phase_margin_deg is None else fit.phase_margin_deg
+        window = fit.window_s
         out.append(
             Finding(
                 "pilot_model",
                 "Pilot model",
-                f"Fit confidence {display_text(conf, 20)} (VAF {_pct(p.vaf)}). "
+                f"Fit confidence {display_text(conf, 20)} (VAF {_pct(fit.vaf)}). "
                 + (
-                    f"The pilot-vehicle loop crosses over at {_num(p.crossover_rad_s, '.2f')} rad/s "
-                    f"with a phase margin of {_num(p.phase_margin_rad * DEG, '.0f')}°"
-                    + (" (unstable or on the edge)." if p.phase_margin_rad * DEG < 10 else ".")
-                    if math.isfinite(p.crossover_rad_s) and math.isfinite(p.phase_margin_rad)
+                    f"The pilot-vehicle loop crosses over at {_num(wc, '.2f')} rad/s "
+                    f"with a phase margin of {_num(pm_deg, '.0f')}°"
+                    + (" (unstable or on the edge)." if pm_deg < 10 else ".")
+                    if math.isfinite(wc) and math.isfinite(pm_deg)
                     else "The loop's crossover is unknown (it needs the vehicle model)."
                 )
                 + " Model Kp (TL s+1)/(TI s+1) e^-τs:",
                 rows=(
-                    ("Kp", _num(p.kp, ".3g", f" {p.kp_unit_text}" if p.kp_unit_text else "")),
+                    ("Kp", _num(p.kp, ".3g", f" {unit}" if unit else "")),
                     *(
                         (
                             (
                                 "Kp in the paper's units",
-                                _num(p.kp_deg_per_deg, ".3g", " deg/deg (assumed full scale)"),
+                                _num(inp.kp_deg_per_deg, ".3g", " deg/deg (assumed full scale)"),
                             ),
                         )
-                        if math.isfinite(p.kp_deg_per_deg) and p.kp_unit == "1/rad"
+                        if math.isfinite(inp.kp_deg_per_deg) and inp.kp_unit == "1/rad"
                         else ()
                     ),
                     ("TL", _num(p.tl_s, ".3f", " s")),
                     ("TI", _num(p.ti_s, ".3f", " s")),
                     ("τ (delay)", _num(p.tau_s, ".3f", " s")),
-                    ("VAF", _pct(p.vaf)),
+                    ("VAF", _pct(fit.vaf)),
                     (
                         "fit window",
-                        f"{p.window_s[0]:.1f}–{p.window_s[1]:.1f} s" if p.window_s else "n/a",
+                        f"{window[0]:.1f}–{window[1]:.1f} s"
+                        if all(math.isfinite(x) for x in window)
+                        else "n/a",
                     ),
                 ),
                 tone={"high": "good", "medium": "neutral"}.get(conf, "warn"),
@@ -533,12 +539,12 @@ def _windows_caption(inp: ReportInput) -> str:
         "a falling or flat Kp does not."
     ]
 
-    def inside(w: PilotWindow) -> bool:
-        mid = 0.5 * (w.start_s + w.end_s)
+    def inside(w: PilotModelFit) -> bool:
+        mid = 0.5 * (w.window_s[0] + w.window_s[1])
         return any(e.start_s <= mid <= e.end_s for e in eps)
 
-    k_in = [w.kp for w in wins if inside(w) and math.isfinite(w.kp)]
-    k_out = [w.kp for w in wins if not inside(w) and math.isfinite(w.kp)]
+    k_in = [w.params.kp for w in wins if inside(w) and math.isfinite(w.params.kp)]
+    k_out = [w.params.kp for w in wins if not inside(w) and math.isfinite(w.params.kp)]
     if k_in and k_out:
         a, b = float(np.median(k_in)), float(np.median(k_out))
         trend = "higher" if a > 1.1 * b else ("lower" if a < b / 1.1 else "about the same")
@@ -681,8 +687,8 @@ def _evidence(inp: ReportInput) -> Evidence:
     if len(inp.pilot_windows) >= 2:
         series = []
         conf_styles = {"high": "s2", "medium": "s0", "low": "s4"}
-        mids = np.asarray([(w.start_s + w.end_s) / 2 for w in inp.pilot_windows])
-        kps = np.asarray([w.kp for w in inp.pilot_windows])
+        mids = np.asarray([(w.window_s[0] + w.window_s[1]) / 2 for w in inp.pilot_windows])
+        kps = np.asarray([w.params.kp for w in inp.pilot_windows])
         series.append(Series("Kp", mids, kps, "s3"))
         for conf in ("high", "medium", "low", ""):
             sel = [i for i, w in enumerate(inp.pilot_windows) if (w.confidence or "") == conf]
@@ -691,8 +697,8 @@ def _evidence(inp: ReportInput) -> Evidence:
                 series.append(
                     Series(label, mids[sel], kps[sel], conf_styles.get(conf, "s1"), markers=True)
                 )
-        x_end = max(inp.record.duration_s, float(max(w.end_s for w in inp.pilot_windows)))
-        length = inp.pilot_windows[0].end_s - inp.pilot_windows[0].start_s
+        x_end = max(inp.record.duration_s, float(max(w.window_s[1] for w in inp.pilot_windows)))
+        length = inp.pilot_windows[0].window_s[1] - inp.pilot_windows[0].window_s[0]
         svg, _ = line_chart(
             series,
             title=f"Pilot gain Kp in sliding {length:.0f} s windows, by fit confidence",

@@ -1,7 +1,9 @@
 """Plot data derived from identified models, for reports whose analysis did not supply it.
 
-Pure functions: the pilot model, the vehicle model and the PCD's parameters in, frequency responses
-out, computed with python-control (delays applied exactly as ``exp(-j omega tau)``, not by Pade).
+Pure functions: the pilot (a :class:`~pio_inspect.loop.pilot.Pilot` or its fit), the vehicle (a
+:class:`~pio_inspect.loop.vehicle.Vehicle` or its fit, whose fitted actuator joins it) and the PCD's
+parameters in, frequency responses out, computed by the loop's one implementation
+(:mod:`pio_inspect.loop.response`; delays applied exactly as ``exp(-j omega tau)``, not by Pade).
 Describing functions come from :mod:`pio_inspect.freq.describing`: the PCD's closed form (amplitude
 independent) and the rate-limited first-order actuator's (amplitude and frequency dependent).
 """
@@ -9,29 +11,24 @@ independent) and the rate-limited first-order actuator's (amplitude and frequenc
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from parsers import LogRecord
 
-from ..config import VehicleConfig
 from ..freq.describing import actuator_df, pcd_df
 from ..freq.loop import integrator_count
 from ..freq.plots import lagging_phase_deg
 from ..hq.bandwidth import bandwidth_criterion, low_frequency_sign
 from ..hq.prediction import PioCriteria, response_pio_criteria
 from ..hq.short_period import short_period
-from ..identify.pilot import regulation_error
-from .model import (
-    BandwidthChart,
-    Curve,
-    FrequencyCurve,
-    PilotFit,
-    PilotModelSummary,
-    VehicleModelSummary,
-)
+from ..identify.pilot import PilotModelFit, regulation_error
+from ..identify.vehicle import VehicleModelFit
+from ..loop.pilot import Pilot
+from ..loop.vehicle import Vehicle
+from .model import BandwidthChart, Curve, FrequencyCurve, PilotFit
 
 __all__ = [
     "bandwidth_chart",
@@ -46,6 +43,21 @@ __all__ = [
 
 ComplexArray = npt.NDArray[np.complex128]
 FloatArray = npt.NDArray[np.float64]
+#: A pilot: the loop's type, or a fit of it (its parameters are used).
+PilotLike = Pilot | PilotModelFit
+#: A vehicle: the loop's type, or a fit of it (its fitted actuator, where there is one, joins it).
+VehicleLike = Vehicle | VehicleModelFit
+
+
+def _pilot(p: PilotLike) -> Pilot:
+    return p.params if isinstance(p, PilotModelFit) else p
+
+
+def _vehicle(v: VehicleLike) -> tuple[Vehicle, float | None]:
+    """The vehicle and its actuator's time constant [s] (None: none fitted)."""
+    if isinstance(v, VehicleModelFit):
+        return v.vehicle, v.actuator_time_constant_s
+    return v, None
 
 
 def default_omega() -> FloatArray:
@@ -53,28 +65,22 @@ def default_omega() -> FloatArray:
     return np.logspace(-1, np.log10(30.0), 600)
 
 
-def pilot_response(pilot: PilotModelSummary, omega: FloatArray) -> ComplexArray:
-    """``Kp (TL s + 1) / (TI s + 1) exp(-tau s)`` at ``s = j omega``
-    (:func:`pio_inspect.loop.pilot.pilot_frequency_response`)."""
-    from ..loop.pilot import pilot_frequency_response
-
-    return pilot_frequency_response(pilot.kp, pilot.tl_s, pilot.ti_s, pilot.tau_s, omega)
+def pilot_response(pilot: PilotLike, omega: FloatArray) -> ComplexArray:
+    """``Kp (TL s + 1) / (TI s + 1) exp(-tau s)`` at ``s = j omega`` (:meth:`Pilot.response`)."""
+    return _pilot(pilot).response(omega)
 
 
 def vehicle_attitude_response(
-    vehicle: VehicleModelSummary, omega: FloatArray, *, include_actuator: bool = True
+    vehicle: VehicleLike, omega: FloatArray, *, include_actuator: bool = True
 ) -> ComplexArray:
-    """Stick to attitude: the rate model (with its actuator and delay) integrated, at ``j omega``."""
-    from ..loop.response import rational_response
-
-    den = [*vehicle.den, 0.0]  # the attitude integrator
-    if include_actuator and vehicle.actuator_time_constant_s is not None:
-        den = list(np.polymul(den, [vehicle.actuator_time_constant_s, 1.0]))
-    return rational_response(vehicle.num, den, vehicle.delay_s, omega)
+    """Stick to attitude: the rate model (with its fitted actuator and delay) integrated, at
+    ``j omega`` (:meth:`Vehicle.attitude_response`)."""
+    v, tau_a = _vehicle(vehicle)
+    return v.attitude_response(omega, tau_a if include_actuator else None)
 
 
 def bode_curves(
-    pilot: PilotModelSummary | None, vehicle: VehicleModelSummary | None, omega: FloatArray
+    pilot: PilotLike | None, vehicle: VehicleLike | None, omega: FloatArray
 ) -> tuple[FrequencyCurve, ...]:
     """Pilot, vehicle (stick to attitude) and open loop, whichever the models allow.
 
@@ -106,8 +112,8 @@ def bode_curves(
 
 
 def nyquist_curves(
-    pilot: PilotModelSummary,
-    vehicle: VehicleModelSummary,
+    pilot: PilotLike,
+    vehicle: VehicleLike,
     omega: FloatArray,
     pcd: tuple[float, float, float] | None = None,
     rate_limit_rad_s: float | None = None,
@@ -150,7 +156,7 @@ def nyquist_curves(
         with_pcd = loop * pcd_df(omega, pcd[0], pcd[1], pcd[2])
         curves.append(Curve("L with the PCD", with_pcd.real, with_pcd.imag))
     note = ""
-    tau_a = vehicle.actuator_time_constant_s
+    tau_a = _vehicle(vehicle)[1]
     if rate_limit_rad_s is None or not np.isfinite(rate_limit_rad_s) or rate_limit_rad_s <= 0:
         note = "The rate limiter's describing function is not drawn: no rate limit is known."
     elif tau_a is None:
@@ -178,17 +184,20 @@ _AXIS = {
 
 def pilot_fit(
     record: LogRecord,
-    pilot: PilotModelSummary,
-    vehicle: VehicleModelSummary | None,
+    pilot: PilotLike,
+    vehicle: VehicleLike | None,
     axis: str = "pitch",
     *,
     rate_hz: float = 50.0,
+    window_s: tuple[float, float] | None = None,
 ) -> tuple[PilotFit | None, str]:
     """The pilot model's stick for the logged error, beside the logged stick, on the fit window.
 
     The error is target minus attitude where the log has a moving target, else the same
     regulation error the identification uses (attitude low-passed at 0.6 rad/s, minus the
-    attitude). When the vehicle's static gain is negative the stick is reversed, as in the fit.
+    attitude). The model's stick is the identification's own time simulation of the pilot
+    (:meth:`Pilot.simulate`). When the vehicle's static gain is negative the stick is reversed, as
+    in the fit. The window is ``window_s``, else a fit's own, else the whole record. [s]
 
     Returns
     -------
@@ -199,7 +208,10 @@ def pilot_fit(
     stick, att = record.signal(stick_n), record.signal(att_n)
     if stick is None or att is None or stick.samples < 4 or att.samples < 4:
         return None, f"needs the {stick_n} and {att_n} signals"
-    a, b = pilot.window_s or (0.0, record.duration_s)
+    span = window_s or (pilot.window_s if isinstance(pilot, PilotModelFit) else None)
+    if span is None or not all(math.isfinite(x) for x in span):
+        span = (0.0, record.duration_s)
+    a, b = span
     a = max(a, float(stick.time_s[0]), float(att.time_s[0]))
     b = min(b, float(stick.time_s[-1]), float(att.time_s[-1]))
     if b - a < 2.0:
@@ -220,22 +232,15 @@ def pilot_fit(
         error = tg - theta
     else:
         error = regulation_error(theta, 1.0 / rate_hz)
-    # Kp (TL s + 1) * 1/(TI s + 1): the lead by central differences, then the lag as a first-order
-    # filter with the exact pole exp(-dt/TI), started at steady state. Well conditioned even when
-    # TI is far below the sample interval (where TL/TI would amplify rounding).
-    dt = 1.0 / rate_hz
-    lead = error + pilot.tl_s * np.gradient(error, dt)
-    pole = math.exp(-dt / pilot.ti_s) if pilot.ti_s > 0 else 0.0
-    b_lp, a_lp = [1.0 - pole], [1.0, -pole]
-    zi = signal.lfilter_zi(b_lp, a_lp) * float(lead[0])
-    lin = pilot.kp * signal.lfilter(b_lp, a_lp, lead, zi=zi)[0]
-    model = np.interp(t - pilot.tau_s, t, np.asarray(lin, dtype=float))
-    if vehicle is not None and vehicle.den[-1] != 0 and vehicle.num[-1] / vehicle.den[-1] < 0:
-        model = -model
+    model = _pilot(pilot).simulate(error, 1.0 / rate_hz)
+    if vehicle is not None:
+        v = _vehicle(vehicle)[0]
+        if v.den[-1] != 0 and v.num[-1] / v.den[-1] < 0:
+            model = -model
     return PilotFit(time_s=t, measured=u, model=model, unit=stick.unit), ""
 
 
-def bandwidth_chart(vehicle: VehicleModelSummary, category: str = "A") -> BandwidthChart:
+def bandwidth_chart(vehicle: VehicleLike, category: str = "A") -> BandwidthChart:
     """The bandwidth criterion (:mod:`pio_inspect.hq.bandwidth`) of the identified vehicle.
 
     The response is stick to attitude with the vehicle's delay and actuator; omega_BW and tau_p
@@ -268,13 +273,13 @@ def bandwidth_chart(vehicle: VehicleModelSummary, category: str = "A") -> Bandwi
     )
 
 
-def pio_criteria(vehicle: VehicleModelSummary) -> PioCriteria:
+def pio_criteria(vehicle: VehicleLike) -> PioCriteria:
     """Neal-Smith, Smith-Geddes and CAP (:mod:`pio_inspect.hq.prediction`) of the identified vehicle.
 
     No airspeed comes with an identified model, so CAP and the Smith-Geddes phase parameter say
     they do not apply; the judged response is the stick-to-attitude one of the bandwidth chart.
     """
-    rate = VehicleConfig(num=tuple(vehicle.num), den=tuple(vehicle.den), delay_s=vehicle.delay_s)
+    rate = replace(_vehicle(vehicle)[0], airspeed_m_s=None)
     sign = low_frequency_sign(rate.num, rate.den)
 
     def theta(w: FloatArray) -> ComplexArray:

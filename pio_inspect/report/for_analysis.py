@@ -12,8 +12,7 @@ from .. import __version__
 from ..clock import Clock
 from ..errors import PioInspectError
 from ..events.headline import headline
-from ..whatif.result import WhatIfResult
-from .from_result import report_input_from_result
+from .from_analysis import report_input_from_analysis
 from .render import render_report
 
 __all__ = ["write_analysis_report"]
@@ -24,32 +23,20 @@ def write_analysis_report(
 ) -> Path:
     """Render the report of ``result`` (an :class:`~pio_inspect.analysis.AnalysisResult`) to ``path``.
 
-    The report reads the result's ``to_dict()`` document (docs/json.md names) and, where the
-    result carries them, the simulator's what-if runs (``result.whatif.result``, a
-    :class:`~pio_inspect.whatif.result.WhatIfResult`) for the replay plot.
+    The report is built from the typed result itself (:func:`.from_analysis.report_input_from_analysis`:
+    its fits, episodes, what-if with the simulator's runs for the replay plot, flight events), not
+    from its JSON document.
 
     Raises
     ------
     PioInspectError
         The file cannot be written (the message names it).
     """
-    prediction = getattr(result, "whatif", None)
-    runs = next(
-        (v for v in (prediction, getattr(prediction, "result", None)) if isinstance(v, WhatIfResult)),
-        None,
-    )
-    doc = result.to_dict()
     shown = clock or Clock(result.time_origin_s, result.time_origin_clock)
     head = headline(result.episodes, result.flight_events, shown)
     html = render_report(
-        report_input_from_result(
-            record,
-            doc,
-            tool_version=__version__,
-            whatif_result=runs,
-            whatif_prediction=prediction,
-            clock=shown,
-            headline=head,
+        report_input_from_analysis(
+            record, result, tool_version=__version__, clock=shown, headline=head
         )
     )
     out = Path(path)

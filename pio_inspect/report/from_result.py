@@ -1,9 +1,13 @@
-"""Build a :class:`ReportInput` from a log record and the ``analyse --json`` document.
+"""A report of a saved ``analyse --json`` document: the thin adapter where there is no typed result.
 
-The document's names are the contract of docs/json.md (``pilot_model``, ``vehicle_model``,
-``rate_saturation``, ``episodes``, ``whatif``; degrees where the name says ``_deg``). Reading the
-document rather than the analysis objects keeps the report working while those objects change:
-whatever is absent or malformed becomes "not available" with a reason, never an exception.
+Every report the tool makes itself (``analyse --report``, ``batch``, ``watch --report``) is built
+from the typed :class:`~pio_inspect.analysis.AnalysisResult` by :mod:`.from_analysis`. This module
+serves a document read back from disk (a user's saved ``--json`` output, the report tests' hostile
+documents): it reads the document's names (docs/json.md: ``pilot_model``, ``vehicle_model``,
+``rate_saturation``, ``episodes``, ``whatif``; degrees where the name says ``_deg``) into the same
+types, the analysis's own fits among them, and hands them to the same
+:func:`~pio_inspect.report.from_analysis.assemble_report_input`. Whatever is absent or malformed
+becomes "not available" with a reason, never an exception.
 """
 
 from __future__ import annotations
@@ -18,18 +22,17 @@ from parsers import LogRecord
 from ..clock import Clock
 from ..events.headline import Headline
 from ..events.model import EVENT_KINDS, FlightEvent
+from ..identify.pilot import PilotModelFit
+from ..identify.vehicle import ActuatorFit, VehicleModelFit
+from ..loop.pilot import Pilot
+from ..loop.vehicle import Vehicle
 from ..whatif.result import WhatIfResult
+from .from_analysis import assemble_report_input, replay_from_whatif, whatif_summary
 from .model import (
-    CorrectorRow,
     EpisodeRow,
-    PilotModelSummary,
-    PilotWindow,
     RateSaturationSummary,
     ReportInput,
-    Section,
     SetAsideInterval,
-    VehicleModelSummary,
-    WhatIfReplay,
     WhatIfSummary,
 )
 
@@ -41,6 +44,7 @@ __all__ = [
 ]
 
 _RAD = math.pi / 180.0
+_NAN_PILOT = Pilot(math.nan, math.nan, math.nan, math.nan)
 
 
 def _float(d: Mapping[str, Any], key: str, default: float = float("nan")) -> float:
@@ -65,37 +69,53 @@ def _pair(v: Any) -> tuple[float, float] | None:
     return None
 
 
-def _pilot(d: Any) -> PilotModelSummary | None:
+def _optional(d: Mapping[str, Any], key: str) -> float | None:
+    v = _float(d, key)
+    return v if math.isfinite(v) else None
+
+
+def _confidence(word: Any, vaf: float) -> Literal["high", "medium", "low"]:
+    """The document's confidence word, else the identification's rule on the VAF (>= 0.8 high,
+    >= 0.5 medium)."""
+    if word == "high" or word == "medium" or word == "low":
+        return word  # type: ignore[no-any-return]
+    return "high" if vaf >= 0.8 else ("medium" if vaf >= 0.5 else "low")
+
+
+def _pilot_fit(d: Any, *, window_keys: bool = False) -> PilotModelFit | None:
+    """A pilot fit from its document (``kp`` and, for a main fit, every parameter finite; the
+    rest may be missing)."""
     if not isinstance(d, Mapping):
         return None
     kp, tl, ti, tau = (_float(d, k) for k in ("kp", "tl_s", "ti_s", "tau_s"))
-    if not all(math.isfinite(v) for v in (kp, tl, ti, tau)):
+    span = _pair(d.get("window_s"))
+    if window_keys:  # a sliding window: its span and gain are what the report draws
+        if span is None or not (math.isfinite(kp) and all(math.isfinite(x) for x in span)):
+            return None
+    elif not all(math.isfinite(v) for v in (kp, tl, ti, tau)):
         return None
-    return PilotModelSummary(
-        kp=kp,
-        tl_s=tl,
-        ti_s=ti,
-        tau_s=tau,
-        vaf=_float(d, "vaf"),
-        crossover_rad_s=_float(d, "crossover_rad_s"),
-        phase_margin_rad=_float(d, "phase_margin_deg") * _RAD,
-        window_s=_pair(d.get("window_s")),
-        confidence_label=str(d.get("confidence") or "")[:20],
-        kp_unit=str(d.get("kp_unit") or "")[:10],
-        kp_deg_per_deg=_float(d, "kp_deg_per_deg"),
+    vaf = _float(d, "vaf")
+    method = d.get("method")
+    return PilotModelFit(
+        params=Pilot(kp, tl, ti, tau),
+        std=_NAN_PILOT,
+        covariance=(),
+        vaf=vaf,
+        window_s=span or (math.nan, math.nan),
+        method=method
+        if method in ("frequency-domain", "time-domain", "regulation-fallback")
+        else "time-domain",
+        confidence=_confidence(d.get("confidence"), vaf),
+        response_std_db=_float(d, "response_std_db"),
+        response_std_deg=_float(d, "response_std_deg"),
+        crossover_rad_s=_optional(d, "crossover_rad_s"),
+        phase_margin_deg=_optional(d, "phase_margin_deg"),
     )
 
 
-def _windows(v: Any) -> tuple[PilotWindow, ...]:
-    out = []
-    for w in _items(v):
-        if not isinstance(w, Mapping):
-            continue
-        span, kp = _pair(w.get("window_s")), _float(w, "kp")
-        if span is None or not (math.isfinite(kp) and all(math.isfinite(x) for x in span)):
-            continue
-        out.append(PilotWindow(span[0], span[1], kp, str(w.get("confidence") or "")[:20]))
-    return tuple(out)
+def _windows(v: Any) -> tuple[PilotModelFit, ...]:
+    fits = (_pilot_fit(w, window_keys=True) for w in _items(v))
+    return tuple(f for f in fits if f is not None)
 
 
 def _coeffs(v: Any) -> tuple[float, ...] | None:
@@ -106,19 +126,25 @@ def _coeffs(v: Any) -> tuple[float, ...] | None:
     return tuple(float(x) for x in v)
 
 
-def _vehicle(d: Any) -> VehicleModelSummary | None:
+def _vehicle_fit(d: Any) -> VehicleModelFit | None:
+    """A vehicle fit from its document (its coefficients must be finite)."""
     if not isinstance(d, Mapping):
         return None
     num, den = _coeffs(d.get("num")), _coeffs(d.get("den"))
     if num is None or den is None or den[0] == 0:
         return None
     tau_a = _float(d, "actuator_time_constant_s")
-    return VehicleModelSummary(
-        num=num,
-        den=den,
-        delay_s=_float(d, "delay_s", 0.0),
+    return VehicleModelFit(
+        vehicle=Vehicle(num, den, _float(d, "delay_s", 0.0)),
         vaf=_float(d, "vaf"),
-        actuator_time_constant_s=tau_a if math.isfinite(tau_a) and tau_a > 0 else None,
+        order="second-order" if d.get("order") == "second-order" else "first-order",
+        input_signal=str(d.get("input") or "")[:40],
+        window_s=_pair(d.get("window_s")) or (math.nan, math.nan),
+        used_fraction=_float(d, "used_fraction"),
+        sample_rate_hz=_float(d, "sample_rate_hz"),
+        actuator=ActuatorFit(tau_a, math.nan, math.nan, math.nan)
+        if math.isfinite(tau_a) and tau_a > 0
+        else None,
     )
 
 
@@ -213,118 +239,6 @@ def _whatif(d: Any) -> WhatIfSummary | None:
     )
 
 
-#: How the analysis's notes name each part (they start "<name>: ...").
-_NOTE_PREFIXES: dict[str, tuple[str, ...]] = {
-    "pilot_model": ("pilot model",),
-    "vehicle_model": ("vehicle model",),
-    "rate_saturation": ("rate saturation",),
-    "episodes": ("detection", "episodes"),
-    "detection": ("detection",),
-    "whatif": ("what-if", "whatif"),
-}
-
-
-#: How a note that refuses a part reads after its "<name>: " prefix ("no fit, ...", "no what-if: ...").
-_REFUSALS = ("no ", "not ", "cannot ", "could not ", "failed", "refused")
-
-
-def _reason(doc: Mapping[str, Any], key: str, what: str) -> str:
-    """Why ``key`` is missing: the analysis's own note about it if it has one, else a sentence.
-
-    Of the notes naming the part, the one that refuses it ("pilot model: no fit, the model
-    explains only 17% ...") is the reason; the others (resampling, sign conventions) are
-    context, and the first of them is shown only where no note refuses the part.
-    """
-    prefixes = _NOTE_PREFIXES.get(key, (key,))
-    about: list[str] = []
-    for diag in _items(doc.get("diagnostics")):
-        if isinstance(diag, Mapping):
-            msg = str(diag.get("message", ""))
-            low = msg.lower()
-            for p in prefixes:
-                at = 0 if low.startswith(p) else low.find(f"{p}:")
-                if at < 0:
-                    continue
-                rest = low[at + len(p) :].lstrip(": ")
-                if rest.startswith(_REFUSALS):
-                    return msg
-                about.append(msg)
-                break
-    if about:
-        return about[0]
-    if key not in doc:
-        return f"this version of the analysis does not produce the {what}"
-    return f"the analysis could not produce the {what} for this log"
-
-
-def replay_from_whatif(result: WhatIfResult, log_start_s: float | None = None) -> WhatIfReplay | None:
-    """The what-if replay's time histories from the simulator's result (None without a PCD run).
-
-    ``log_start_s`` is the log time of the replay's start (:func:`replay_log_start_s`), or None
-    where the replay is not a stretch of the log. [s]
-    """
-    a, b = result.without_pcd, result.with_pcd
-    if b is None or a.time_s.shape != b.time_s.shape:
-        return None
-    others = tuple(
-        (r.name, r.run.pitch_rad)
-        for r in result.runs
-        if r.name != "pcd" and r.run.pitch_rad.shape == a.time_s.shape
-    )
-    return WhatIfReplay(
-        time_s=a.time_s,
-        target_rad=a.target_rad,
-        without_pcd_rad=a.pitch_rad,
-        with_pcd_rad=b.pitch_rad,
-        log_start_s=log_start_s,
-        correctors=others,
-    )
-
-
-def _ratio(v: float | None) -> float:
-    return math.nan if v is None else float(v)
-
-
-def whatif_summary(prediction: Any) -> WhatIfSummary | None:
-    """The what-if card's content from the typed what-if of ``analyse``
-    (:class:`pio_inspect.whatif.replay.WhatIfPrediction`); None where it did not run."""
-    res = getattr(prediction, "result", None)
-    if prediction is None or not getattr(prediction, "run", False) or not isinstance(res, WhatIfResult):
-        return None
-    without, with_ = res.without_pcd.verdict, res.with_pcd
-    rows = tuple(
-        CorrectorRow(
-            name=r.name,
-            label=r.compensator.label,
-            pio=r.pio,
-            diverged=r.diverged,
-            amplitude_rad=r.amplitude_deg * _RAD,
-            frequency_rad_s=r.frequency_rad_s,
-            suppression_ratio=_ratio(r.suppression_ratio),
-            tracking_error_ratio=_ratio(r.tracking_error_ratio),
-            note=r.note,
-        )
-        for r in res.runs
-    )
-    pcd = prediction.pcd
-    return WhatIfSummary(
-        t1_s=pcd.t1_s,
-        t2_s=pcd.t2_s,
-        k=pcd.k,
-        pio_without=bool(without.pio),
-        pio_with=None if with_ is None else bool(with_.verdict.pio),
-        amplitude_without_rad=without.amplitude_deg * _RAD,
-        amplitude_with_rad=math.nan if with_ is None else with_.verdict.amplitude_deg * _RAD,
-        suppression_ratio=_ratio(res.suppression_ratio),
-        pcd_source=str(prediction.pcd_source),
-        task=str(prediction.task),
-        notes=tuple(str(n) for n in prediction.notes),
-        correctors=rows,
-        best=res.best or "",
-        best_reason=res.best_reason,
-    )
-
-
 _TASK_SPAN = re.compile(r"(\d+(?:\.\d+)?)-(\d+(?:\.\d+)?) s\b")
 
 
@@ -369,116 +283,71 @@ def report_input_from_result(
     *,
     tool_version: str = "",
     whatif_result: WhatIfResult | None = None,
-    whatif_prediction: Any = None,
     clock: Clock | None = None,
     headline: Headline | None = None,
 ) -> ReportInput:
-    """A :class:`ReportInput` from a record and its ``analyse --json`` document.
+    """A :class:`ReportInput` from a record and a saved ``analyse --json`` document.
+
+    Where the typed result is at hand, use
+    :func:`~pio_inspect.report.from_analysis.report_input_from_analysis` instead.
 
     Parameters
     ----------
     record
         The log as read.
     doc
-        The analysis document (``AnalysisResult.to_dict()``), possibly partial.
+        The analysis document (``AnalysisResult.to_dict()`` as JSON gives it back), possibly
+        partial or malformed.
     tool_version
         Shown in the footer.
     whatif_result
         The simulator's what-if runs, for the replay plot (None: not available).
-    whatif_prediction
-        The typed what-if (:class:`pio_inspect.whatif.replay.WhatIfPrediction`): where given,
-        the what-if card is built from it rather than from the document.
     clock
         How times are shown; from the document's ``time_origin_s`` when None.
     headline
         The verdict line (:func:`pio_inspect.events.headline.headline`), where known.
     """
-    axis_v = doc.get("axis", "pitch")
-    axis: Literal["pitch", "roll"] = "roll" if axis_v == "roll" else "pitch"
-    missing: dict[Section, str] = {}
-    pilot = _pilot(doc.get("pilot_model"))
-    if pilot is None:
-        missing["pilot_model"] = _reason(doc, "pilot_model", "pilot model")
-    vehicle = _vehicle(doc.get("vehicle_model"))
-    if vehicle is None:
-        missing["vehicle_model"] = _reason(doc, "vehicle_model", "vehicle model")
-    sat = _saturation(doc.get("rate_saturation"))
-    if sat is None:
-        missing["rate_saturation"] = _reason(doc, "rate_saturation", "rate saturation")
-    episodes = _episodes(doc.get("episodes"))
     detection = doc.get("detection", {})
-    if "detection" in doc and not (isinstance(detection, Mapping) and detection.get("supported")):
-        # the detectors did not run: an empty list of episodes means "not looked", not "none"
-        episodes = None
-        why = detection.get("reason") if isinstance(detection, Mapping) else None
-        missing["episodes"] = str(why) if why else _reason(doc, "detection", "detection")
-    elif episodes is None:
-        missing["episodes"] = _reason(doc, "episodes", "episode detection")
-    if whatif_prediction is not None:
-        whatif = whatif_summary(whatif_prediction)
-        if whatif is None:
-            why = str(getattr(whatif_prediction, "reason", "") or "the what-if did not run")
-            missing["whatif"] = f"what-if: not run, {why}"
-    else:
-        whatif = _whatif(doc.get("whatif"))
-    if whatif is None and "whatif" not in missing:
-        missing["whatif"] = _reason(doc, "whatif", "what-if prediction")
-    if pilot is None or vehicle is None:
-        missing["bode"] = "needs the identified pilot and vehicle models"
-        missing["nyquist"] = "needs the identified pilot and vehicle models"
-        if pilot is None and vehicle is None:
-            missing["bode"] = "needs an identified pilot or vehicle model"
-    if pilot is None:
-        missing["pilot_fit"] = "needs an identified pilot model"
-    replay = None
+    pilot_doc = doc.get("pilot_model")
+    paper = _float(pilot_doc, "kp_deg_per_deg") if isinstance(pilot_doc, Mapping) else math.nan
+    replay_start = None
     if whatif_result is not None:
         t = whatif_result.without_pcd.time_s
         length = float(t[-1] - t[0]) if t.size else float("nan")
-        replay = replay_from_whatif(whatif_result, replay_log_start_s(doc.get("whatif"), length))
-    if replay is None and "whatif" in missing and whatif_prediction is not None:
-        missing["whatif_replay"] = missing["whatif"]
-    elif replay is None:
-        missing["whatif_replay"] = (
-            "the what-if has no run with the PCD"
-            if whatif_result is not None
-            else "the analysis did not run the what-if replay"
-        )
-    missing.setdefault("bandwidth", "needs an identified vehicle model")
-    # the analysis's own diagnostics (the record's are shown from the record itself)
-    known = {d.message for d in record.diagnostics}
-    messages = [
-        str(d.get("message"))
-        for d in _items(doc.get("diagnostics"))
-        if isinstance(d, Mapping) and d.get("message") and str(d.get("message")) not in known
-    ]
-    if isinstance(detection, Mapping) and detection.get("supported") and detection.get("reason"):
-        messages.append(f"detection: {detection.get('reason')}")
-    if whatif is not None:
-        messages.extend(f"what-if: {n}" for n in whatif.notes)
-    notes = tuple(dict.fromkeys(messages))
+        replay_start = replay_log_start_s(doc.get("whatif"), length)
     if clock is None:
         origin = doc.get("time_origin_s")
         clock = Clock(
             float(origin) if isinstance(origin, (int, float)) else None,
             str(doc.get("time_origin_clock") or ""),
         )
-    return ReportInput(
-        record=record,
-        notes=notes,
-        axis=axis,
-        episodes=episodes,
-        set_aside=_set_aside(detection),
-        pilot_model=pilot,
+    supported = isinstance(detection, Mapping) and bool(detection.get("supported"))
+    return assemble_report_input(
+        record,
+        messages=[
+            str(d.get("message"))
+            for d in _items(doc.get("diagnostics"))
+            if isinstance(d, Mapping) and d.get("message")
+        ],
+        produced=frozenset(k for k in doc if isinstance(k, str)),
+        axis="roll" if doc.get("axis", "pitch") == "roll" else "pitch",
+        pilot=_pilot_fit(pilot_doc),
         pilot_windows=_windows(doc.get("pilot_windows")),
-        vehicle_model=vehicle,
-        rate_saturation=sat,
-        whatif=whatif,
-        whatif_replay=replay,
-        missing=missing,
-        tool_version=tool_version,
+        vehicle=_vehicle_fit(doc.get("vehicle_model")),
+        saturation=_saturation(doc.get("rate_saturation")),
+        episodes=_episodes(doc.get("episodes")),
+        detection_supported=supported if "detection" in doc else None,
+        detection_reason=str(detection.get("reason") or "") if isinstance(detection, Mapping) else "",
+        set_aside=_set_aside(detection),
+        whatif=_whatif(doc.get("whatif")),
+        runs=whatif_result,
+        replay_log_start_s=replay_start,
         flight_events=_flight_events(doc.get("flight_events")),
         headline=headline,
         clock=clock,
+        tool_version=tool_version,
+        kp_unit=str(pilot_doc.get("kp_unit") or "")[:10] if isinstance(pilot_doc, Mapping) else "",
+        kp_deg_per_deg=paper,
     )
 
 

@@ -1,6 +1,9 @@
 """The report's input: one typed record of everything a report may show.
 
-The renderer draws only what is here. Every optional part is either present or ``None`` with a reason
+The renderer draws only what is here. The identified models are the analysis's own fits
+(:class:`~pio_inspect.identify.pilot.PilotModelFit`,
+:class:`~pio_inspect.identify.vehicle.VehicleModelFit`: the loop's pilot and vehicle with their
+quality figures), not copies of them. Every optional part is either present or ``None`` with a reason
 in :attr:`ReportInput.missing` (shown as "not available: <reason>"), so a report can be made from a
 bare :class:`parsers.LogRecord` and grows as the analysis fills in more.
 
@@ -23,6 +26,8 @@ from parsers.record import FloatArray
 from ..clock import Clock
 from ..events.headline import Headline
 from ..events.model import FlightEvent
+from ..identify.pilot import PilotModelFit
+from ..identify.vehicle import VehicleModelFit
 
 __all__ = [
     "BandwidthChart",
@@ -31,12 +36,9 @@ __all__ = [
     "EpisodeRow",
     "FrequencyCurve",
     "PilotFit",
-    "PilotModelSummary",
-    "PilotWindow",
     "RateSaturationSummary",
     "ReportInput",
     "Section",
-    "VehicleModelSummary",
     "WhatIfReplay",
     "WhatIfSummary",
 ]
@@ -123,107 +125,6 @@ def kp_unit_text(unit: str) -> str:
     """The pilot gain's unit as the text and the report write it: ``"1/rad"`` -> ``"/rad"``
     (normalised stick per rad of error), ``"rad/rad"`` kept, anything else ""."""
     return {"1/rad": "/rad", "rad/rad": "rad/rad"}.get(unit, "")
-
-
-@dataclass(frozen=True)
-class PilotModelSummary:
-    """The identified McRuer pilot model ``Kp (TL s + 1) / (TI s + 1) exp(-tau s)``.
-
-    Attributes
-    ----------
-    kp
-        Gain. [stick unit per rad of error]
-    tl_s, ti_s, tau_s
-        Lead, lag and delay. [s]
-    vaf
-        Variance accounted for by the model on the fit window. [1]
-    crossover_rad_s
-        Crossover frequency of the pilot-vehicle loop. [rad/s]
-    phase_margin_rad
-        Phase margin of that loop. [rad]
-    window_s
-        The fit window (start, end). [s]
-    confidence_label
-        The identification's own word for its confidence, when it gives one ("" otherwise).
-    kp_unit
-        Unit of ``kp``: ``"1/rad"`` (normalised stick per rad of error), ``"rad/rad"``, or ""
-        when not known.
-    kp_deg_per_deg
-        ``kp`` in the paper's units (deg of stick per deg of error), NaN when not known. [deg/deg]
-    """
-
-    kp: float
-    tl_s: float
-    ti_s: float
-    tau_s: float
-    vaf: float = float("nan")
-    crossover_rad_s: float = float("nan")
-    phase_margin_rad: float = float("nan")
-    window_s: tuple[float, float] | None = None
-    confidence_label: str = ""
-    kp_unit: str = ""
-    kp_deg_per_deg: float = float("nan")
-
-    @property
-    def kp_unit_text(self) -> str:
-        """``kp``'s unit as ``analyse``'s text writes it (:func:`kp_unit_text`)."""
-        return kp_unit_text(self.kp_unit)
-
-    @property
-    def confidence(self) -> str:
-        """The identification's confidence word, else one from the VAF (>= 0.8 high, >= 0.5 medium)."""
-        if self.confidence_label:
-            return self.confidence_label
-        if not np.isfinite(self.vaf):
-            return "unknown"
-        if self.vaf >= 0.8:
-            return "high"
-        if self.vaf >= 0.5:
-            return "medium"
-        return "low"
-
-
-@dataclass(frozen=True)
-class PilotWindow:
-    """One sliding-window pilot fit.
-
-    Attributes
-    ----------
-    start_s, end_s
-        The window. [s]
-    kp
-        The pilot's gain in that window. [stick unit per rad]
-    confidence
-        The fit's confidence word ("high", "medium", "low") or "".
-    """
-
-    start_s: float
-    end_s: float
-    kp: float
-    confidence: str = ""
-
-
-@dataclass(frozen=True)
-class VehicleModelSummary:
-    """The identified vehicle: stick (actuator command) to body rate, ``num/den exp(-delay s)``.
-
-    Attributes
-    ----------
-    num, den
-        Polynomial coefficients, highest power first. [SI]
-    delay_s
-        Transport delay. [s]
-    vaf
-        Variance accounted for on the fit window. [1]
-    actuator_time_constant_s
-        First-order actuator, when part of the model (else None). [s]
-    """
-
-    num: tuple[float, ...]
-    den: tuple[float, ...]
-    delay_s: float = 0.0
-    vaf: float = float("nan")
-    actuator_time_constant_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -452,9 +353,15 @@ class ReportInput:
     set_aside
         Intervals a detector fired in that were set aside, with the reason.
     pilot_model, vehicle_model, rate_saturation, whatif
-        Findings, or None when not available.
+        Findings, or None when not available (the pilot and vehicle are the analysis's fits).
     pilot_windows
         Sliding-window pilot fits (how the pilot's gain moved), possibly empty.
+    kp_unit
+        Unit of the pilot's ``Kp``: ``"1/rad"`` (normalised stick per rad of error), ``"rad/rad"``,
+        or "" when not known.
+    kp_deg_per_deg
+        The pilot model's ``Kp`` in the paper's units (deg of stick per deg of error), NaN when not
+        known. [deg/deg]
     pilot_fit, bode, nyquist, whatif_replay, bandwidth
         Evidence plots' data, or None when not available.
     missing
@@ -475,9 +382,9 @@ class ReportInput:
     axis: Literal["pitch", "roll"] = "pitch"
     episodes: tuple[EpisodeRow, ...] | None = None
     set_aside: tuple[SetAsideInterval, ...] = ()
-    pilot_model: PilotModelSummary | None = None
-    pilot_windows: tuple[PilotWindow, ...] = ()
-    vehicle_model: VehicleModelSummary | None = None
+    pilot_model: PilotModelFit | None = None
+    pilot_windows: tuple[PilotModelFit, ...] = ()
+    vehicle_model: VehicleModelFit | None = None
     rate_saturation: RateSaturationSummary | None = None
     whatif: WhatIfSummary | None = None
     pilot_fit: PilotFit | None = None
@@ -491,6 +398,8 @@ class ReportInput:
     flight_events: tuple[FlightEvent, ...] | None = None
     headline: Headline | None = None
     clock: Clock = field(default_factory=Clock)
+    kp_unit: str = ""
+    kp_deg_per_deg: float = float("nan")
 
     def reason(self, section: Section) -> str:
         """Why ``section`` is not available."""

@@ -71,7 +71,7 @@ def render_report(inp: ReportInput) -> str:
     frames = {k: asdict(v) for k, v in content.evidence.frames.items()}
     data = {
         "frames": frames,
-        "episodes": [list(b) for b in content.episode_bounds_s],
+        "episodes": [[round(a, 2), round(b, 2)] for a, b in content.episode_bounds_s],
         "duration_s": next(iter(frames.values()))["x1"] if frames else 0.0,
     }
     html = (

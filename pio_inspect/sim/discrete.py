@@ -4,15 +4,14 @@ Every linear block is discretised assuming its input varies linearly between sam
 (first-order hold, as :func:`control.forced_response` assumes), which makes the fixed-step loop
 second-order accurate in the step:
 
-- a first-order low-pass ``1/(b s + 1)``: ``s[k] = phi s[k-1] + g0 x[k-1] + g1 x[k]``;
-- a lead-lag ``(a s + 1)/(b s + 1) = r + (1 - r)/(b s + 1)`` with ``r = a/b``;
+- a first-order low-pass ``1/(b s + 1)`` and a lead-lag ``(a s + 1)/(b s + 1)``: the loop's one
+  discretisation of them, :mod:`pio_inspect.loop.discrete` (re-exported here);
 - the vehicle (any proper transfer function to pitch rate) with an integrator appended for pitch:
   ``x[k] = Phi x[k-1] + G0 u[k-1] + G1 u[k]``, ``q = Cq x + Dq u``, ``theta = Ct x``.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -22,59 +21,9 @@ import scipy.signal
 
 from parsers.record import FloatArray
 
+from ..loop.discrete import LeadLag, lead_lag, low_pass
+
 __all__ = ["LeadLag", "VehicleFOH", "lead_lag", "low_pass", "vehicle_foh"]
-
-
-@dataclass(frozen=True)
-class LeadLag:
-    """A discretised ``(a s + 1)/(b s + 1)``: output ``r x[k] + (1 - r) s[k]``.
-
-    Attributes
-    ----------
-    r
-        Direct feed-through ``a/b`` (1 for a pure gain). [-]
-    phi, g0, g1
-        First-order-hold coefficients of the low-pass state ``s``. [-]
-    """
-
-    r: float
-    phi: float
-    g0: float
-    g1: float
-
-
-def low_pass(b_s: float, dt_s: float) -> tuple[float, float, float]:
-    """FOH coefficients ``(phi, g0, g1)`` of ``1/(b s + 1)`` for step ``dt_s``.
-
-    With ``x`` linear over the step, ``s(t+h) = phi s(t) + g0 x(t) + g1 x(t+h)`` exactly, where
-    ``phi = exp(-h/b)``, ``g1 = 1 - (b/h)(1 - phi)`` and ``g0 = (1 - phi) - g1``.
-    """
-    if b_s <= 0:
-        return 0.0, 0.0, 1.0  # no lag: s follows x
-    phi = math.exp(-dt_s / b_s)
-    one_minus = -math.expm1(-dt_s / b_s)
-    g1 = 1.0 - (b_s / dt_s) * one_minus
-    g0 = one_minus - g1
-    return phi, g0, g1
-
-
-def lead_lag(a_s: float, b_s: float, dt_s: float) -> LeadLag:
-    """Discretise ``(a s + 1)/(b s + 1)``.
-
-    Raises
-    ------
-    ValueError
-        If ``b_s == 0 < a_s`` (a pure lead is improper and cannot be simulated).
-    """
-    if b_s == 0.0:
-        if a_s != 0.0:
-            raise ValueError(
-                f"the lead-lag ({a_s} s + 1)/({b_s} s + 1) is improper: the lag must be > 0 "
-                "when the lead is"
-            )
-        return LeadLag(r=1.0, phi=0.0, g0=0.0, g1=1.0)
-    phi, g0, g1 = low_pass(b_s, dt_s)
-    return LeadLag(r=a_s / b_s, phi=phi, g0=g0, g1=g1)
 
 
 @dataclass(frozen=True)
