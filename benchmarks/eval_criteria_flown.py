@@ -125,9 +125,9 @@ def criteria_of(vehicle_model: dict[str, Any]) -> dict[str, Any]:
     import numpy as np
 
     from pio_inspect.hq.bandwidth import bandwidth_criterion
-    from pio_inspect.report.derive import pio_criteria, vehicle_attitude_response
     from pio_inspect.identify.vehicle import ActuatorFit, VehicleModelFit
     from pio_inspect.loop import Vehicle
+    from pio_inspect.report.derive import pio_criteria, vehicle_attitude_response
 
     tau_a = vehicle_model.get("actuator_time_constant_s")
     summary = VehicleModelFit(

@@ -328,8 +328,8 @@ def test_the_report_shows_the_criteria_of_the_identified_vehicle(tmp_path: Path)
     assert "UNVERIFIED" in card
     assert "Neal-Smith" in card
     assert "Smith-Geddes" in card
-    from pio_inspect.report.derive import pio_criteria
     from pio_inspect.loop import Vehicle
+    from pio_inspect.report.derive import pio_criteria
 
     vm = json.loads((tmp_path / "a.json").read_text(encoding="utf-8"))["vehicle_model"]
     summary = Vehicle(num=tuple(vm["num"]), den=tuple(vm["den"]), delay_s=vm["delay_s"])

@@ -23,7 +23,9 @@ CASES = [
 ]
 
 
-def _control(num: tuple[float, ...], den: tuple[float, ...], tau_a: float | None) -> control.TransferFunction:
+def _control(
+    num: tuple[float, ...], den: tuple[float, ...], tau_a: float | None
+) -> control.TransferFunction:
     sys = control.tf(list(num), list(den))
     return sys if tau_a is None else sys * control.tf([1.0], [tau_a, 1.0])
 
@@ -38,17 +40,20 @@ def test_responses_match_python_control(
     ref = np.asarray(control.frequency_response(rate, W).complex).reshape(-1) * np.exp(-1j * W * delay)
     np.testing.assert_allclose(v.response(W, tau_a), ref, rtol=1e-10)
     att = rate * control.tf([1.0], [1.0, 0.0])
-    ref_att = np.asarray(control.frequency_response(att, W).complex).reshape(-1) * np.exp(-1j * W * delay)
+    ref_att = np.asarray(control.frequency_response(att, W).complex).reshape(-1) * np.exp(
+        -1j * W * delay
+    )
     np.testing.assert_allclose(v.attitude_response(W, tau_a), ref_att, rtol=1e-10)
     np.testing.assert_allclose(v.attitude_function(tau_a)(W), ref_att, rtol=1e-10)
-    n, d = v.rate_tf(tau_a)
+    _, d = v.rate_tf(tau_a)
     np.testing.assert_allclose(np.asarray(rate.den[0][0]) / rate.den[0][0][0], np.asarray(d) / d[0])
 
 
 def test_the_configuration_and_the_fit_hold_one_vehicle() -> None:
     """``[vehicle]`` is the loop's Vehicle; a fit wraps one and reads its coefficients through."""
     cfg = load_model_config(ROOT / "docs" / "examples" / "paper_uav.toml")
-    assert VehicleConfig is Vehicle and isinstance(cfg.vehicle, Vehicle)
+    assert VehicleConfig is Vehicle
+    assert isinstance(cfg.vehicle, Vehicle)
     fit = VehicleModelFit(
         vehicle=cfg.vehicle,
         vaf=0.9,
@@ -62,7 +67,8 @@ def test_the_configuration_and_the_fit_hold_one_vehicle() -> None:
     np.testing.assert_array_equal(fit.response(W), cfg.vehicle.response(W))
     assert fit.actuator_time_constant_s is None
     doc = fit.to_dict()
-    assert doc["num"] == list(cfg.vehicle.num) and doc["delay_s"] == cfg.vehicle.delay_s
+    assert doc["num"] == list(cfg.vehicle.num)
+    assert doc["delay_s"] == cfg.vehicle.delay_s
 
 
 @pytest.mark.parametrize("name", ["paper_uav.toml", "generic_transport.toml"])

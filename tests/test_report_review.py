@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from parsers import LogRecord
 from pio_inspect.config import load_model_config
 from pio_inspect.freq.plots import lagging_phase_deg
+from pio_inspect.loop import Pilot
 from pio_inspect.report import (
     ReportInput,
     render_report,
@@ -25,11 +26,10 @@ from pio_inspect.report.derive import bandwidth_chart, bode_curves, default_omeg
 from pio_inspect.report.from_result import replay_log_start_s
 from pio_inspect.report.safety import display_text
 from pio_inspect.sim import whatif
-from pio_inspect.loop import Pilot
 from tests.report_corpus import (
     analysis_doc,
-    pio_history,
     pilot_window,
+    pio_history,
     record_from_history,
     vehicle_fit,
 )

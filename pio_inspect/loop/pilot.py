@@ -75,5 +75,7 @@ class Pilot:
         -------
         The stick. [stick unit]
         """
-        shaped = lead_lag_filter(fractional_delay(error_rad, dt_s, self.tau_s), self.tl_s, self.ti_s, dt_s)
+        shaped = lead_lag_filter(
+            fractional_delay(error_rad, dt_s, self.tau_s), self.tl_s, self.ti_s, dt_s
+        )
         return np.asarray(self.kp * shaped + offset, dtype=float)

@@ -16,6 +16,7 @@ from markupsafe import Markup
 from parsers import LogRecord, Signal
 
 from ..detect.episodes import category_text
+from ..identify.pilot import PilotModelFit
 from .derive import (
     bandwidth_chart,
     bode_curves,
@@ -24,7 +25,6 @@ from .derive import (
     pilot_fit,
     pio_criteria,
 )
-from ..identify.pilot import PilotModelFit
 from .model import ReportInput, Section, WhatIfSummary, kp_unit_text
 from .safety import display_text
 from .svg import Band, ChartFrame, Series, line_chart
@@ -690,10 +690,10 @@ def _evidence(inp: ReportInput) -> Evidence:
         mids = np.asarray([(w.window_s[0] + w.window_s[1]) / 2 for w in inp.pilot_windows])
         kps = np.asarray([w.params.kp for w in inp.pilot_windows])
         series.append(Series("Kp", mids, kps, "s3"))
-        for conf in ("high", "medium", "low", ""):
-            sel = [i for i, w in enumerate(inp.pilot_windows) if (w.confidence or "") == conf]
+        for conf in ("high", "medium", "low"):
+            sel = [i for i, w in enumerate(inp.pilot_windows) if w.confidence == conf]
             if sel:
-                label = f"{conf} confidence" if conf else "confidence unknown"
+                label = f"{conf} confidence"
                 series.append(
                     Series(label, mids[sel], kps[sel], conf_styles.get(conf, "s1"), markers=True)
                 )

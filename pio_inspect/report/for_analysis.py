@@ -35,9 +35,7 @@ def write_analysis_report(
     shown = clock or Clock(result.time_origin_s, result.time_origin_clock)
     head = headline(result.episodes, result.flight_events, shown)
     html = render_report(
-        report_input_from_analysis(
-            record, result, tool_version=__version__, clock=shown, headline=head
-        )
+        report_input_from_analysis(record, result, tool_version=__version__, clock=shown, headline=head)
     )
     out = Path(path)
     try:

@@ -175,7 +175,7 @@ def episode_row(e: Episode) -> EpisodeRow:
         amplitude_rad=e.amplitude_deg * _RAD,
         phase_rad=e.phase_deg * _RAD,
         rate_saturated_fraction=e.rate_saturated_fraction,
-        severity=str(e.severity or ""),
+        severity=str(e.severity),
         category=str(e.category or ""),
         detectors=tuple(e.detectors),
         mode=str(e.mode or ""),
@@ -360,7 +360,9 @@ def report_input_from_analysis(
         pilot=pilot,
         pilot_windows=tuple(result.pilot_windows),
         vehicle=result.vehicle_model,
-        saturation=None if result.rate_saturation is None else saturation_summary(result.rate_saturation),
+        saturation=None
+        if result.rate_saturation is None
+        else saturation_summary(result.rate_saturation),
         episodes=tuple(episode_row(e) for e in result.episodes),
         detection_supported=detection is not None and bool(detection.supported),
         detection_reason="" if detection is None else str(detection.reason or ""),
