@@ -52,31 +52,29 @@ class Vehicle:
         return vehicle_tf(self.num, self.den, actuator_time_constant_s=actuator_time_constant_s)
 
     def response(
-        self, omega_rad_s: ArrayLike, actuator_time_constant_s: float | None = None
+        self,
+        omega_rad_s: ArrayLike,
+        actuator_time_constant_s: float | None = None,
+        *,
+        integrate: bool = False,
     ) -> NDArray[np.complex128]:
-        """Stick to body rate at ``j omega``, delay included. [complex, rad/s per stick unit]"""
+        """Stick to body rate (to attitude with ``integrate``) at ``j omega``, delay included, with
+        a first-order actuator where ``actuator_time_constant_s`` [s] is given.
+        [complex, rad/s (rad) per stick unit]"""
         return vehicle_response(
             self.num,
             self.den,
             self.delay_s,
             omega_rad_s,
             actuator_time_constant_s=actuator_time_constant_s,
+            integrate=integrate,
         )
 
     def attitude_response(
         self, omega_rad_s: ArrayLike, actuator_time_constant_s: float | None = None
     ) -> NDArray[np.complex128]:
-        """Stick to attitude (the rate integrated) at ``j omega``, delay included, with a
-        first-order actuator where ``actuator_time_constant_s`` [s] is given.
-        [complex, rad per stick unit]"""
-        return vehicle_response(
-            self.num,
-            self.den,
-            self.delay_s,
-            omega_rad_s,
-            actuator_time_constant_s=actuator_time_constant_s,
-            integrate=True,
-        )
+        """Stick to attitude (:meth:`response` integrated). [complex, rad per stick unit]"""
+        return self.response(omega_rad_s, actuator_time_constant_s, integrate=True)
 
     def attitude_function(
         self, actuator_time_constant_s: float | None = None

@@ -408,9 +408,8 @@ def _loop(
             notes.append("no rate limit was found or given: the replay has none.")
         sign = 1.0 if gain > 0 else -1.0
         return _Loop(
-            vehicle=VehicleConfig(
-                num=tuple(sign * c for c in path.airframe.num),
-                den=tuple(path.airframe.den),
+            vehicle=replace(
+                path.airframe.vehicle.scaled(sign),
                 delay_s=max(path.actuator.delay_s, 0.0) + max(path.airframe.delay_s, 0.0),
             ),
             actuator=ActuatorConfig(
@@ -434,11 +433,7 @@ def _loop(
             f"actuator ({_TRANSPARENT_ACTUATOR_S * 1000:.0f} ms) only carries the rate limit."
         )
     return _Loop(
-        vehicle=VehicleConfig(
-            num=tuple(stick_sign * c for c in vehicle.num),
-            den=tuple(vehicle.den),
-            delay_s=max(vehicle.delay_s, 0.0),
-        ),
+        vehicle=replace(vehicle.vehicle.scaled(stick_sign), delay_s=max(vehicle.delay_s, 0.0)),
         actuator=ActuatorConfig(time_constant_s=tau_act, rate_limit_rad_s=rate),
         unit=unit,
         scale=1.0,
