@@ -57,6 +57,50 @@ def test_hostile_record_and_document_are_rendered_inert() -> None:
     assert "a\\u2028b\\u2029c" in html
 
 
+def test_the_typed_result_path_renders_hostile_strings_inert() -> None:
+    """``analyse --report``'s path (the typed result, no JSON): payloads in the record, in the
+    analysis's diagnostics, in an episode's fields and in a set-aside interval's reason."""
+    from dataclasses import replace
+
+    from parsers import Diagnostic
+    from pio_inspect.analysis import AnalyseOptions, analyse_record
+    from pio_inspect.detect import DetectionResult
+    from pio_inspect.detect.episodes import Episode, Rejection
+    from pio_inspect.report import report_input_from_analysis
+
+    record = hostile_record()
+    result = analyse_record(record, AnalyseOptions(whatif=False, sliding_window_s=0))
+    payloads = tuple(PAYLOADS.values())
+    episode = Episode(
+        start_s=10.0,
+        end_s=20.0,
+        frequency_rad_s=2.5,
+        amplitude_deg=4.0,
+        phase_deg=float("nan"),
+        rate_saturated_fraction=0.5,
+        category="II",
+        severity=PAYLOADS["script"],  # type: ignore[arg-type]
+        detectors=payloads,
+        mode=PAYLOADS["comment"],
+        notes=payloads,
+    )
+    detection = DetectionResult(
+        supported=True,
+        reason=PAYLOADS["script"],
+        episodes=(episode,),
+        rejected=(Rejection(25.0, 30.0, 1.0, PAYLOADS["close-script-img"]),),
+    )
+    result = replace(
+        result,
+        detection=detection,
+        diagnostics=result.diagnostics + tuple(Diagnostic("note", p, damage=False) for p in payloads),
+    )
+    html = render_report(report_input_from_analysis(record, result))
+    check_safe_html(html)
+    assert "&lt;script&gt;" in html
+    assert "a\\u2028b\\u2029c" in html
+
+
 def test_csp_hashes_come_from_the_emitted_assets_not_the_page() -> None:
     html = render_report(report_input_from_result(hostile_record(), hostile_doc()))
     csp = _csp(html)
