@@ -29,6 +29,7 @@ from ..loop.vehicle import Vehicle
 from ..whatif.result import WhatIfResult
 from .from_analysis import assemble_report_input, replay_from_whatif, whatif_summary
 from .model import (
+    CorrectorRow,
     EpisodeRow,
     RateSaturationSummary,
     ReportInput,
@@ -236,7 +237,34 @@ def _whatif(d: Any) -> WhatIfSummary | None:
         pcd_source=str(d.get("pcd_source") or ""),
         task=str(d.get("task") or ""),
         notes=tuple(str(n) for n in _items(d.get("notes")) if n),
+        correctors=tuple(r for r in (_corrector(c) for c in _items(d.get("compensators"))) if r),
+        best=str(d.get("best") or ""),
+        best_reason=str(d.get("best_reason") or ""),
     )
+
+
+def _corrector(c: Any) -> CorrectorRow | None:
+    """One entry of ``whatif.compensators`` (None where it has no name)."""
+    if not isinstance(c, Mapping) or not c.get("name"):
+        return None
+    return CorrectorRow(
+        name=str(c.get("name")),
+        label=str(c.get("label") or ""),
+        pio=c.get("pio") is True,
+        diverged=c.get("diverged") is True,
+        amplitude_rad=_float(c, "amplitude_deg") * _RAD,
+        frequency_rad_s=_float(c, "frequency_rad_s"),
+        suppression_ratio=_float(c, "suppression_ratio"),
+        tracking_error_ratio=_float(c, "tracking_error_ratio"),
+        note=str(c.get("note") or ""),
+    )
+
+
+def _refusal(d: Any) -> str | None:
+    """Why a what-if the document says was not run was not run (None where it ran or is absent)."""
+    if isinstance(d, Mapping) and d.get("run") is False:
+        return str(d.get("reason") or "")
+    return None
 
 
 _TASK_SPAN = re.compile(r"(\d+(?:\.\d+)?)-(\d+(?:\.\d+)?) s\b")
@@ -340,6 +368,7 @@ def report_input_from_result(
         detection_reason=str(detection.get("reason") or "") if isinstance(detection, Mapping) else "",
         set_aside=_set_aside(detection),
         whatif=_whatif(doc.get("whatif")),
+        whatif_refusal=_refusal(doc.get("whatif")),
         runs=whatif_result,
         replay_log_start_s=replay_start,
         flight_events=_flight_events(doc.get("flight_events")),
