@@ -200,9 +200,6 @@ def run_case(job: tuple[Case, bool, str]) -> dict[str, Any]:
     cached = CACHE / f"{case.key}.{code}.row.json"
     if cached.exists() and not fresh:
         row = json.loads(cached.read_text(encoding="utf-8"))
-        if case.kind == "large sine" and "episodes_no_target" not in row:
-            row["episodes_no_target"] = _without_target(csv)
-            cached.write_text(json.dumps(row), encoding="utf-8")
         row["case"] = case
         return row
     import pio_inspect.analysis as analysis
@@ -227,11 +224,51 @@ def run_case(job: tuple[Case, bool, str]) -> dict[str, Any]:
         row["kp_err"] = pm.params.kp / true_kp - 1.0
         row["tau_err_s"] = pm.params.tau_s - case.pilot[2]
         row["vaf"] = pm.vaf
-    if case.kind == "large sine":
-        row["episodes_no_target"] = _without_target(csv)
     cached.write_text(json.dumps(row), encoding="utf-8")
     row["case"] = case
     return row
+
+
+def run_sines(job: tuple[Case, bool]) -> dict[str, Any]:
+    """A calm large-sine session's detection (the detectors alone), with and without its
+    target, and its whole-session truth."""
+    from parsers import read_log
+    from pio_inspect.detect import detect_in_record
+
+    case, fresh = job
+    csv, doc, whole, _ = _flown(case, fresh)
+    eps = [(e.start_s, e.end_s, e.frequency_rad_s) for e in detect_in_record(read_log(csv)).episodes]
+    return {"case": case, "truth": doc, "whole": whole, "with": eps, "without": _without_target(csv)}
+
+
+def sines_table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| set | aircraft | target sines deg @ rad/s | seed | truth (tracking error, lines notched) | "
+        "episodes, target logged | episodes, no target |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+
+    def eps(v: list[tuple[float, float, float]]) -> str:
+        return ", ".join(f"{s:.0f}-{e:.0f} s @ {w:.2f}" for s, e, w in v) or "none"
+
+    for r in rows:
+        c, w = r["case"], r["whole"]
+        tr = (
+            "-"
+            if w is None
+            else f"{w['amplitude_deg']:.2f} deg @ {w['frequency_rad_s'] or math.nan:.2f}"
+        )
+        task = ", ".join(f"{a:g}@{x:g}" for a, x in c.task)
+        lines.append(
+            f"| {c.set} | {c.aircraft} {c.speed_kt:.0f} kt | {task} | {c.seed} | {tr} | "
+            f"{eps(r['with'])} | {eps(r['without'])} |"
+        )
+    n = len(rows)
+    lines.append(
+        f"| all | {n} sessions | | | | {sum(bool(r['with']) for r in rows)} with an episode | "
+        f"{sum(bool(r['without']) for r in rows)} with an episode |"
+    )
+    return "\n".join(lines)
 
 
 def _without_target(csv: Path) -> list[tuple[float, float, float]]:
@@ -458,11 +495,12 @@ def summary(rows: list[dict[str, Any]], name: str) -> str:
     found = sum(detected(r) for r in pio)
     alarms = sum(bool(r["episodes"]) for r in calm)
     sines = [r for r in calm if r["case"].kind == "large sine"]
-    bare = sum(bool(r.get("episodes_no_target")) for r in sines)
+    slow = [r for r in pio if r["case"].kind == "slow"]
     return (
         f"| {name} | {len(rows)} | {len(pio)} | {len(calm)} | {len(marg)} | "
         f"{_rate(found, len(pio))} | {_rate(alarms, len(calm))} | "
-        f"{sum(bool(r['episodes']) for r in sines)}/{len(sines)} | {bare}/{len(sines)} |"
+        f"{sum(detected(r) for r in slow)}/{len(slow)} | "
+        f"{sum(bool(r['episodes']) for r in sines)}/{len(sines)} |"
     )
 
 
@@ -493,6 +531,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", choices=("tuning", "held-out", "all"), default="all")
     ap.add_argument("--fresh", action="store_true", help="fly and analyse again (ignore the cache)")
     ap.add_argument(
+        "--sines",
+        action="store_true",
+        help="instead: the calm sessions with a large target sine, detection only "
+        "(detect_in_record), read with and without their target",
+    )
+    ap.add_argument(
         "--whatif",
         action="store_true",
         help="instead: fly each aircraft's PIO session (first pilot, first seed) again with the "
@@ -517,6 +561,16 @@ def main(argv: list[str] | None = None) -> int:
             _write(text, "eval-jsbsim-whatif")
         return 0
     todo = {"tuning": tuning_cases(), "held-out": held_out_cases(), "all": cases()}[args.set]
+    if args.sines:
+        sines = [c for c in todo if c.kind == "large sine"]
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            srows = list(pool.map(run_sines, [(c, args.fresh) for c in sines]))
+        text = sines_table(srows) + "\n"
+        print(text)
+        print(f"({len(srows)} sessions in {time.perf_counter() - t0:.0f} s)")
+        if args.write_docs:
+            _write(text, "eval-jsbsim-sines")
+        return 0
     code = _code_hash()
     rows: list[dict[str, Any]] = []
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
@@ -530,7 +584,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     head = (
         "| set | sessions | PIO | calm | marginal | PIO detected | false alarms | "
-        "of which large-sine sessions | those read without their target |\n"
+        "slow PIOs detected | large-sine calm sessions with an episode |\n"
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     )
     id_head = (
