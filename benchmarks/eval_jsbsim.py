@@ -8,8 +8,9 @@ Two fixed sets of sessions, flown by ``pio_inspect.fly`` through a rate-limited 
 - the **tuning** set: the first grid (five aircraft, two McRuer pilots, remnant seed 11, a calm and
   a PIO session each: 20 sessions, run before the band reached 0.5 rad/s), plus the sessions looked
   at while building the low channel and the tracking rule: the violent slow J3Cub PIO of the
-  detector's test (seed 0) and calm sessions with a large target sine (seed 11), six of them
-  (three aircraft, a 3 deg sine at 2.5 or 3.2 rad/s) added after the held-out set was fixed;
+  detector's test (seed 0) and calm sessions with a large target sine (seed 11); six more
+  (three aircraft, a 3 deg sine at 2.5 or 3.2 rad/s), added after the held-out set was fixed,
+  are in the ``--sines`` table only;
 - the **held-out** set, fixed before any of it was flown and never tuned on: seven aircraft (the
   five plus the c182 and the A-4, whose calm gains were chosen from their flown truth), two pilots
   (one new), three new remnant seeds (21, 22, 23) with the rate limit at 1, 0.75 and 1.25 times the
@@ -129,9 +130,19 @@ def tuning_cases() -> list[Case]:
                 out.append(Case(ac, kt, kp, pilot, rl, SEEDS[0], pio))
     out.append(Case("J3Cub", 60.0, 1.0, PILOTS[0], 2.5, 0, True, gain_factor=10.0, kind="slow"))
     for ac, kt, kp, rl in AIRCRAFT[:3]:
-        for task in LARGE_SINES + FAST_SINES:
+        for task in LARGE_SINES:
             out.append(Case(ac, kt, kp, PILOTS[0], rl, SEEDS[0], False, task=task, kind="large sine"))
     return out
+
+
+def sine_cases() -> list[Case]:
+    """The calm large-sine sessions of both sets, and (tuning, ``--sines`` only) the fast ones."""
+    fast = [
+        Case(ac, kt, kp, PILOTS[0], rl, SEEDS[0], False, task=task, kind="large sine")
+        for ac, kt, kp, rl in AIRCRAFT[:3]
+        for task in FAST_SINES
+    ]
+    return [c for c in cases() if c.kind == "large sine"] + fast
 
 
 def held_out_cases() -> list[Case]:
@@ -531,6 +542,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", choices=("tuning", "held-out", "all"), default="all")
     ap.add_argument("--fresh", action="store_true", help="fly and analyse again (ignore the cache)")
     ap.add_argument(
+        "--analyses-of",
+        metavar="HASH",
+        help="use the analyses cached for this code hash (printed by the run that made them), "
+        "e.g. to re-render the tables after a merge that did not touch detection",
+    )
+    ap.add_argument(
         "--sines",
         action="store_true",
         help="instead: the calm sessions with a large target sine, detection only "
@@ -562,7 +579,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     todo = {"tuning": tuning_cases(), "held-out": held_out_cases(), "all": cases()}[args.set]
     if args.sines:
-        sines = [c for c in todo if c.kind == "large sine"]
+        sines = sine_cases()
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             srows = list(pool.map(run_sines, [(c, args.fresh) for c in sines]))
         text = sines_table(srows) + "\n"
@@ -571,7 +588,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.write_docs:
             _write(text, "eval-jsbsim-sines")
         return 0
-    code = _code_hash()
+    code = args.analyses_of or _code_hash()
+    if args.analyses_of:
+        print(f"(the analyses cached for code hash {code}, not the present code's)")
     rows: list[dict[str, Any]] = []
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         for row in pool.map(run_case, [(c, args.fresh, code) for c in todo]):
@@ -601,6 +620,7 @@ def main(argv: list[str] | None = None) -> int:
         + "\n".join(identification(by[s], f"JSBSim {s}") for s in sets)
         + f"\n\n{table(rows)}\n"
     )
+    text += f"\n(analyses of code hash {code})\n"
     print(text)
     print(f"({len(rows)} sessions in {time.perf_counter() - t0:.0f} s)")
     if args.write_docs:
