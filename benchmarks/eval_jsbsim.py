@@ -539,7 +539,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--write-docs", action="store_true", help="put the tables into docs/fly.md")
-    ap.add_argument("--set", choices=("tuning", "held-out", "all"), default="all")
+    ap.add_argument(
+        "--set",
+        choices=("tuning", "held-out", "all", "slow"),
+        default="all",
+        help="which sessions (slow: the violent slow PIOs of both sets)",
+    )
     ap.add_argument("--fresh", action="store_true", help="fly and analyse again (ignore the cache)")
     ap.add_argument(
         "--analyses-of",
@@ -577,7 +582,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.write_docs:
             _write(text, "eval-jsbsim-whatif")
         return 0
-    todo = {"tuning": tuning_cases(), "held-out": held_out_cases(), "all": cases()}[args.set]
+    todo = {
+        "tuning": tuning_cases(),
+        "held-out": held_out_cases(),
+        "all": cases(),
+        "slow": [c for c in cases() if c.kind == "slow"],
+    }[args.set]
     if args.sines:
         sines = sine_cases()
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
@@ -612,6 +622,8 @@ def main(argv: list[str] | None = None) -> int:
         "| --- | --- | --- | --- | --- | --- |"
     )
     sets = [s for s in ("held-out", "tuning") if any(r["case"].set == s for r in rows)]
+    if args.set == "slow":
+        sets = sets[:0]
     by = {s: [r for r in rows if r["case"].set == s] for s in sets}
     text = (
         f"{head}\n"
@@ -624,7 +636,7 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     print(f"({len(rows)} sessions in {time.perf_counter() - t0:.0f} s)")
     if args.write_docs:
-        _write(text, "eval-jsbsim")
+        _write(text, "eval-jsbsim-slow" if args.set == "slow" else "eval-jsbsim")
     return 0
 
 

@@ -30,8 +30,12 @@ from pio_inspect.fly.record import history, truth
 D = math.pi / 180.0
 
 
-@pytest.fixture(scope="module")
-def cub_pio(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, object], float]:
+@pytest.fixture(scope="module", params=[0, 22])
+def cub_pio(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, dict[str, object], float]:
+    # seed 22: the upper channel also sees the limit cycle's faster onset (1.5 rad/s, 5 s); the
+    # longer low-channel episode replaces it
     spec = SessionSpec(
         aircraft="J3Cub",
         condition=FlightCondition(speed_m_s=60 * 1852 / 3600, altitude_m=1524.0),
@@ -43,7 +47,7 @@ def cub_pio(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, o
             duration_s=120.0,
         ),
         actuator=ActuatorConfig(time_constant_s=0.05, rate_limit_rad_s=2.5 * D),
-        remnant=Remnant(std_rad=0.3 * D, seed=0),
+        remnant=Remnant(std_rad=0.3 * D, seed=request.param),
         gain_schedule=GainSchedule((0.0, 40.0, 50.0), (1.0, 1.0, 10.0)),
     )
     session = fly(spec)

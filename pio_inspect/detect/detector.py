@@ -205,10 +205,11 @@ def _combine(
     split_rad_s: float,
     cfg: DetectConfig,
 ) -> tuple[list[Episode], list[Rejection]]:
-    """The two channels' episodes as one list: where they overlap (within ``merge_gap_s``) the
-    episode whose frequency lies in its own channel stands; the upper channel's stands where
-    both do. An upper-channel episode below its channel's edge is the low oscillation seen
-    through the edge of its filter, and the low channel's episode replaces it."""
+    """The two channels' episodes as one list. Where a low-channel episode overlaps (within
+    ``merge_gap_s``) upper-channel ones, it replaces them when each lies below the upper
+    channel's edge (the slow oscillation seen through the edge of that channel's filter) or
+    when it lasts longer than they do together (a slow limit cycle whose faster onset the upper
+    channel saw); otherwise the upper channel's stand."""
 
     def near(a: Episode | Rejection, b: Episode | Rejection) -> bool:
         return a.start_s <= b.end_s + cfg.merge_gap_s and b.start_s <= a.end_s + cfg.merge_gap_s
@@ -218,7 +219,8 @@ def _combine(
     added: list[Episode] = []
     for e in low:
         hit = [u for u in episodes if near(u, e)]
-        if all(u.frequency_rad_s < split_rad_s for u in hit):
+        slow = all(u.frequency_rad_s < split_rad_s for u in hit)
+        if slow or e.end_s - e.start_s > sum(u.end_s - u.start_s for u in hit):
             episodes = [u for u in episodes if u not in hit] + [e]
             added.append(e)
     rejected += [r for r in low_rejected if not any(near(u, r) for u in episodes)]
