@@ -622,8 +622,6 @@ def main(argv: list[str] | None = None) -> int:
         "| --- | --- | --- | --- | --- | --- |"
     )
     sets = [s for s in ("held-out", "tuning") if any(r["case"].set == s for r in rows)]
-    if args.set == "slow":
-        sets = sets[:0]
     by = {s: [r for r in rows if r["case"].set == s] for s in sets}
     text = (
         f"{head}\n"
@@ -632,6 +630,8 @@ def main(argv: list[str] | None = None) -> int:
         + "\n".join(identification(by[s], f"JSBSim {s}") for s in sets)
         + f"\n\n{table(rows)}\n"
     )
+    if args.set == "slow":
+        text = f"{table(rows)}\n"
     text += f"\n(analyses of code hash {code})\n"
     print(text)
     print(f"({len(rows)} sessions in {time.perf_counter() - t0:.0f} s)")

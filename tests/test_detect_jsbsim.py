@@ -82,6 +82,7 @@ def test_the_low_channel_finds_it_at_the_flown_frequency(
     e = hits[0]
     assert e.frequency_rad_s == pytest.approx(hg["frequency_rad_s"], rel=0.1)
     assert e.severity == "severe"
+    assert e.detectors == ("rover", "scalogram")  # the low channel needs both
     assert e.phase_deg == pytest.approx(-180.0, abs=40.0)
     # nothing in the calm first 40 s
     assert all(ep.start_s > 38.0 for ep in r.episodes)

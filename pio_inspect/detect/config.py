@@ -99,8 +99,10 @@ class DetectConfig:
         so that it holds as many cycles of its lowest frequency as the 8 s window does at
         1 rad/s. One filter over 0.33-15 rad/s would ring for about 20 s at each end of a log
         and after every change, costing the faster oscillations the accuracy they have in their
-        own channel (docs/detection.md, "The band"). A low-channel episode that overlaps one of
-        the upper channel is left out. [rad/s]
+        own channel (docs/detection.md, "The band"). A low-channel episode needs every detector
+        that ran (the scalogram's narrow-band test has little to tell in one octave); where it
+        overlaps upper-channel episodes it replaces them when they lie below this frequency or
+        are shorter together, else they stand. [rad/s]
     short_log_low_rad_s
         A log too short for three cycles at the band's lower edge is analysed from the lowest
         frequency it holds three cycles of (the band's lower edge is raised, and the result says

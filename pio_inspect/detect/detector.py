@@ -185,8 +185,24 @@ def detect_on_features(
     if low_features is not None:
         low_found = _run(low_features, config, detectors, scalograms[1])
         low = build_episodes(low_found, low_features, config, saturated_time_s, saturated)
+        # in a channel one octave wide the scalogram's narrow-band test has little to tell, so a
+        # low-channel episode needs every detector that ran (the half-cycle detector's regular
+        # period confirms the scalogram's peak)
+        need = set(detectors)
+        kept = tuple(e for e in low.episodes if need <= set(e.detectors))
+        alone = tuple(
+            Rejection(
+                e.start_s,
+                e.end_s,
+                e.frequency_rad_s,
+                f"below {features.band_rad_s[0]:g} rad/s only the {' and '.join(e.detectors)} "
+                "detector found it; an oscillation that slow needs both",
+            )
+            for e in low.episodes
+            if not need <= set(e.detectors)
+        )
         episodes, rejected = _combine(
-            episodes, rejected, low.episodes, low.rejected, features.band_rad_s[0], config
+            episodes, rejected, kept, low.rejected + alone, features.band_rad_s[0], config
         )
         found += low_found
     episodes.sort(key=lambda e: e.start_s)
