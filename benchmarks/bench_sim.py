@@ -62,7 +62,7 @@ def python_loop(config: ModelConfig) -> Callable[[], object]:
     def run() -> object:
         return sim_kernel.run_loop_python(
             inp.n, inp.p, inp.ip, v.phi, v.g0, v.g1, v.cq, v.ct, inp.target, inp.kpfac,
-            inp.remnant, inp.sos, inp.sos.size // 6, inp.i_a, inp.i_b,
+            inp.remnant, inp.sos, inp.sos.size // 6, inp.i_a, inp.i_b, step=inp.step, cp=inp.cp,
         )  # fmt: skip
 
     return run

@@ -107,6 +107,7 @@ def test_numba_kernel_is_bit_identical_to_the_plain_python_loop() -> None:
     hist, stats = sim_kernel.run_loop_python(
         inputs.n, inputs.p, inputs.ip, v.phi, v.g0, v.g1, v.cq, v.ct, inputs.target,
         inputs.kpfac, inputs.remnant, inputs.sos, inputs.sos.size // 6, inputs.i_a, inputs.i_b,
+        step=inputs.step, cp=inputs.cp,
     )  # fmt: skip
     assert np.array_equal(hist["theta"], fast.pitch_rad)
     assert np.array_equal(hist["surf"], fast.surface_rad)
@@ -225,6 +226,7 @@ def test_kernel_equals_reference_loop_for_any_parameters(
     hist, _ = sim_kernel.run_loop_python(
         inputs.n, inputs.p, inputs.ip, v.phi, v.g0, v.g1, v.cq, v.ct, inputs.target,
         inputs.kpfac, inputs.remnant, inputs.sos, inputs.sos.size // 6, inputs.i_a, inputs.i_b,
+        step=inputs.step, cp=inputs.cp,
     )  # fmt: skip
     np.testing.assert_array_equal(hist["theta"], fast.pitch_rad)
     np.testing.assert_array_equal(hist["cmd"], fast.actuator_cmd_rad)

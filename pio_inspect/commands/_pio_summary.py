@@ -36,7 +36,8 @@ def add_pio_arguments(p: Any) -> None:
         "--compensators",
         metavar="LIST",
         help="correctors the what-if replays, comma-separated: pcd, pcd_optimised, "
-        "phase_compensated_rate_limiter, command_gain, or all (default all)",
+        "phase_compensated_rate_limiter, command_gain (the default: these four), any other "
+        "registered corrector, or all",
     )
     p.add_argument(
         "--no-whatif", action="store_true", help="skip the what-if replay with and without the PCD"
@@ -87,18 +88,18 @@ def parse_compensators(text: str | None) -> tuple[str, ...]:
     UsageError
         For an unknown name (the message lists the known ones).
     """
-    from ..whatif.correctors import CORRECTOR_NAMES
+    from ..whatif.correctors import CORRECTOR_NAMES, known_corrector_names
 
-    names = CORRECTOR_NAMES
     if text is None:
-        return names
+        return CORRECTOR_NAMES
+    known = known_corrector_names()
     items = [s.strip() for s in text.split(",") if s.strip()]
     if items == ["all"]:
-        return names
-    bad = [s for s in items if s not in names]
+        return known
+    bad = [s for s in items if s not in known]
     if bad or not items:
         raise _output.UsageError(
-            f"--compensators takes a comma-separated list of {', '.join(names)} (or all), got {text!r}."
+            f"--compensators takes a comma-separated list of {', '.join(known)} (or all), got {text!r}."
         )
     return tuple(dict.fromkeys(items))
 

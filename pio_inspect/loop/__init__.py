@@ -2,7 +2,8 @@
 
 - :class:`PCD` (:mod:`.pcd`): the paper's pseudo-linear corrector;
 - :class:`CommandGain` (:mod:`.command_gain`): a stick-gain reduction;
-- :class:`PhaseCompensatedRateLimiter` (:mod:`.rate_limiter`): the Gripen-style rate limiter.
+- :class:`PhaseCompensatedRateLimiter` (:mod:`.rate_limiter`): the Gripen-style rate limiter;
+- :mod:`.registry`: the correctors by name, each registered by its own module.
 
 See :mod:`.compensator` for what a compensator provides and how a new one is added.
 """
@@ -10,30 +11,25 @@ See :mod:`.compensator` for what a compensator provides and how a new one is add
 from __future__ import annotations
 
 from .command_gain import CommandGain, gain_for_resonance_bound
-from .compensator import (
-    KERNEL_SLOTS,
-    KIND_GAIN,
-    KIND_NONE,
-    KIND_PCD,
-    KIND_RATE_LIMITER,
-    Compensator,
-    CompensatorError,
-)
-from .pcd import PCD
+from .compensator import STATE_SLOTS, Compensator, CompensatorError, StepFunction, identity_step
+from .pcd import PAPER_PCD, PCD
 from .rate_limiter import PhaseCompensatedRateLimiter, pcrl_df, plain_rate_limiter_df
+from .registry import LoopSetting, NotApplicable, corrector
 
 __all__ = [
-    "KERNEL_SLOTS",
-    "KIND_GAIN",
-    "KIND_NONE",
-    "KIND_PCD",
-    "KIND_RATE_LIMITER",
+    "PAPER_PCD",
     "PCD",
+    "STATE_SLOTS",
     "CommandGain",
     "Compensator",
     "CompensatorError",
+    "LoopSetting",
+    "NotApplicable",
     "PhaseCompensatedRateLimiter",
+    "StepFunction",
+    "corrector",
     "gain_for_resonance_bound",
+    "identity_step",
     "pcrl_df",
     "plain_rate_limiter_df",
 ]

@@ -9,21 +9,28 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping, MutableSequence, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .compensator import KIND_GAIN, check_positive
+from .compensator import StepFunction, check_positive
+from .registry import LoopSetting, NotApplicable, corrector, from_dataclass
 
 if TYPE_CHECKING:
     from ..config import ModelConfig
 
-__all__ = ["CommandGain", "gain_for_resonance_bound"]
+__all__ = ["CommandGain", "gain_for_resonance_bound", "gain_step"]
 
 #: The resonance bound of eq. (5). [-]
 RESONANCE_BOUND = 1.25
+
+
+def gain_step(c: Sequence[float], s: MutableSequence[float], x: float, x_prev: float, k: int) -> float:
+    """The command gain's step: ``y = c[0] x``."""
+    return c[0] * x
 
 
 @dataclass(frozen=True)
@@ -58,8 +65,8 @@ class CommandGain:
         return f"stick gain x{self.gain:.3g}"
 
     @property
-    def kernel_kind(self) -> int:
-        return KIND_GAIN
+    def kernel_step(self) -> StepFunction:
+        return gain_step
 
     def params(self) -> dict[str, float | None]:
         return {"gain": self.gain, "resonance_peak": self.resonance_peak}
@@ -122,3 +129,27 @@ def gain_for_resonance_bound(config: ModelConfig, bound: float = RESONANCE_BOUND
             hi = mid
     g = math.exp(lo)
     return CommandGain(g, exact(g))
+
+
+def _build(params: Mapping[str, float], setting: LoopSetting) -> CommandGain:
+    return from_dataclass(CommandGain, "command_gain", params)
+
+
+@corrector(
+    "command_gain",
+    summary="the stick gain that brings the loop to M = 1.25",
+    build=_build,
+    order=40,
+    default=True,
+)
+def _setup(setting: LoopSetting) -> tuple[CommandGain, str]:
+    try:
+        g = gain_for_resonance_bound(setting.require_config("command_gain"))
+    except ValueError as exc:
+        raise NotApplicable(str(exc)) from exc
+    why = (
+        "the loop already meets M <= 1.25: no reduction"
+        if g.gain == 1.0
+        else f"brings the loop's resonance peak to M = {g.resonance_peak:.3g} (bound 1.25)"
+    )
+    return g, why

@@ -4,43 +4,53 @@ A compensator is a frozen dataclass that says, in one place, everything the rest
 
 - ``name`` (the registry's and the JSON's key: ``"pcd"``, ``"command_gain"``, ...), ``label`` (a
   short human line) and ``params()`` (its parameters, SI, for the JSON);
-- how it packs into the compiled loop (:mod:`pio_inspect.sim.kernel`): ``kernel_kind`` (the
-  kernel's branch for its step, one of the ``KIND_*`` below) and ``kernel_params(dt_s)`` (up to
-  ``KERNEL_SLOTS`` floats in the kernel's compensator slots; the kernel keeps the state);
+- its own per-sample step, which the compiled loop (:mod:`pio_inspect.sim.kernel`) and the JSBSim
+  session (:mod:`pio_inspect.fly`) both call: ``kernel_step`` (a plain scalar function of the form
+  :data:`StepFunction` at a module's top level, so numba can compile it) with its floats
+  ``kernel_params(dt_s)`` and a state of :data:`STATE_SLOTS` floats that starts at zero;
 - its describing function ``describing_function(omega_rad_s, amplitude_rad)`` (the first-harmonic
   gain of its input ``A sin(w t)``) for the frequency-domain loop, the optimiser and harmonic balance;
 - its checks: an invalid parameter raises :class:`CompensatorError` naming it, when it is built.
 
-Adding a compensator: one module here with its dataclass and its tests, its kind below and its step
-as one branch of the kernel's step 5.
+Adding a compensator: one module in this package with its dataclass, its step function and its
+registration (:func:`pio_inspect.loop.registry.corrector`), and its tests. Nothing else changes: the
+registry finds the module, the kernel calls its step, the what-if replays it by its name.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, MutableSequence, Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
-    "KERNEL_SLOTS",
-    "KIND_GAIN",
-    "KIND_NONE",
-    "KIND_PCD",
-    "KIND_RATE_LIMITER",
+    "STATE_SLOTS",
     "Compensator",
     "CompensatorError",
+    "StepFunction",
     "check_positive",
+    "identity_step",
 ]
 
-#: The kernel's branches of step 5 (``ip[IP_COMP]``).
-KIND_NONE = 0
-KIND_PCD = 1
-KIND_GAIN = 2
-KIND_RATE_LIMITER = 3
-#: Float slots a compensator has in the kernel's parameter array.
-KERNEL_SLOTS = 5
+#: Floats of state a compensator's step has (all zero at the start of a run).
+STATE_SLOTS = 4
+
+#: A compensator's step ``step(c, s, x, x_prev, k) -> y``: its floats ``c``
+#: (``kernel_params``), its state ``s`` (:data:`STATE_SLOTS` floats, updated in place), its input
+#: at this step ``x`` and at the previous one ``x_prev`` (0 at ``k = 0``), the step's index ``k``;
+#: it returns its output. Scalar code on indexable ``c`` and ``s`` only (numba compiles it; plain
+#: Python runs it on lists, with the same floating-point operations in the same order).
+StepFunction = Callable[[Sequence[float], MutableSequence[float], float, float, int], float]
+
+
+def identity_step(
+    c: Sequence[float], s: MutableSequence[float], x: float, x_prev: float, k: int
+) -> float:
+    """The step of no compensator: ``y = x``."""
+    return x
 
 
 class CompensatorError(ValueError):
@@ -85,8 +95,8 @@ class Compensator(Protocol):
         ...
 
     @property
-    def kernel_kind(self) -> int:
-        """The kernel's branch for this compensator's step (``KIND_*``)."""
+    def kernel_step(self) -> StepFunction:
+        """Its per-sample step (:data:`StepFunction`), a function at a module's top level."""
         ...
 
     def params(self) -> dict[str, float | None]:
@@ -94,7 +104,7 @@ class Compensator(Protocol):
         ...
 
     def kernel_params(self, dt_s: float) -> tuple[float, ...]:
-        """Its floats in the kernel's compensator slots for step ``dt_s`` [s]."""
+        """The floats ``c`` its step reads, for the step ``dt_s`` [s]."""
         ...
 
     def describing_function(

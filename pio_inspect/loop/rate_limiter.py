@@ -45,13 +45,15 @@ Describing function (input ``A sin(w t)``, ``r = A w / R``; derived in docs/corr
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, MutableSequence, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .compensator import KIND_RATE_LIMITER, CompensatorError
+from .compensator import CompensatorError, StepFunction
+from .registry import LoopSetting, corrector, from_dataclass
 
 if TYPE_CHECKING:
     from ..config import ModelConfig
@@ -66,6 +68,7 @@ __all__ = [
     "pcrl_df",
     "pcrl_limit_cycle",
     "pcrl_series",
+    "pcrl_kernel_step",
     "pcrl_step",
     "plain_rate_limiter_df",
 ]
@@ -76,8 +79,30 @@ LIMIT_SHARE = 0.999
 TRIANGLE_ONSET = math.sqrt(1.0 + math.pi**2 / 4.0)
 
 
+def pcrl_kernel_step(
+    c: Sequence[float], s: MutableSequence[float], x: float, x_prev: float, k: int
+) -> float:
+    """The limiter's step (module docstring): ``c[0] = R dt``, ``s[0]`` its output at the last step.
+
+    The one implementation, for the compiled loop, ``fly`` and :func:`pcrl_step`.
+    """
+    rate_step = c[0]
+    y = s[0]
+    d = x - y
+    if -rate_step <= d <= rate_step:
+        s[0] = x
+        return x
+    dx = x - x_prev
+    up = d > 0.0
+    if dx != 0.0 and (dx > 0.0) != up and (dx > 0.0) != (y > 0.0):
+        up = dx > 0.0
+    y = y + rate_step if up else y - rate_step
+    s[0] = y
+    return y
+
+
 def pcrl_step(y: float, x: float, x_prev: float, rate_step: float) -> float:
-    """One step of the phase-compensated rate limiter (the kernel's own step).
+    """One step of the phase-compensated rate limiter (:func:`pcrl_kernel_step`).
 
     Parameters
     ----------
@@ -93,29 +118,19 @@ def pcrl_step(y: float, x: float, x_prev: float, rate_step: float) -> float:
     float
         The output at this step.
     """
-    d = x - y
-    if -rate_step <= d <= rate_step:
-        return x
-    dx = x - x_prev
-    up = d > 0.0
-    if dx != 0.0 and (dx > 0.0) != up and (dx > 0.0) != (y > 0.0):
-        up = dx > 0.0
-    if up:
-        return y + rate_step
-    return y - rate_step
+    return pcrl_kernel_step([rate_step], [y], x, x_prev, 1)
 
 
 def pcrl_series(x: ArrayLike, dt_s: float, rate_limit: float) -> NDArray[np.float64]:
     """The limiter's output for an input series from rest (:func:`pcrl_step` at each sample)."""
     xs = np.asarray(x, dtype=float)
     out = np.zeros_like(xs)
-    y = 0.0
+    c = [rate_limit * dt_s]
+    state = [0.0]
     prev = 0.0
-    step = rate_limit * dt_s
-    for i, v in enumerate(xs):
-        y = pcrl_step(y, float(v), prev, step)
-        prev = float(v)
-        out[i] = y
+    for i, v in enumerate(xs.tolist()):
+        out[i] = pcrl_kernel_step(c, state, v, prev, i)
+        prev = v
     return out
 
 
@@ -313,8 +328,8 @@ class PhaseCompensatedRateLimiter:
         return f"phase-compensated rate limiter at {self.rate_limit_per_s:.3g} /s"
 
     @property
-    def kernel_kind(self) -> int:
-        return KIND_RATE_LIMITER
+    def kernel_step(self) -> StepFunction:
+        return pcrl_kernel_step
 
     def params(self) -> dict[str, float | None]:
         return {"rate_limit_per_s": self.rate_limit_per_s, "limit_share": LIMIT_SHARE}
@@ -331,3 +346,26 @@ class PhaseCompensatedRateLimiter:
             shape = np.broadcast(w, np.asarray(0.0 if amplitude_rad is None else amplitude_rad)).shape
             return np.ones(shape, dtype=complex)
         return pcrl_df(amplitude_rad, w, self.rate_limit_per_s)
+
+
+def _build(params: Mapping[str, float], setting: LoopSetting) -> PhaseCompensatedRateLimiter:
+    if not params:
+        return PhaseCompensatedRateLimiter.for_actuator(setting.rate_limit_rad_s)
+    return from_dataclass(PhaseCompensatedRateLimiter, "phase_compensated_rate_limiter", params)
+
+
+@corrector(
+    "phase_compensated_rate_limiter",
+    summary="the Gripen-style rate limiter ahead of the actuator, at 99.9% of its rate limit",
+    build=_build,
+    order=30,
+    default=True,
+)
+def _setup(setting: LoopSetting) -> tuple[PhaseCompensatedRateLimiter, str]:
+    rate = setting.rate_limit_rad_s
+    where = (
+        "no rate limit in the loop: it passes the command through"
+        if rate is None
+        else f"ahead of the actuator, at {100 * LIMIT_SHARE:g}% of its rate limit"
+    )
+    return PhaseCompensatedRateLimiter.for_actuator(rate), where

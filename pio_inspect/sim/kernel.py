@@ -2,8 +2,8 @@
 
 :func:`run_loop` is plain scalar Python: it runs as written when given Python lists (the
 reference loop, see :func:`run_loop_python`) and is compiled by numba (``cache=True``) for the
-fast path :data:`run_loop_numba`; both execute the same operations in the same order.
-:func:`run_batch` runs many parameter sets in parallel (``numba.prange``).
+fast path :func:`compiled_loop`; both execute the same operations in the same order.
+:func:`compiled_batch` runs many parameter sets in parallel (``numba.prange``).
 
 Step ``k`` (time ``k dt``), in the order of the loop:
 
@@ -14,39 +14,39 @@ Step ``k`` (time ``k dt``), in the order of the loop:
    (when the vehicle delay is shorter than one step the command is held, first-order accurate);
 3. vehicle plus integrator (first-order hold of the surface): pitch rate and pitch;
 4. error ``target - pitch``; pilot ``Kp g(t) (TL s + 1)/(TI s + 1)``; the pilot's delay; remnant;
-5. the compensator (:mod:`pio_inspect.loop`), by its kind ``ip[IP_COMP]``: none (``x`` itself);
-   the PCD ``k |x| sign(W x)`` with ``W = (T1 s + 1)/(T2 s + 1)``; a command gain ``g x``; the
-   phase-compensated rate limiter (:func:`pio_inspect.loop.rate_limiter.pcrl_step`). Its floats sit
-   in the slots ``P_C0 ... P_C4`` (the compensator's ``kernel_params``), its state in the loop;
+5. the compensator (:mod:`pio_inspect.loop`): its own step ``step(cp, cs, x, x_prev, k)`` (the
+   function the kernel receives, compiled by numba and called through a function pointer: the
+   kernel has no branch per compensator), its floats ``cp`` (``kernel_params``) and its state
+   ``cs`` (zero at the start); no compensator is :func:`~pio_inspect.loop.compensator.identity_step`;
 6. verdict statistics: the error through a band-pass (second-order sections, the same recursion
    as :func:`scipy.signal.sosfilt`), its sum of squares in two windows and its zero crossings.
 
 Parameters are packed in flat arrays (layouts below) so one signature serves single runs and
-batches.
+batches. The compiled loop has one explicit signature (the step is a first-class function of
+the signature above), so it is compiled once for every compensator and cached on disk; numba is
+imported on first use (:func:`compiled_loop`, :func:`compiled_batch`, :func:`compiled_step`).
 """
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
-import numba
 import numpy as np
 
 from parsers.record import FloatArray
 
-from ..loop.rate_limiter import pcrl_step
-
-#: The rate limiter's step, compiled (called from the compiled loop; plain Python calls it too).
-_pcrl_step: Any = numba.njit(cache=True, inline="always")(pcrl_step)
+from ..loop.compensator import STATE_SLOTS, StepFunction
 
 __all__ = [
     "IP_LEN",
     "P_LEN",
     "S_LEN",
+    "compiled_batch",
+    "compiled_loop",
+    "compiled_step",
     "rate_limited_actuator",
-    "run_batch",
     "run_loop",
-    "run_loop_numba",
     "run_loop_python",
 ]
 
@@ -59,11 +59,6 @@ __all__ = [
     P_LL_G0,
     P_LL_G1,
     P_TAU_FRAC,
-    P_C0,
-    P_C1,
-    P_C2,
-    P_C3,
-    P_C4,
     P_VD_FRAC,
     P_ACT_PHI,
     P_ACT_G0,
@@ -71,14 +66,11 @@ __all__ = [
     P_RATE,
     P_POS,
     P_DQ,
-) = range(19)
-P_LEN = 19
-#: The PCD's slots (``PCD.kernel_params``): gain, then W's first-order-hold coefficients.
-P_PCD_K, P_W_R, P_W_PHI, P_W_G0, P_W_G1 = P_C0, P_C1, P_C2, P_C3, P_C4
-# Integer parameters ip[...]; IP_COMP is the compensator's kind (pio_inspect.loop.KIND_*)
-IP_TAU_N, IP_VD_N, IP_COMP, IP_NX = range(4)
-IP_USE_PCD = IP_COMP
-IP_LEN = 4
+) = range(14)
+P_LEN = 14
+# Integer parameters ip[...]
+IP_TAU_N, IP_VD_N, IP_NX = range(3)
+IP_LEN = 3
 # Statistics s[...]: sums of squares of the band-passed error in windows A and B, zero crossings
 # in B with the first and last crossing index, rate-saturated samples (all, in B), divergence.
 S_SSA, S_SSB, S_NCROSS, S_FIRST, S_LAST, S_SAT, S_SATB, S_DIVERGED, S_NDONE = range(9)
@@ -92,6 +84,9 @@ def run_loop(
     n: Any,
     p: Any,
     ip: Any,
+    step: Any,
+    cp: Any,
+    cs: Any,
     vphi: Any,
     vg0: Any,
     vg1: Any,
@@ -126,7 +121,8 @@ def run_loop(
     ``store`` 0 keeps no history, 1 keeps pitch only, 2 keeps every history. ``pbuf`` and
     ``ubuf`` are ring buffers of lengths ``tau_n + 2`` and ``vd_n + 2`` (step ``k`` in slot
     ``k mod length``; slots not yet written hold the zero history before the start); ``xv``, ``xt`` have
-    ``nx`` entries, ``zbp`` ``2 nsec``; all start at zero. Windows for the verdict are
+    ``nx`` entries, ``zbp`` ``2 nsec``, ``cs`` (the compensator's state) ``STATE_SLOTS``; all start
+    at zero. ``step`` is the compensator's step, ``cp`` its floats. Windows for the verdict are
     ``[i_a, i_b)`` and ``[i_b, n)``.
     """
     dt = p[P_DT]
@@ -136,11 +132,6 @@ def run_loop(
     ll_g0 = p[P_LL_G0]
     ll_g1 = p[P_LL_G1]
     tau_f = p[P_TAU_FRAC]
-    pcd_k = p[P_C0]
-    w_r = p[P_C1]
-    w_phi = p[P_C2]
-    w_g0 = p[P_C3]
-    w_g1 = p[P_C4]
     vd_f = p[P_VD_FRAC]
     a_phi = p[P_ACT_PHI]
     a_g0 = p[P_ACT_G0]
@@ -150,7 +141,6 @@ def run_loop(
     dq = p[P_DQ]
     tau_n = ip[IP_TAU_N]
     vd_n = ip[IP_VD_N]
-    comp = ip[IP_COMP]
     nx = ip[IP_NX]
     lp = tau_n + 2
     lv = vd_n + 2
@@ -161,8 +151,6 @@ def run_loop(
     u_prev = 0.0  # actuator command at k-1
     s_ll = 0.0  # pilot lead-lag low-pass state
     e_prev = 0.0
-    s_w = 0.0  # PCD W low-pass state
-    y_c = 0.0  # rate limiter's output
     x_prev = 0.0
     ss_a = 0.0
     ss_b = 0.0
@@ -195,11 +183,11 @@ def run_loop(
         rate = 0.0
         if k > 0:
             y_new = a_phi * y + a_g0 * u_prev + a_g1 * u_end
-            step = y_new - y
-            if step > rate_step:
+            dy = y_new - y
+            if dy > rate_step:
                 y_new = y + rate_step
                 sat = 1
-            elif step < -rate_step:
+            elif dy < -rate_step:
                 y_new = y - rate_step
                 sat = 1
             if y_new > pos_max:
@@ -246,24 +234,8 @@ def run_loop(
         if i1 >= lp:
             i1 -= lp
         x = (1.0 - tau_f) * pbuf[i0] + tau_f * pbuf[i1] + remnant[k]
-        # 5. compensator. PCD (kind 1): amplitude channel |x|, phase channel sign(W x)
-        if comp == 1:
-            if k > 0:
-                s_w = w_phi * s_w + w_g0 * x_prev + w_g1 * x
-            wx = w_r * x + (1.0 - w_r) * s_w
-            if wx > 0.0:
-                c = pcd_k * abs(x)
-            elif wx < 0.0:
-                c = -pcd_k * abs(x)
-            else:
-                c = 0.0
-        elif comp == 2:  # command gain g x (g in slot C0)
-            c = pcd_k * x
-        elif comp == 3:  # phase-compensated rate limiter (R dt in slot C0)
-            y_c = _pcrl_step(y_c, x, x_prev, pcd_k)
-            c = y_c
-        else:
-            c = x
+        # 5. the compensator's own step
+        c = step(cp, cs, x, x_prev, k)
         x_prev = x
         ubuf[wu] = c
         if vd_n == 0:
@@ -330,15 +302,12 @@ def run_loop(
     stats[S_NDONE] = done
 
 
-#: The compiled loop (numba, cached on disk next to this module).
-run_loop_numba: Any = numba.njit(cache=True, nogil=True)(run_loop)
-
-
-@numba.njit(cache=True, parallel=True)
-def run_batch(
+def _run_batch(
     n: Any,
     p: Any,
     ip: Any,
+    step: Any,
+    cp: Any,
     vphi: Any,
     vg0: Any,
     vg1: Any,
@@ -356,7 +325,8 @@ def run_batch(
     o_theta: Any,
     stats: Any,
 ) -> None:  # pragma: no cover - compiled
-    """Many runs in parallel: row ``r`` of ``p``, ``ip``, ``vphi`` ... is one parameter set.
+    """Many runs in parallel: row ``r`` of ``p``, ``ip``, ``cp``, ``vphi`` ... is one parameter set,
+    every run with the same compensator step.
 
     ``targets[target_index[r]]`` is run ``r``'s target and ``sos[target_index[r]]`` its verdict
     filter (``nsec`` sections, padded with identity sections); ``o_theta`` is ``(runs, n)`` when
@@ -365,18 +335,22 @@ def run_batch(
     runs = p.shape[0]
     dummy = np.zeros(1)
     store = 1 if store_pitch else 0
-    for r in numba.prange(runs):
+    for r in prange(runs):
         nx = ip[r, IP_NX]
         pbuf = np.zeros(ip[r, IP_TAU_N] + 2)
         ubuf = np.zeros(ip[r, IP_VD_N] + 2)
         xv = np.zeros(nx)
         xt = np.zeros(nx)
         zbp = np.zeros(2 * nsec)
+        cs = np.zeros(STATE_SLOTS)
         st = np.zeros(S_LEN)
-        run_loop_numba(
+        _loop_compiled(
             n,
             p[r],
             ip[r],
+            step,
+            cp[r],
+            cs,
             vphi[r],
             vg0[r],
             vg1[r],
@@ -410,6 +384,69 @@ def run_batch(
             stats[r, i] = st[i]
 
 
+#: Set by :func:`compiled_loop` and :func:`compiled_batch`; the compiled batch reads them as globals.
+_loop_compiled: Any = None
+prange: Any = range
+
+
+def _signatures() -> tuple[Any, Any, Any]:
+    """numba signatures of the step, the loop and the batch."""
+    from numba import types
+
+    a1 = types.float64[::1]
+    a2 = types.float64[:, ::1]
+    i1 = types.int64[::1]
+    i2 = types.int64[:, ::1]
+    i64 = types.int64
+    step = types.float64(a1, a1, types.float64, types.float64, types.int64)
+    fn = types.FunctionType(step)
+    loop = types.void(
+        i64, a1, i1, fn, a1, a1, a1, a1, a1, a1, a1, a1, a1, a1, a1,
+        i64, i64, i64, i64, *([a1] * 9), a1, a1, a1, a1, a1, a1,
+    )  # fmt: skip
+    batch = types.void(
+        i64, a2, i2, fn, a2, a2, a2, a2, a2, a2, a2, i1, a1, a1, a2,
+        i64, i64, i64, types.boolean, a2, a2,
+    )  # fmt: skip
+    return step, loop, batch
+
+
+@functools.cache
+def compiled_loop() -> Any:
+    """The compiled :func:`run_loop` (numba, cached on disk next to this module)."""
+    global _loop_compiled
+    import numba
+
+    _loop_compiled = numba.njit(_signatures()[1], cache=True, nogil=True)(run_loop)
+    return _loop_compiled
+
+
+@functools.cache
+def compiled_batch() -> Any:
+    """The compiled parallel batch (:func:`_run_batch`, ``numba.prange`` over the runs)."""
+    global prange
+    import numba
+
+    compiled_loop()
+    prange = numba.prange
+    return numba.njit(_signatures()[2], cache=True, parallel=True)(_run_batch)
+
+
+@functools.cache
+def compiled_step(step: StepFunction) -> Any:
+    """A compensator's step compiled for the loop (numba, cached on disk next to its module)."""
+    import numba
+
+    return numba.njit(_signatures()[0], cache=True)(step)
+
+
+def __getattr__(name: str) -> Any:
+    # the compiled loop under its former name, compiled on first use
+    if name == "run_loop_numba":
+        return compiled_loop()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def run_loop_python(
     n: int,
     p: FloatArray,
@@ -426,8 +463,12 @@ def run_loop_python(
     nsec: int,
     i_a: int,
     i_b: int,
+    *,
+    step: StepFunction,
+    cp: FloatArray,
 ) -> tuple[dict[str, FloatArray], FloatArray]:
-    """The reference: :func:`run_loop` as plain Python on lists of floats (no numba, no numpy).
+    """The reference: :func:`run_loop` as plain Python on lists of floats (no numba, no numpy),
+    with the compensator's plain step ``step`` and its floats ``cp``.
 
     Returns the histories (pitch, q, error, pilot, pcd, cmd, surface, rate, saturated) as arrays
     and the statistics.
@@ -440,6 +481,9 @@ def run_loop_python(
         n,
         [float(v) for v in p],
         [int(v) for v in ip],
+        step,
+        [float(v) for v in cp],
+        [0.0] * STATE_SLOTS,
         vphi.tolist(),
         vg0.tolist(),
         vg1.tolist(),
@@ -495,7 +539,11 @@ def _rate_limited_actuator(
     return y_out
 
 
-_rate_limited_actuator_numba: Any = numba.njit(cache=True)(_rate_limited_actuator)
+@functools.cache
+def _rate_limited_actuator_numba() -> Any:
+    import numba
+
+    return numba.njit(cache=True)(_rate_limited_actuator)
 
 
 def rate_limited_actuator(
@@ -532,5 +580,5 @@ def rate_limited_actuator(
     rate = np.inf if rate_limit_rad_s is None else rate_limit_rad_s
     pos = np.inf if position_limit_rad is None else position_limit_rad
     u = np.ascontiguousarray(command_rad, dtype=float)
-    out: FloatArray = _rate_limited_actuator_numba(u, dt_s, phi, g0, g1, rate, pos)
+    out: FloatArray = _rate_limited_actuator_numba()(u, dt_s, phi, g0, g1, rate, pos)
     return out

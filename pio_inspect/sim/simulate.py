@@ -14,7 +14,8 @@ from parsers.record import FloatArray
 
 from ..config import ModelConfig
 from ..errors import ConfigError
-from ..loop.compensator import KERNEL_SLOTS, KIND_PCD, Compensator
+from ..loop.compensator import STATE_SLOTS, Compensator, StepFunction, identity_step
+from ..loop.pcd import PCD
 from . import kernel as _k
 from .discrete import VehicleFOH, lead_lag, low_pass, vehicle_foh
 from .tasks import GainSchedule, Remnant, gain_series, remnant_series, target_series, time_grid
@@ -136,6 +137,8 @@ class LoopInputs:
     dt_s: float
     p: FloatArray
     ip: np.ndarray[Any, np.dtype[np.int64]]
+    step: StepFunction
+    cp: FloatArray
     vehicle: VehicleFOH
     time_s: FloatArray
     target: FloatArray
@@ -202,12 +205,11 @@ def _compensator(
 
 
 def pack_parameters(
-    config: ModelConfig, use_pcd: bool | Compensator | None, dt_s: float
+    config: ModelConfig, dt_s: float
 ) -> tuple[FloatArray, np.ndarray[Any, np.dtype[np.int64]], VehicleFOH]:
     """The kernel's parameter arrays (``kernel.P_*``, ``kernel.IP_*``) and the vehicle.
 
-    ``use_pcd`` is a compensator to put in the loop, True for the configuration's PCD, or
-    False/None for none.
+    The compensator's step and its floats are :func:`compensator_step`.
     """
     pilot = config.pilot
     try:
@@ -228,18 +230,6 @@ def pack_parameters(
     p[_k.P_KP] = pilot.kp
     p[_k.P_LL_R], p[_k.P_LL_PHI], p[_k.P_LL_G0], p[_k.P_LL_G1] = ll.r, ll.phi, ll.g0, ll.g1
     p[_k.P_TAU_FRAC] = tau_f
-    comp: Compensator | None
-    if use_pcd is True:
-        comp = config.pcd
-    elif use_pcd is False or use_pcd is None:
-        comp = None
-    else:
-        comp = use_pcd
-    if comp is not None:
-        slots = comp.kernel_params(dt_s)
-        if len(slots) > KERNEL_SLOTS:
-            raise ValueError(f"{comp.name} packs {len(slots)} floats; the kernel has {KERNEL_SLOTS}")
-        p[_k.P_C0 : _k.P_C0 + len(slots)] = slots
     p[_k.P_VD_FRAC] = vd_f
     p[_k.P_ACT_PHI], p[_k.P_ACT_G0], p[_k.P_ACT_G1] = a_phi, a_g0, a_g1
     p[_k.P_RATE] = math.inf if act.rate_limit_rad_s is None else act.rate_limit_rad_s
@@ -249,9 +239,29 @@ def pack_parameters(
     ip = np.zeros(_k.IP_LEN, dtype=np.int64)
     ip[_k.IP_TAU_N] = tau_n
     ip[_k.IP_VD_N] = vd_n
-    ip[_k.IP_COMP] = 0 if comp is None else comp.kernel_kind
     ip[_k.IP_NX] = veh.nx
     return p, ip, veh
+
+
+def compensator_step(
+    config: ModelConfig, use_pcd: bool | Compensator | None, dt_s: float
+) -> tuple[StepFunction, FloatArray]:
+    """The compensator's step and its floats for the kernel.
+
+    ``use_pcd`` is a compensator to put in the loop, True for the configuration's PCD, or
+    False/None for none (:func:`~pio_inspect.loop.compensator.identity_step`).
+    """
+    comp: Compensator | None
+    if use_pcd is True:
+        comp = config.pcd
+    elif use_pcd is False or use_pcd is None:
+        comp = None
+    else:
+        comp = use_pcd
+    if comp is None:
+        return identity_step, np.zeros(1)
+    cp = np.asarray(comp.kernel_params(dt_s), dtype=float).ravel()
+    return comp.kernel_step, np.ascontiguousarray(cp if cp.size else np.zeros(1))
 
 
 def _series(values: Any, n: int, name: str) -> FloatArray:
@@ -292,13 +302,14 @@ def prepare(
     """Validate the options and sample the inputs for one run (see :func:`simulate`)."""
     _check_dt(dt_s)
     comp = _compensator(config, use_pcd, compensator)
-    pcd_on = comp is not None and comp.kernel_kind == KIND_PCD
+    pcd_on = isinstance(comp, PCD)
     n = _samples(config, dt_s, duration_s, target_rad)
     t = time_grid(n, dt_s)
     target = (
         target_series(config.input, t) if target_rad is None else _series(target_rad, n, "target_rad")
     )
-    p, ip, veh = pack_parameters(config, comp, dt_s)
+    p, ip, veh = pack_parameters(config, dt_s)
+    step, cp = compensator_step(config, comp, dt_s)
     opts = task_verdict_options(config, target_rad, verdict_options)
     sos = band_pass_sos(dt_s, opts)
     i_a, i_b = verdict_windows(n, opts)
@@ -307,6 +318,8 @@ def prepare(
         dt_s=dt_s,
         p=p,
         ip=ip,
+        step=step,
+        cp=cp,
         vehicle=veh,
         time_s=t,
         target=target,
@@ -331,10 +344,13 @@ def run_prepared(inputs: LoopInputs, options: VerdictOptions | None = None) -> S
     outs = [np.zeros(n) for _ in range(9)]
     stats = np.zeros(_k.S_LEN)
     veh = inputs.vehicle
-    _k.run_loop_numba(
+    _k.compiled_loop()(
         n,
         inputs.p,
         inputs.ip,
+        _k.compiled_step(inputs.step),
+        inputs.cp,
+        np.zeros(STATE_SLOTS),
         veh.phi,
         veh.g0,
         veh.g1,
@@ -532,19 +548,23 @@ def simulate_batch(
     n = _samples(configs[0], dt_s, duration_s, target_rad)
     t = time_grid(n, dt_s)
     runs = len(configs)
-    packed = [pack_parameters(c, _resolve_pcd(c, use_pcd), dt_s) for c in configs]
+    packed = [pack_parameters(c, dt_s) for c in configs]
+    steps = [compensator_step(c, _resolve_pcd(c, use_pcd), dt_s) for c in configs]
     nx_max = max(v.nx for _, _, v in packed)
+    ncp = max(cp.size for _, cp in steps)
     p = np.zeros((runs, _k.P_LEN))
     ip = np.zeros((runs, _k.IP_LEN), dtype=np.int64)
+    cps = np.zeros((runs, ncp))
     vphi = np.zeros((runs, nx_max * nx_max))
     vg0 = np.zeros((runs, nx_max))
     vg1 = np.zeros((runs, nx_max))
     vcq = np.zeros((runs, nx_max))
     vct = np.zeros((runs, nx_max))
-    for r, (pr, ipr, veh) in enumerate(packed):
+    for r, ((pr, ipr, veh), (_, cp)) in enumerate(zip(packed, steps, strict=True)):
         p[r] = pr
         ip[r] = ipr
         ip[r, _k.IP_NX] = nx_max
+        cps[r, : cp.size] = cp
         m = veh.nx
         block = np.zeros((nx_max, nx_max))
         block[:m, :m] = veh.phi.reshape(m, m)
@@ -576,27 +596,40 @@ def simulate_batch(
     i_a, i_b = verdict_windows(n, opts)
     theta = np.zeros((runs, n if keep_pitch else 1))
     stats = np.zeros((runs, _k.S_LEN))
-    _k.run_batch(
-        n,
-        p,
-        ip,
-        vphi,
-        vg0,
-        vg1,
-        vcq,
-        vct,
-        targets,
-        index,
-        gain_series(gain_schedule, t),
-        remnant_series(remnant, n, dt_s),
-        sos,
-        nsec,
-        i_a,
-        i_b,
-        keep_pitch,
-        theta,
-        stats,
-    )
+    kpfac = gain_series(gain_schedule, t)
+    rem = remnant_series(remnant, n, dt_s)
+    batch = _k.compiled_batch()
+    # one batch per compensator step (each run's floats in its row of ``cps``)
+    groups: dict[StepFunction, list[int]] = {}
+    for r, (fn, _) in enumerate(steps):
+        groups.setdefault(fn, []).append(r)
+    for fn, rows in groups.items():
+        sel = np.asarray(rows, dtype=np.int64)
+        whole = sel.size == runs
+        g_theta = theta if whole else np.ascontiguousarray(theta[sel])
+        g_stats = stats if whole else np.ascontiguousarray(stats[sel])
+        batch(
+            n,
+            p if whole else np.ascontiguousarray(p[sel]),
+            ip if whole else np.ascontiguousarray(ip[sel]),
+            _k.compiled_step(fn),
+            cps if whole else np.ascontiguousarray(cps[sel]),
+            *(a if whole else np.ascontiguousarray(a[sel]) for a in (vphi, vg0, vg1, vcq, vct)),
+            targets,
+            index if whole else np.ascontiguousarray(index[sel]),
+            kpfac,
+            rem,
+            sos,
+            nsec,
+            i_a,
+            i_b,
+            keep_pitch,
+            g_theta,
+            g_stats,
+        )
+        if not whole:
+            theta[sel] = g_theta
+            stats[sel] = g_stats
     verdicts = tuple(
         verdict_from_stats(stats[r], n, dt_s, i_a, i_b, task_opts[index[r]]) for r in range(runs)
     )
