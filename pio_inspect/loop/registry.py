@@ -42,6 +42,7 @@ __all__ = [
     "from_dataclass",
     "names",
     "parse_compensator_spec",
+    "unregister",
 ]
 
 #: Entry-point group through which an installed package adds its correctors.
@@ -149,6 +150,11 @@ def corrector(
     return register
 
 
+def unregister(name: str) -> None:
+    """Remove the corrector ``name`` (nothing where it is not registered): a test's own corrector."""
+    _REGISTRY.pop(name, None)
+
+
 def _discover() -> None:
     global _DISCOVERED
     if _DISCOVERED:
@@ -204,9 +210,7 @@ def from_dataclass(cls: type[T], name: str, params: Mapping[str, float]) -> T:
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     for key in params:
         if key not in fields:
-            raise CompensatorError(
-                name, key, f"is not one of its parameters ({', '.join(fields)})."
-            )
+            raise CompensatorError(name, key, f"is not one of its parameters ({', '.join(fields)}).")
     for f in fields.values():
         missing = f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
         if missing and f.name not in params:
