@@ -14,7 +14,7 @@ from .command_gain import CommandGain, gain_for_resonance_bound
 from .compensator import STATE_SLOTS, Compensator, CompensatorError, StepFunction, identity_step
 from .pcd import PAPER_PCD, PCD
 from .rate_limiter import PhaseCompensatedRateLimiter, pcrl_df, plain_rate_limiter_df
-from .registry import LoopSetting, NotApplicable, corrector
+from .registry import LoopSetting, NotApplicableError, corrector
 
 __all__ = [
     "PAPER_PCD",
@@ -24,7 +24,7 @@ __all__ = [
     "Compensator",
     "CompensatorError",
     "LoopSetting",
-    "NotApplicable",
+    "NotApplicableError",
     "PhaseCompensatedRateLimiter",
     "StepFunction",
     "corrector",

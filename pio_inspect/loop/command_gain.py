@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .compensator import StepFunction, check_positive
-from .registry import LoopSetting, NotApplicable, corrector, from_dataclass
+from .registry import LoopSetting, NotApplicableError, corrector, from_dataclass
 
 if TYPE_CHECKING:
     from ..config import ModelConfig
@@ -146,7 +146,7 @@ def _setup(setting: LoopSetting) -> tuple[CommandGain, str]:
     try:
         g = gain_for_resonance_bound(setting.require_config("command_gain"))
     except ValueError as exc:
-        raise NotApplicable(str(exc)) from exc
+        raise NotApplicableError(str(exc)) from exc
     why = (
         "the loop already meets M <= 1.25: no reduction"
         if g.gain == 1.0

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .compensator import StepFunction, check_positive
-from .registry import LoopSetting, NotApplicable, corrector, from_dataclass
+from .registry import LoopSetting, NotApplicableError, corrector, from_dataclass
 
 if TYPE_CHECKING:
     from ..config import ModelConfig
@@ -163,5 +163,5 @@ def _setup_optimised(setting: LoopSetting) -> tuple[PCD, str]:
     config = setting.require_config("pcd_optimised")
     opt = setting.optimised if setting.optimised_searched else optimised_pcd(config)
     if opt is None:
-        raise NotApplicable("eq. (5) has no feasible loop for this vehicle")
+        raise NotApplicableError("eq. (5) has no feasible loop for this vehicle")
     return opt, "T1, T2 from eq. (5) for this vehicle and actuator"

@@ -66,9 +66,9 @@ __all__ = [
     "PhaseCompensatedRateLimiter",
     "compensated_onset",
     "pcrl_df",
+    "pcrl_kernel_step",
     "pcrl_limit_cycle",
     "pcrl_series",
-    "pcrl_kernel_step",
     "pcrl_step",
     "plain_rate_limiter_df",
 ]

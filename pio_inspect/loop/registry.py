@@ -5,7 +5,7 @@ package's ``pio_inspect.correctors`` entry point) calls :func:`corrector` once p
 with two functions:
 
 - ``setup(setting)``: the compensator for one loop (the what-if of ``analyse`` and ``whatif``),
-  with a short note saying how it was chosen; it raises :class:`NotApplicable` with the reason
+  with a short note saying how it was chosen; it raises :class:`NotApplicableError` with the reason
   where it cannot be set up for that loop (the what-if then leaves it out with that note);
 - ``build(params, setting)``: the compensator from explicit parameters (``fly --compensator
   NAME:KEY=VALUE,...``); :func:`from_dataclass` is the usual one.
@@ -34,7 +34,7 @@ __all__ = [
     "ENTRY_POINT_GROUP",
     "CorrectorEntry",
     "LoopSetting",
-    "NotApplicable",
+    "NotApplicableError",
     "build_compensator",
     "corrector",
     "entries",
@@ -49,7 +49,7 @@ __all__ = [
 ENTRY_POINT_GROUP = "pio_inspect.correctors"
 
 
-class NotApplicable(Exception):
+class NotApplicableError(Exception):
     """A corrector cannot be set up for this loop; ``str(exc)`` says why (lower case, no full stop)."""
 
 
@@ -86,9 +86,11 @@ class LoopSetting:
         return cls(config=config, rate_limit_rad_s=config.actuator.rate_limit_rad_s, **kwargs)
 
     def require_config(self, name: str) -> ModelConfig:
-        """The loop's configuration, or :class:`NotApplicable` for a corrector that needs one."""
+        """The loop's configuration, or :class:`NotApplicableError` for a corrector that needs one."""
         if self.config is None:
-            raise NotApplicable(f"{name} is set up from a model of the loop, and there is none here")
+            raise NotApplicableError(
+                f"{name} is set up from a model of the loop, and there is none here"
+            )
         return self.config
 
 

@@ -120,7 +120,7 @@ def build_correctors(
         spec = registry.entry(name)
         try:
             compensator, note = spec.setup(setting)
-        except registry.NotApplicable as exc:
+        except registry.NotApplicableError as exc:
             notes.append(f"{name}: left out, {exc}.")
             continue
         out.append(Corrector(name, compensator, note))
