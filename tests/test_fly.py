@@ -224,3 +224,59 @@ def test_a_departing_session_gets_the_loss_of_control_event(tmp_path: Path) -> N
     assert res.flight_events is not None
     kinds = [e.kind for e in res.flight_events.events]
     assert "loss_of_control" in kinds
+
+
+def test_any_compensator_flies_its_own_step_a_command_gain_is_half_the_pilot_gain() -> None:
+    # JSBSim's physics decide both sessions: a stick gain of 0.5 after the pilot is the pilot with
+    # half the gain where the stick stays inside its travel (no remnant, so nothing else differs)
+    from pio_inspect.loop import CommandGain
+
+    quiet = {"remnant": None, "actuator": ActuatorConfig(time_constant_s=0.05)}
+    a = fly(_spec(compensator=CommandGain(0.5), **quiet))
+    half = PilotConfig(kp=0.5, tl_s=PILOT.tl_s, ti_s=PILOT.ti_s, tau_s=PILOT.tau_s)
+    b = fly(_spec(pilot=half, **quiet))
+    assert np.max(np.abs(a.stick)) < 1.0
+    np.testing.assert_allclose(a.command_rad, b.command_rad, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a.attitude_rad, b.attitude_rad, rtol=1e-7, atol=1e-9)
+    assert truth(a)["compensator"]["name"] == "command_gain"
+
+
+def test_the_pcd_by_its_compensator_name_is_the_pcd() -> None:
+    a = fly(_spec(pcd=PCDConfig(0.8, 0.35)))
+    b = fly(_spec(compensator=PCDConfig(0.8, 0.35)))
+    assert np.array_equal(a.attitude_rad, b.attitude_rad)
+    assert np.array_equal(a.command_rad, b.command_rad)
+
+
+def test_the_rate_limiter_keeps_the_actuator_off_its_own_limit() -> None:
+    # the phase-compensated limiter at 99.9% of the actuator's limit: the flown actuator, fed a
+    # command whose rate is already within its limit, never reaches its own limiter
+    from pio_inspect.loop import PhaseCompensatedRateLimiter
+
+    gain = GainSchedule((0.0, 5.0), (1.0, 4.0))
+    plain = fly(_spec(gain_schedule=gain))
+    comp = fly(_spec(gain_schedule=gain, compensator=PhaseCompensatedRateLimiter.for_actuator(20 * D)))
+    assert np.mean(plain.rate_saturated) > 0.05
+    assert not np.any(comp.rate_saturated)
+    assert np.max(np.abs(np.diff(comp.command_rad))) <= 0.999 * 20 * D * 0.01 + 1e-12
+
+
+def test_cli_fly_compensator_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "truth.json"
+    rc = main(
+        ["fly", "c172p", "--duration", "5", "--compensator", "command_gain:gain=0.4", "--json", str(out)]
+    )
+    assert rc == 0
+    doc = json.loads(out.read_text())
+    assert doc["compensator"]["name"] == "command_gain"
+    assert doc["compensator"]["params"]["gain"] == 0.4
+    for bad, word in (
+        ("command_gain", "gain"),
+        ("command_gain:g=2", "g"),
+        ("pcd:t1_s=0.8,t2_s=-1", "t2_s"),
+        ("no_such", "no_such"),
+    ):
+        assert main(["fly", "c172p", "--duration", "5", "--compensator", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("pio-inspect: error: --compensator") and word in err
+    assert main(["fly", "c172p", "--pcd", "0.8,0.35", "--compensator", "pcd:t1_s=1,t2_s=1"]) == 2

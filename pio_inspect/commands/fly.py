@@ -79,6 +79,13 @@ def register(sub: Any) -> None:
         "--pcd", metavar="T1,T2[,K]", help="put the PCD between stick and actuator (s, s, gain)"
     )
     p.add_argument(
+        "--compensator",
+        metavar="NAME[:KEY=VALUE,...]",
+        help="put a corrector between stick and actuator, by its what-if name with its parameters "
+        "(SI, as in the JSON's params): pcd:t1_s=0.8,t2_s=0.35, command_gain:gain=0.5, "
+        "phase_compensated_rate_limiter (at 99.9%% of --rate-limit), ...",
+    )
+    p.add_argument(
         "--task",
         metavar="sines|sines:A@W,...|step[:DEG]",
         default="sines",
@@ -197,6 +204,22 @@ def _positive(option: str, value: float | None, upper: float = math.inf) -> None
         raise _output.UsageError(f"{option} must be > 0 and at most {upper:g}, got {value}.")
 
 
+def _compensator(text: str, rate_limit_rad_s: float | None) -> Any:
+    """``--compensator NAME[:KEY=VALUE,...]`` (:func:`pio_inspect.loop.registry.build_compensator`).
+
+    Raises
+    ------
+    UsageError
+        For an unknown name, a malformed text, or a parameter that is unknown, missing or invalid.
+    """
+    from ..loop import registry
+
+    try:
+        return registry.build_compensator(text, registry.LoopSetting(rate_limit_rad_s=rate_limit_rad_s))
+    except ValueError as exc:  # CompensatorError is one: it names the parameter
+        raise _output.UsageError(f"--compensator: {str(exc).rstrip('.')}.") from exc
+
+
 def run(args: argparse.Namespace) -> int:
     from ..fly import FlightCondition, SessionSpec, fly, list_aircraft
     from ..fly.record import history, truth
@@ -238,6 +261,14 @@ def run(args: argparse.Namespace) -> int:
         if isinstance(parsed, str):
             raise _output.UsageError("fly takes --pcd T1,T2[,K] (no 'optimise').")
         pcd = parsed
+    compensator = None
+    if args.compensator is not None:
+        if pcd is not None:
+            raise _output.UsageError("fly takes --pcd or --compensator, not both.")
+        compensator = _compensator(
+            args.compensator,
+            None if args.rate_limit is None else math.radians(args.rate_limit),
+        )
     spec = SessionSpec(
         aircraft=args.aircraft,
         condition=FlightCondition(
@@ -256,6 +287,7 @@ def run(args: argparse.Namespace) -> int:
         ),
         axis=args.axis,
         pcd=pcd,
+        compensator=compensator,
         remnant=Remnant(std_rad=math.radians(args.remnant), seed=args.seed)
         if args.remnant > 0
         else None,

@@ -210,6 +210,13 @@ def truth(session: FlownSession) -> dict[str, Any]:
         "pcd": None
         if spec.pcd is None
         else {"t1_s": spec.pcd.t1_s, "t2_s": spec.pcd.t2_s, "k": spec.pcd.k},
+        "compensator": None
+        if spec.corrector is None
+        else {
+            "name": spec.corrector.name,
+            "label": spec.corrector.label,
+            "params": spec.corrector.params(),
+        },
         "target": {"kind": "step", "amplitude_deg": task.amplitude_rad * _DEG}
         if task.kind == "step"
         else {

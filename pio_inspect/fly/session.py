@@ -8,7 +8,9 @@ The loop, at JSBSim's step ``dt`` (step ``k`` at ``t_k = k dt``), in order:
    hold discretisations, the same task, remnant and gain-schedule series), in rad of surface;
 3. the stick: the pilot's output over the aircraft's full nose-up (or right-roll) deflection,
    clipped to its travel [-1, 1];
-4. the PCD ``k |x| sign(W x)``, ``W = (T1 s + 1)/(T2 s + 1)``, when one is given;
+4. the compensator, when one is given (the PCD ``k |x| sign(W x)``, ``W = (T1 s + 1)/(T2 s + 1)``, or
+   any compensator of :mod:`pio_inspect.loop`): its own step, the one the compiled loop of
+   :mod:`pio_inspect.sim` calls, here called as plain Python each step;
 5. the actuator: ``1/(T s + 1)`` (first-order hold of its command), its output rate clipped to the
    rate limit and the surface (trim plus deflection) to the aircraft's deflection range and an
    optional position limit;
@@ -30,6 +32,7 @@ import numpy as np
 from parsers.record import FloatArray
 
 from ..config import ActuatorConfig, InputConfig, PCDConfig, PilotConfig
+from ..loop.compensator import STATE_SLOTS, Compensator
 from ..sim.discrete import lead_lag, low_pass
 from ..sim.tasks import GainSchedule, Remnant, gain_series, remnant_series, target_series, time_grid
 from .engine import FlightCondition, OpenAircraft, open_aircraft
@@ -74,6 +77,9 @@ class SessionSpec:
         The session stops when the attitude leaves the start attitude by more than this. [rad]
     dt_s
         JSBSim's step (and the log's sample interval). [s]
+    compensator
+        Any compensator (:mod:`pio_inspect.loop`) between stick and actuator, in rad of surface;
+        give it or ``pcd``, not both.
     """
 
     aircraft: str
@@ -87,8 +93,16 @@ class SessionSpec:
     gain_schedule: GainSchedule | None = None
     attitude_limit_rad: float = math.radians(60.0)
     dt_s: float = 0.01
+    compensator: Compensator | None = None
+
+    @property
+    def corrector(self) -> Compensator | None:
+        """The compensator that flies: ``compensator``, else ``pcd``, else None."""
+        return self.compensator if self.compensator is not None else self.pcd
 
     def __post_init__(self) -> None:
+        if self.compensator is not None and self.pcd is not None:
+            raise ValueError("give a compensator or a PCD, not both")
         if not (math.isfinite(self.dt_s) and 0.001 <= self.dt_s <= 0.05):
             raise ValueError(f"dt_s must be in [0.001, 0.05] s, got {self.dt_s!r}")
         if not (math.isfinite(self.attitude_limit_rad) and 0 < self.attitude_limit_rad <= math.pi):
@@ -142,7 +156,7 @@ class FlownSession:
     stick
         Stick, normalised by ``full_scale_rad`` and clipped to [-1, 1]. [-]
     command_rad
-        Actuator command: the stick, through the PCD when one flies. [rad of surface]
+        Actuator command: the stick, through the compensator when one flies. [rad of surface]
     surface_rad
         Actuator output, the deflection from the trim surface. [rad]
     surface_rate_rad_s
@@ -232,10 +246,11 @@ def fly_open(ac: OpenAircraft, spec: SessionSpec) -> FlownSession:
     if pos_lim is not None:
         hi = min(hi, pos_lim)
         lo = max(lo, -pos_lim)
-    pcd = spec.pcd
-    if pcd is not None:
-        w = lead_lag(pcd.t1_s, pcd.t2_s, dt)
-        w_r, w_phi, w_g0, w_g1, pcd_k = w.r, w.phi, w.g0, w.g1, pcd.k
+    comp = spec.corrector
+    if comp is not None:
+        comp_step = comp.kernel_step
+        comp_c = [float(v) for v in comp.kernel_params(dt)]
+        comp_s = [0.0] * STATE_SLOTS
     sign = ac.axis.sign
     full_pos = ac.scale.full_positive_rad
     full_neg = ac.scale.full_negative_rad
@@ -278,7 +293,6 @@ def fly_open(ac: OpenAircraft, spec: SessionSpec) -> FlownSession:
     ll_r, ll_phi, ll_g0, ll_g1 = ll.r, ll.phi, ll.g0, ll.g1
     s_ll = 0.0
     e_prev = 0.0
-    s_w = 0.0
     x_prev = 0.0
     y = 0.0
     c_prev = 0.0
@@ -326,13 +340,7 @@ def fly_open(ac: OpenAircraft, spec: SessionSpec) -> FlownSession:
             stick = -1.0
         o_stick[k] = stick
         xs = stick * fs
-        if pcd is not None:
-            if k > 0:
-                s_w = w_phi * s_w + w_g0 * x_prev + w_g1 * xs
-            wx = w_r * xs + (1.0 - w_r) * s_w
-            c = pcd_k * abs(xs) if wx > 0.0 else (-pcd_k * abs(xs) if wx < 0.0 else 0.0)
-        else:
-            c = xs
+        c = xs if comp is None else comp_step(comp_c, comp_s, xs, x_prev, k)
         x_prev = xs
         o_cmd[k] = c
         if k > 0:
