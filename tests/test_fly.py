@@ -278,5 +278,6 @@ def test_cli_fly_compensator_option(tmp_path: Path, capsys: pytest.CaptureFixtur
     ):
         assert main(["fly", "c172p", "--duration", "5", "--compensator", bad]) == 2
         err = capsys.readouterr().err
-        assert err.startswith("pio-inspect: error: --compensator") and word in err
+        assert err.startswith("pio-inspect: error: --compensator")
+        assert word in err
     assert main(["fly", "c172p", "--pcd", "0.8,0.35", "--compensator", "pcd:t1_s=1,t2_s=1"]) == 2
