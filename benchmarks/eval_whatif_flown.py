@@ -109,9 +109,11 @@ def run_session(case: Case) -> dict[str, Any]:
     res = analyse_record(rec, AnalyseOptions(whatif=True))
     wi = res.whatif
     row: dict[str, Any] = {"case": case, "episodes": len(res.episodes)}
-    if wi is None or wi.result is None or wi.episode is None or not wi.run:
-        row["refused"] = "no what-if" if wi is None else (wi.reason or "no replayed episode")
+    if wi is None or wi.result is None or wi.episode is None:
+        row["missing"] = "no what-if" if wi is None else (wi.reason or "no replayed episode")
         return row
+    if not wi.run:  # the what-if refuses to speak; its numbers are still measured against the flight
+        row["refused"] = wi.reason
     ep = wi.episode
     a, b = ep.window_s
     lead = max(0.0, a - 20.0)
@@ -172,9 +174,11 @@ def table(rows: list[dict[str, Any]]) -> str:
     for row in rows:
         c = row["case"]
         name = f"{c.aircraft} {c.speed_kt:.0f} kt, tau {c.pilot[2]:.2f} s"
-        if "refused" in row:
-            lines.append(f"| {name} | - | refused: {row['refused']} | | | | | | | |")
+        if "missing" in row:
+            lines.append(f"| {name} | - | no replay: {row['missing']} | | | | | | | |")
             continue
+        if "refused" in row:
+            name += " (**what-if refused**: its replay misses the episode)"
         lines.append(
             f"| {name} | none | PIO | PIO | 1 | 1 | {_af(row['replay_without'])} | "
             f"{_af(row['flown_without'])} (observed {_af(row['observed'])}) | | |"
@@ -191,9 +195,16 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 
 def summary(rows: list[dict[str, Any]]) -> str:
-    runs = [r for row in rows if "runs" in row for r in row["runs"]]
+    """Agreement over the sessions where the what-if speaks (refused ones apart)."""
+    spoken = [row for row in rows if "runs" in row and "refused" not in row]
+    refused = [row for row in rows if "refused" in row]
+    refused_runs = [r for row in refused for r in row["runs"]]
+    runs = [r for row in spoken for r in row["runs"]]
     agree = sum(r["predicted_pio"] == r["flown_pio"] for r in runs)
-    out = [f"verdict agrees in {agree} of {len(runs)} corrector runs"]
+    out = [
+        f"where the what-if speaks ({len(spoken)} sessions), the verdict agrees in {agree} of "
+        f"{len(runs)} corrector runs"
+    ]
     for name in dict.fromkeys(r["name"] for r in runs):
         sub = [r for r in runs if r["name"] == name]
         ok = sum(r["predicted_pio"] == r["flown_pio"] for r in sub)
@@ -204,13 +215,15 @@ def summary(rows: list[dict[str, Any]]) -> str:
         ]
         med = f"{float(np.median(errs)):.2f}" if errs else "-"
         out.append(f"{name}: verdict {ok}/{len(sub)}, median |suppression error| {med}")
-    best = [
-        (row["best"], {r["name"]: r for r in row["runs"]})
-        for row in rows
-        if "runs" in row and row["best"]
-    ]
+    best = [(row["best"], {r["name"]: r for r in row["runs"]}) for row in spoken if row["best"]]
     good = sum(1 for name, by in best if not by[name]["flown_pio"])
-    out.append(f"recommended corrector prevents the flown PIO in {good} of {len(best)} sessions")
+    out.append(f"the recommended corrector prevents the flown PIO in {good} of {len(best)} sessions")
+    if refused:
+        ok = sum(r["predicted_pio"] == r["flown_pio"] for r in refused_runs)
+        out.append(
+            f"in the {len(refused)} refused sessions the numbers it declined to give would have "
+            f"agreed in {ok} of {len(refused_runs)}"
+        )
     return "; ".join(out)
 
 
