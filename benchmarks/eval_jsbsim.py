@@ -345,14 +345,19 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _write(text: str, marker: str) -> None:
-    doc = DOC.read_text(encoding="utf-8")
+    write_section(text, marker, DOC)
+
+
+def write_section(text: str, marker: str, path: Path) -> None:
+    """Replace the text between ``<!-- marker -->`` and ``<!-- /marker -->`` in ``path``."""
+    doc = path.read_text(encoding="utf-8")
     new = re.sub(
         rf"(<!-- {marker} -->\n).*?(<!-- /{marker} -->)",
         lambda m: m.group(1) + text + m.group(2),
         doc,
         flags=re.S,
     )
-    DOC.write_text(new, encoding="utf-8")
+    path.write_text(new, encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from eval_jsbsim import PILOTS, SEEDS, Case, _spec, cases  # noqa: E402
+from eval_jsbsim import PILOTS, SEEDS, Case, _spec, cases, write_section  # noqa: E402
 
 DOC = ROOT / "docs" / "correctors.md"
 MARKER = "eval-whatif-flown"
@@ -47,31 +47,12 @@ MARKER = "eval-whatif-flown"
 
 def _measure(session: Any, start_s: float, end_s: float) -> tuple[float, float]:
     """Amplitude [deg] and frequency [rad/s] of a flown span, measured as the what-if measures."""
-    from pio_inspect.detect.config import DetectConfig
-    from pio_inspect.detect.features import SampledSignal, compute_features
+    from pio_inspect.whatif.replay import measure_span
 
-    cfg = DetectConfig()
-    t = session.time_s
-    if t.size < 10 or t[-1] < start_s:
+    if session.time_s.size < 10 or session.time_s[-1] < start_s:
         return math.nan, math.nan
-    stride = max(round(1.0 / (cfg.grid_rate_hz * (t[1] - t[0]))), 1)
-    ts = t[::stride]
-    feats = compute_features(
-        SampledSignal(ts, session.pilot_rad[::stride]),
-        SampledSignal(ts, session.attitude_rad[::stride] - session.attitude_rad[0]),
-        cfg,
-    )
-    if isinstance(feats, str):
-        return math.nan, math.nan
-    sel = (feats.time_s >= start_s) & (feats.time_s <= end_s)
-    if not np.any(sel):
-        return math.nan, math.nan
-    amp = math.degrees(float(np.percentile(feats.response_amplitude_rad[sel], 90)))
-    hc = feats.half_cycles
-    mid = 0.5 * (hc.start_s + hc.end_s)
-    hs = (mid >= start_s) & (mid <= end_s)
-    freq = float(np.median(hc.frequency_rad_s[hs])) if np.any(hs) else math.nan
-    return amp, freq
+    rel = session.attitude_rad - session.attitude_rad[0]
+    return measure_span(session.time_s, session.pilot_rad, rel, start_s, end_s)
 
 
 def _rms_error(session: Any, a: float, b: float) -> float:
@@ -252,16 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     print(f"({len(rows)} sessions in {time.perf_counter() - t0:.0f} s)")
     if args.write_docs:
-        import re
-
-        doc = DOC.read_text(encoding="utf-8")
-        new = re.sub(
-            rf"(<!-- {MARKER} -->\n).*?(<!-- /{MARKER} -->)",
-            lambda m: m.group(1) + text + m.group(2),
-            doc,
-            flags=re.S,
-        )
-        DOC.write_text(new, encoding="utf-8")
+        write_section(text, MARKER, DOC)
     return 0
 
 

@@ -570,22 +570,40 @@ def measure_replayed_episode(
 ) -> tuple[float, float]:
     """Amplitude [deg] and frequency [rad/s] of a replayed span, measured as episodes are.
 
-    The run's stick (times ``stick_full_scale``, to rad-equivalent) and pitch go through the
-    detector's feature layer (:func:`pio_inspect.detect.features.compute_features`) at its grid
-    rate; the amplitude is the 90th percentile of the band-passed attitude's instantaneous
-    amplitude over ``start_s``-``end_s`` on the run's time axis, the frequency the median
-    frequency of the half-cycles whose middle lies there. A diverged run gives an infinite
-    amplitude; spans that cannot be measured give NaN.
+    The run's stick (times ``stick_full_scale``, to rad-equivalent) and pitch are measured by
+    :func:`measure_span`. A diverged run gives an infinite amplitude.
     """
     if run.verdict.diverged:
         return math.inf, math.nan
+    return measure_span(
+        run.time_s, run.pilot_out_rad * stick_full_scale, run.pitch_rad, start_s, end_s, config
+    )
+
+
+def measure_span(
+    time_s: FloatArray,
+    stick_rad: FloatArray,
+    attitude_rad: FloatArray,
+    start_s: float,
+    end_s: float,
+    config: DetectConfig | None = None,
+) -> tuple[float, float]:
+    """Amplitude [deg] and frequency [rad/s] of ``start_s``-``end_s``, measured as episodes are.
+
+    The stick (rad-equivalent) and the attitude, on a uniform grid ``time_s``, go through the
+    detector's feature layer (:func:`pio_inspect.detect.features.compute_features`) at its grid
+    rate; the amplitude is the 90th percentile of the band-passed attitude's instantaneous
+    amplitude over the span, the frequency the median frequency of the half-cycles whose middle
+    lies in it. NaN where they cannot be measured. (Used for the replays, and for sessions flown
+    in JSBSim to compare with them.)
+    """
     cfg = config or DetectConfig()
-    stride = max(round(1.0 / (cfg.grid_rate_hz * run.dt_s)), 1)
-    t = run.time_s[::stride]
+    if time_s.size < 2:
+        return math.nan, math.nan
+    stride = max(round(1.0 / (cfg.grid_rate_hz * float(time_s[1] - time_s[0]))), 1)
+    t = time_s[::stride]
     feats = compute_features(
-        SampledSignal(t, run.pilot_out_rad[::stride] * stick_full_scale),
-        SampledSignal(t, run.pitch_rad[::stride]),
-        cfg,
+        SampledSignal(t, stick_rad[::stride]), SampledSignal(t, attitude_rad[::stride]), cfg
     )
     if isinstance(feats, str):
         return math.nan, math.nan
