@@ -7,13 +7,16 @@ Times, each the best of ``--repeats``:
     ``FGFDMExec.run()`` 12 000 times with the stick fixed (the floor no session can beat);
 (2) the flown session alone (:func:`pio_inspect.fly.fly_open`: pilot, PCD, actuator and JSBSim);
 (3) the whole session (:func:`pio_inspect.fly.fly`: load, trim, fly) and its truth document;
-(4) the command end to end (``pio-inspect fly ... --out s.csv``) in a fresh process, once.
+(4) the command end to end (``pio-inspect fly ... --out s.csv``) in a fresh process, once;
+(5) the flown session loop with each corrector of the what-if between stick and actuator (its own
+    step, called as plain Python each JSBSim step), against (2).
 Prints wall and CPU seconds and the ratios to (1). Target (the issue): (3) under 2 s.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import subprocess
 import sys
@@ -99,6 +102,23 @@ def main(argv: list[str] | None = None) -> int:
         w0 = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
         cli_w = time.perf_counter() - w0
+    from pio_inspect.loop import PCD, CommandGain, PhaseCompensatedRateLimiter
+
+    comps = {
+        "pcd": PCD(0.8, 0.35),
+        "command_gain": CommandGain(0.5),
+        "phase_compensated_rate_limiter": PhaseCompensatedRateLimiter.for_actuator(20 * D),
+    }
+    with_comp: dict[str, float] = {}
+    for name, comp in comps.items():
+        runs: list[float] = []
+        cspec = dataclasses.replace(spec, compensator=comp)
+        for _ in range(args.repeats):
+            ac = open_aircraft(args.aircraft, cond, dt_s=DT_S)
+            t0 = time.perf_counter()
+            fly_open(ac, cspec)
+            runs.append(time.perf_counter() - t0)
+        with_comp[name] = min(runs)
     b = min(bare_loop)
     s = min(loop)
     print(
@@ -111,6 +131,8 @@ def main(argv: list[str] | None = None) -> int:
         f"  (3) fly() + truth (load, trim)   {whole_w:6.3f} s wall  {whole_c:6.3f} s CPU  ratio {whole_w / b:4.2f}"
     )
     print(f"  (4) pio-inspect fly --out (CLI)  {cli_w:6.3f} s wall (fresh process, imports included)")
+    for name, t in with_comp.items():
+        print(f"  (5) flown loop with {name:<31} {t:6.3f} s wall  ratio to (2) {t / s:4.2f}")
     verdict = "meets" if whole_w < 2.0 else "misses"
     print(f"  target: (3) under 2 s: {verdict} ({whole_w:.2f} s)")
     return 0
