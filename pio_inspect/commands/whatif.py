@@ -56,7 +56,8 @@ def add_compensator_argument(p: Any) -> None:
         metavar="NAME",
         action="append",
         help="also replay this corrector: pcd, pcd_optimised, phase_compensated_rate_limiter, "
-        "command_gain, or all (repeat or separate with commas; default the config's [pcd] only)",
+        "command_gain, any other registered corrector, or all (repeat or separate with commas; "
+        "default the config's [pcd] only)",
     )
 
 
