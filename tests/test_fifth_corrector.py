@@ -114,8 +114,9 @@ def test_whatif_replays_it(lag: ModuleType, tmp_path: Path, capsys: pytest.Captu
 def test_analyse_replays_it_beside_the_pcd(
     lag: ModuleType, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    out = tmp_path / "a.json"
-    rc = main(["analyse", str(SAMPLE), "--compensators", "pcd,lag_prefilter", "--json", str(out)])
+    out, report = tmp_path / "a.json", tmp_path / "a.html"
+    args = ["--compensators", "pcd,lag_prefilter", "--json", str(out), "--report", str(report)]
+    rc = main(["analyse", str(SAMPLE), *args])
     assert rc in (0, 4)
     w = json.loads(out.read_text())["whatif"]
     assert w["run"] is True
@@ -130,6 +131,7 @@ def test_analyse_replays_it_beside_the_pcd(
     assert w["best"] in runs or w["best"] is None
     text = capsys.readouterr().out
     assert "lag_prefilter" in text
+    assert "lag prefilter T 0.1 s" in report.read_text(encoding="utf-8")  # the report's table
 
 
 def test_an_unknown_parameter_names_itself(lag: ModuleType) -> None:
