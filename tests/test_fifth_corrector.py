@@ -143,3 +143,24 @@ def test_an_unknown_parameter_names_itself(lag: ModuleType) -> None:
     with pytest.raises(CompensatorError) as err:
         registry.build_compensator("lag_prefilter:time_constant_s=0", registry.LoopSetting())
     assert err.value.parameter == "time_constant_s"
+
+
+def test_a_module_dropped_into_the_loop_package_is_found_without_an_import(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the registry's discovery imports every module of pio_inspect.loop: a new file there needs no
+    # edit anywhere else (here the package's path gets a temporary folder holding the new module)
+    import sys
+
+    import pio_inspect.loop as loop_pkg
+
+    src = (ROOT / "tests" / "lag_prefilter_corrector.py").read_text(encoding="utf-8")
+    (tmp_path / "dropped_lag.py").write_text(src.replace('"lag_prefilter"', '"dropped_lag"'))
+    monkeypatch.setattr(loop_pkg, "__path__", [*loop_pkg.__path__, str(tmp_path)])
+    monkeypatch.setattr(registry, "_DISCOVERED", False)
+    try:
+        assert "dropped_lag" in registry.names()
+        assert "pio_inspect.loop.dropped_lag" in sys.modules
+    finally:
+        registry.unregister("dropped_lag")
+        sys.modules.pop("pio_inspect.loop.dropped_lag", None)
