@@ -328,6 +328,11 @@ def _summary(doc: dict[str, Any], out: Path | None, stream: Any) -> None:
         f"{doc['rate_saturated_fraction']:.1%} of the time, stick at full travel "
         f"{doc['stick_at_travel_fraction']:.1%}",
     ]
+    comp = doc.get("compensator")
+    if comp is not None:
+        lines.append(
+            f"  corrector between stick and actuator: {_output.terminal_safe(comp['label'], 120)}"
+        )
     hg = doc.get("high_gain")
     if hg is not None:
         f = hg["frequency_rad_s"]
