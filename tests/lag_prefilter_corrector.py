@@ -15,8 +15,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pio_inspect.loop.compensator import StepFunction, check_positive
+from pio_inspect.loop.discrete import low_pass
 from pio_inspect.loop.registry import LoopSetting, corrector, from_dataclass
-from pio_inspect.sim.discrete import low_pass
 
 NAME = "lag_prefilter"
 

@@ -1,4 +1,6 @@
-"""One model of the loop's correctors: the :class:`Compensator` protocol and its implementations.
+"""One model of the loop: the pilot (:class:`Pilot`), the vehicle (:class:`Vehicle`), their
+responses (:mod:`.response`), and the correctors: the :class:`Compensator` protocol and its
+implementations.
 
 - :class:`PCD` (:mod:`.pcd`): the paper's pseudo-linear corrector;
 - :class:`CommandGain` (:mod:`.command_gain`): a stick-gain reduction;
@@ -13,8 +15,10 @@ from __future__ import annotations
 from .command_gain import CommandGain, gain_for_resonance_bound
 from .compensator import STATE_SLOTS, Compensator, CompensatorError, StepFunction, identity_step
 from .pcd import PAPER_PCD, PCD
+from .pilot import Pilot
 from .rate_limiter import PhaseCompensatedRateLimiter, pcrl_df, plain_rate_limiter_df
 from .registry import LoopSetting, NotApplicableError, corrector
+from .vehicle import Vehicle
 
 __all__ = [
     "PAPER_PCD",
@@ -26,7 +30,9 @@ __all__ = [
     "LoopSetting",
     "NotApplicableError",
     "PhaseCompensatedRateLimiter",
+    "Pilot",
     "StepFunction",
+    "Vehicle",
     "corrector",
     "gain_for_resonance_bound",
     "identity_step",

@@ -31,7 +31,7 @@ def pcd_step(c: Sequence[float], s: MutableSequence[float], x: float, x_prev: fl
     """The PCD's step: ``c = (k, W.r, W.phi, W.g0, W.g1)``, ``s[0]`` W's low-pass state.
 
     ``W x = r x + (1 - r) s`` with ``s`` the first-order-hold low pass of ``x``
-    (:func:`pio_inspect.sim.discrete.lead_lag`); the output is ``k |x|`` with the sign of ``W x``
+    (:func:`pio_inspect.loop.discrete.lead_lag`); the output is ``k |x|`` with the sign of ``W x``
     (0 where ``W x`` is 0).
     """
     if k > 0:
@@ -87,7 +87,7 @@ class PCD:
 
     def kernel_params(self, dt_s: float) -> tuple[float, ...]:
         """``(k, W.r, W.phi, W.g0, W.g1)``: the gain and W's first-order-hold coefficients."""
-        from ..sim.discrete import lead_lag
+        from .discrete import lead_lag
 
         w = lead_lag(self.t1_s, self.t2_s, dt_s)
         return (self.k, w.r, w.phi, w.g0, w.g1)

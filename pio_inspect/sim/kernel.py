@@ -3,7 +3,9 @@
 :func:`run_loop` is plain scalar Python: it runs as written when given Python lists (the
 reference loop, see :func:`run_loop_python`) and is compiled by numba (``cache=True``) for the
 fast path :func:`compiled_loop`; both execute the same operations in the same order.
-:func:`compiled_batch` runs many parameter sets in parallel (``numba.prange``).
+:func:`compiled_batch` runs many parameter sets in parallel (``numba.prange``). numba is imported,
+and the kernels compiled (or loaded from its cache), on the first use of a compiled kernel, not
+when this module is imported: a command that never simulates never pays for numba.
 
 Step ``k`` (time ``k dt``), in the order of the loop:
 
