@@ -87,6 +87,7 @@ from ..identify.pilot import (
     simulate_pilot,
 )
 from ..identify.saturation import SaturationReport
+from ..identify.travel import TravelLimit, travel_limit
 from ..identify.vehicle import VehicleModelFit
 from ..loop.compensator import Compensator
 from ..sim import SimulationResult, VerdictOptions
@@ -446,6 +447,37 @@ def _loop(
     )
 
 
+def _with_travel_limit(
+    loop: _Loop,
+    record: LogRecord,
+    stick_name: str,
+    window_s: tuple[float, float],
+    notes: list[str],
+) -> _Loop:
+    """``loop`` with the stick's travel limit, where the log shows the stick held at a stop
+    (:mod:`pio_inspect.identify.travel`), as a position limit of the replayed surface."""
+    stick = record.signals.get(stick_name)
+    if stick is None:
+        return loop
+    sel = (stick.time_s >= window_s[0]) & (stick.time_s <= window_s[1])
+    stops = travel_limit(stick.values[sel])
+    if stops is None:
+        return loop
+    limit = stops.half_travel * loop.scale
+    if not (math.isfinite(limit) and limit > 0):
+        return loop
+    where = " and ".join(f"{v:.3g}" for v in (stops.low, stops.high) if v is not None)
+    notes.append(
+        f"the stick sat at its stop ({where}) {100 * stops.held_share:.0f}% of the window: the "
+        f"replay limits the surface to +-{limit:.3g} ({loop.unit}) from its centre, the stop's "
+        "travel through the actuator."
+    )
+    act = loop.actuator
+    if act.position_limit_rad is not None:
+        limit = min(limit, act.position_limit_rad)
+    return replace(loop, actuator=replace(act, position_limit_rad=limit))
+
+
 def _axis_names(target_name: str) -> tuple[str, str]:
     """Stick and attitude names of the axis whose target is ``target_name``."""
     axis = target_name.removesuffix("_target")
@@ -538,27 +570,72 @@ def episode_pilot(
     cov = np.zeros((4, 4))
     cov[0, 0], cov[3, 3] = kp_sd**2, tau_sd**2
     sel = (t >= span[0]) & (t <= span[1])
-    model = simulate_pilot(params, flown.error - flown.error.mean(), flown.grid.dt_s)
+    centred = flown.error - flown.error.mean()
+    stops = travel_limit(flown.stick[sel])
+    gain_note = ""
+    if stops is not None:
+        # the describing function is the clipped pilot's; the replay has the stop, so it needs the
+        # pilot's own gain: the least-squares gain over the samples off the stop
+        params, gain_note = _gain_off_stops(params, stops, centred, flown.stick, sel, flown.grid.dt_s)
+        kp_sd = rel * params.kp
+        cov[0, 0] = kp_sd**2
+    model = simulate_pilot(params, centred, flown.grid.dt_s)
     offset = float(np.mean(flown.stick[sel] - model[sel]))
+    flown_model = model[sel] + offset
+    if stops is not None:
+        flown_model = stops.clip(flown_model)
     fit = replace(
         base,
         params=params,
         std=PilotParams(kp_sd, 0.0, 0.0, tau_sd),
         covariance=tuple(tuple(float(v) for v in row) for row in cov),
-        vaf=vaf(flown.stick[sel], model[sel] + offset),
+        vaf=vaf(flown.stick[sel], flown_model),
         window_s=span,
         notes=(
             *base.notes,
             f"gain and delay pinned to the describing function measured in the episode at "
             f"{w:.2f} rad/s: |Wp| {point.gain:.3g} ± {point.gain_std:.2g}, phase "
             f"{point.phase_deg:.0f} ± {point.phase_std_deg:.1f} deg (lead-lag pair of the "
-            f"{base.window_s[0]:.0f}-{base.window_s[1]:.0f} s fit kept).",
+            f"{base.window_s[0]:.0f}-{base.window_s[1]:.0f} s fit kept){gain_note}.",
         ),
     )
     if vehicle is not None:
         v = replace(vehicle, num=tuple(stick_sign * c for c in vehicle.num))
         fit = fit.with_loop(*loop_margins(params, v))
     return fit, point
+
+
+#: The gain off the stops is taken only where at least this share of the episode is off them. [-]
+_MIN_OFF_STOP_SHARE = 0.2
+
+
+def _gain_off_stops(
+    params: PilotParams,
+    stops: TravelLimit,
+    error: FloatArray,
+    stick: FloatArray,
+    sel: np.ndarray,
+    dt_s: float,
+) -> tuple[PilotParams, str]:
+    """``params`` with the gain that fits the stick where it is off its stops (least squares with
+    an offset, the pinned lead-lag and delay), and a note; ``params`` unchanged where too few
+    samples are off the stops or the gain is not positive."""
+    free = sel & stops.off_stops(stick)
+    n_sel = int(np.count_nonzero(sel))
+    if n_sel == 0 or np.count_nonzero(free) < _MIN_OFF_STOP_SHARE * n_sel:
+        return params, ""
+    shape = simulate_pilot(replace(params, kp=1.0), error, dt_s)
+    design = np.column_stack([shape[free], np.ones(int(np.count_nonzero(free)))])
+    kp = float(np.linalg.lstsq(design, stick[free], rcond=None)[0][0])
+    if not (math.isfinite(kp) and kp > 0):
+        return params, ""
+    share = 100 * (1 - np.count_nonzero(free) / n_sel)
+    note = (
+        f"; the stick sat at its stop {share:.0f}% of the episode, so the gain, {params.kp:.3g} "
+        f"from the describing function of the clipped stick, is the {kp:.3g} that fits the "
+        "samples off the stop (the replay has the stop)"
+    )
+    return replace(params, kp=kp), note
 
 
 def measure_replayed_episode(
@@ -798,6 +875,7 @@ def predict_whatif(
         raise AnalysisError(f"no what-if: the log gave no {which} to replay.")
     notes: list[str] = []
     loop = _loop(record, vehicle, saturation, stick_sign, stick_full_scale_rad, notes)
+    loop = _with_travel_limit(loop, record, _axis_names(target_name)[0], window_s, notes)
     if loop.split:
         where = ", the rate limit on the actuator's output" if loop.actuator.rate_limit_rad_s else ""
         notes.append(
