@@ -1,7 +1,7 @@
 """Accuracy on independent physics: detection and identification on sessions flown in JSBSim.
 
     python benchmarks/eval_jsbsim.py [--jobs 2] [--seeds 1|2] [--write-docs]
-    python benchmarks/eval_jsbsim.py --whatif [--jobs 1] [--write-docs]
+    python benchmarks/eval_jsbsim.py --whatif [--whatif-seed 12] [--jobs 1] [--write-docs]
 
 The held-out set (nothing in pio-inspect was tuned on it; the grid below is fixed): five JSBSim
 aircraft at a cruise condition each, two McRuer pilots (lead, lag, delay), two remnant seeds, and
@@ -306,10 +306,18 @@ def main(argv: list[str] | None = None) -> int:
         help="instead: fly each aircraft's PIO session (first pilot, first seed) again with the "
         "paper's PCD and compare with analyse's what-if",
     )
+    ap.add_argument(
+        "--whatif-seed",
+        type=int,
+        default=SEEDS[1],
+        choices=SEEDS,
+        help="the remnant seed of the --whatif sessions (default %(default)s: the replay's stick "
+        "travel limit was found on seed 11, so the table is measured on the other)",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     if args.whatif:
-        subset = [c for c in cases() if c.pio and c.pilot == PILOTS[0] and c.seed == SEEDS[0]]
+        subset = [c for c in cases() if c.pio and c.pilot == PILOTS[0] and c.seed == args.whatif_seed]
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             wrows = list(pool.map(run_whatif, subset))
         text = whatif_table(wrows) + "\n"

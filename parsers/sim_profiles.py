@@ -12,10 +12,14 @@ its file name) and its columns are mapped to canonical signals with their units 
   per logged property, titled by its path unless the user gave a title (``/orientation/pitch-deg``,
   ``/controls/flight/elevator``); the delimiter is the log's own (``,`` by default). FlightGear's
   ``/controls/flight/elevator`` is -1 with the stick fully back (nose up): flipped.
-- **X-Plane** "Data Output" to ``Data.txt``: ``|``-separated cells padded with spaces; header tokens
-  are ``name,unit`` padded with underscores (``_real,_time``, ``pitch,__deg``, ``____Q,rad/s``,
-  ``_elev,_yoke``). The reader first rewrites such a file into plain CSV (same lines, tokens as
-  ``name unit``, e.g. ``pitch deg``), then maps it. X-Plane's yoke ratio is positive pulled (nose up).
+- **X-Plane** "Data Output" to ``Data.txt``: a blank first line, then a header of ``name,unit``
+  tokens padded with underscores to 5+5 characters (``_real,_time``, ``pitch,__deg``,
+  ``____Q,rad/s``, ``_elev,stick``), each right-aligned in 13 characters and followed by ``" | "``;
+  every row the same, numbers as ``%13.5f | `` (so each line ends in ``"| "``), CRLF line ends. The
+  reader first rewrites such a file into plain CSV (same lines, tokens as ``name unit``, e.g.
+  ``pitch deg``), then maps it. X-Plane's stick ratio is taken as positive pulled (nose up); the
+  surface ratio's sign is X-Plane's own (the analysis does not depend on it: the what-if takes the
+  sign from the fitted actuator gain).
 
 :func:`recognise` returns the :class:`SimulatorProfile` of a header, or None.
 """
@@ -109,13 +113,18 @@ _FLIGHTGEAR: dict[str, tuple[tuple[str, str, float], ...]] = {
 }
 
 #: X-Plane tokens after :func:`xplane_token` (``pitch,__deg`` -> ``pitch deg``); units from the token.
+#: Body rates are ``____Q,rad/s`` in older versions and ``____Q,deg/s`` in X-Plane 12; the
+#: "Joystick" data set writes the stick as ``_elev,stick`` / ``ailrn,stick`` (ratio, -1..1) and the
+#: control-surface set the surface as ``_elev,_surf`` (ratio) or ``elev1,__deg``.
 _XPLANE: dict[str, tuple[tuple[str, str, float], ...]] = {
     "pitch": (("pitch deg", "deg", 1.0),),
     "roll": (("roll deg", "deg", 1.0),),
     "pitch_rate": (("Q rad/s", "rad/s", 1.0), ("Q deg/s", "deg/s", 1.0)),
     "roll_rate": (("P rad/s", "rad/s", 1.0), ("P deg/s", "deg/s", 1.0)),
-    "stick_pitch": (("elev yoke", "1", 1.0),),
-    "stick_roll": (("ailrn yoke", "1", 1.0),),
+    "stick_pitch": (("elev stick", "1", 1.0),),
+    "stick_roll": (("ailrn stick", "1", 1.0),),
+    "elevator": (("elev surf", "1", 1.0),),
+    "aileron": (("ailrn surf", "1", 1.0),),
 }
 _XPLANE_TIME = ("totl time", "real time", "missn time")
 

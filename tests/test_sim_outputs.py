@@ -100,7 +100,7 @@ def test_flightgear_log_reads_with_units_and_sign(tmp_path: Path, delimiter: str
 
 def test_xplane_data_txt_reads(tmp_path: Path) -> None:
     tokens = ["_real,_time", "_totl,_time", "____Q,rad/s", "____P,rad/s", "____R,rad/s"]
-    tokens += ["pitch,__deg", "_roll,__deg", "hding,_true", "_elev,_yoke", "ailrn,_yoke"]
+    tokens += ["pitch,__deg", "_roll,__deg", "hding,_true", "_elev,stick", "ailrn,stick"]
     rows = ["".join(f"{tok:>14}|" for tok in tokens)]
     for k in range(100):
         t = 100.0 + 0.1 * k
@@ -116,6 +116,64 @@ def test_xplane_data_txt_reads(tmp_path: Path) -> None:
     assert rec.signals["stick_pitch"].values[0] == pytest.approx(0.25)
     assert rec.duration_s == pytest.approx(9.9)
     assert any("X-Plane" in d.message for d in rec.diagnostics)
+
+
+def _xplane_data_txt(tokens: list[str], rows: list[list[float]]) -> bytes:
+    """A Data.txt as X-Plane's "Data Output" writes it to disk: a blank first line; the header's
+    tokens each right-aligned in 13 characters and followed by " | "; every row's numbers as
+    "%13.5f | "; CRLF line ends. (Checked against public readers of real files, which split the
+    lines on "|" and strip the cells, and whose token lists give the names used here, e.g.
+    "_elev,stick" for the joystick's pitch ratio and "____Q,deg/s" for X-Plane 12's pitch rate.)"""
+    lines = ["", "".join(f"{tok:>13} | " for tok in tokens)]
+    lines += ["".join(f"{v:13.5f} | " for v in row) for row in rows]
+    return ("\r\n".join(lines) + "\r\n").encode("ascii")
+
+
+@pytest.mark.parametrize("rate_token", ["____Q,rad/s", "____Q,deg/s"])
+def test_xplane_data_txt_in_the_exact_written_format(tmp_path: Path, rate_token: str) -> None:
+    tokens = ["_real,_time", "_totl,_time", "missn,_time", "_Vind,_kias", "Vtrue,_ktas"]
+    tokens += ["Gload,norml", rate_token, "____P,deg/s" if "deg" in rate_token else "____P,rad/s"]
+    tokens += ["pitch,__deg", "_roll,__deg", "hding,_true", "_elev,stick", "ailrn,stick"]
+    tokens += ["_elev,_surf", "ailrn,_surf"]
+    per_rad = 1.0 if "rad" in rate_token else 180.0 / math.pi
+    t = 250.0 + 0.05 * np.arange(400)  # X-Plane's clocks run from when it was started
+    w = 1.5
+    rows = [
+        [
+            tk + 3.0,
+            tk,
+            tk - 200.0,
+            110.0,
+            118.0,
+            1.0,
+            per_rad * 0.03 * math.cos(w * tk),
+            0.0,
+            math.degrees(0.02 * math.sin(w * tk)),
+            -1.0,
+            90.0,
+            0.3 * math.sin(w * tk + 0.4),
+            0.0,
+            0.25 * math.sin(w * tk + 0.2),
+            0.0,
+        ]
+        for tk in t
+    ]
+    path = tmp_path / "Data.txt"
+    path.write_bytes(_xplane_data_txt(tokens, rows))
+    assert detect_format(path) == "csv"
+    rec = read_log(path)
+    assert rec.duration_s == pytest.approx(0.05 * 399)
+    time_s = rec.signals["pitch"].time_s
+    assert np.allclose(np.diff(time_s), 0.05, atol=1e-6)
+    tt = time_s - time_s[0] + t[0]  # the total time column, from its first row
+    assert np.allclose(rec.signals["pitch"].values, 0.02 * np.sin(w * tt), atol=2e-7)
+    assert np.allclose(rec.signals["pitch_rate"].values, 0.03 * np.cos(w * tt), atol=1e-5)
+    assert np.allclose(rec.signals["stick_pitch"].values, 0.3 * np.sin(w * tt + 0.4), atol=1e-5)
+    assert rec.signals["stick_pitch"].unit == "1"
+    assert np.allclose(rec.signals["elevator"].values, 0.25 * np.sin(w * tt + 0.2), atol=1e-5)
+    assert rec.signals["roll"].values[0] == pytest.approx(math.radians(-1.0))
+    assert any("X-Plane" in d.message for d in rec.diagnostics)
+    assert not rec.damaged
 
 
 def test_semicolon_with_decimal_commas(tmp_path: Path) -> None:
