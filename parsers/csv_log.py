@@ -93,8 +93,11 @@ TIME_COLUMNS: dict[str, float] = {"time_s": 1.0, "time_ms": 1e-3, "time_us": 1e-
 UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
     ("_deg_s", "deg/s"),
     ("_rad_s", "rad/s"),
+    ("_ft_s", "ft/s"),
+    ("_m_s", "m/s"),
     ("_deg", "deg"),
     ("_rad", "rad"),
+    ("_kt", "kt"),
 )
 
 _ANGLE = frozenset({"deg", "rad"})
@@ -115,6 +118,7 @@ SIGNAL_UNITS: dict[str, frozenset[str]] = {
     "aileron_cmd": _INPUT,
     "elevator": _INPUT,
     "aileron": _INPUT,
+    "airspeed": frozenset({"m/s", "kt", "ft/s"}),
 }
 
 #: A file larger than this is refused rather than read into memory. [bytes]

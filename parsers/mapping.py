@@ -10,7 +10,7 @@ Two sources, in order of precedence:
        reversed = false
        [signals.pitch]
        source = "ATT.Pitch"
-       unit = "deg"                         # deg | rad | deg/s | rad/s | 1
+       unit = "deg"                         # deg | rad | deg/s | rad/s | 1 (airspeed: m/s | kt | ft/s)
        scale = 1.0                          # multiplies the value after the unit conversion
 
 2. ArduPilot's own parameters (:func:`ardupilot_channels`): ``RCMAP_PITCH`` / ``RCMAP_ROLL`` pick the
@@ -54,13 +54,16 @@ ELEVATOR_FUNCTION = 19
 AILERON_FUNCTION = 4
 _DEFAULT_PWM = (1100.0, 1500.0, 1900.0)
 
-UnitName = Literal["deg", "rad", "deg/s", "rad/s", "1"]
+UnitName = Literal["deg", "rad", "deg/s", "rad/s", "1", "m/s", "kt", "ft/s"]
 _UNIT_FACTORS: dict[str, tuple[float, str]] = {
     "deg": (math.pi / 180.0, "rad"),
     "rad": (1.0, "rad"),
     "deg/s": (math.pi / 180.0, "rad/s"),
     "rad/s": (1.0, "rad/s"),
     "1": (1.0, "1"),
+    "m/s": (1.0, "m/s"),
+    "kt": (1852.0 / 3600.0, "m/s"),
+    "ft/s": (0.3048, "m/s"),
 }
 
 

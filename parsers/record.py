@@ -70,6 +70,8 @@ CANONICAL_SIGNALS: dict[str, str] = {
     "aileron_cmd": "1",
     "elevator": "1",
     "aileron": "1",
+    # The airspeed (true where the log gives it, else indicated): the criteria's nz needs it.
+    "airspeed": "m/s",
     # The autopilot's own loop (flight events, pio_inspect.events): what it asked for, what it did.
     "pitch_desired": "rad",
     "roll_desired": "rad",

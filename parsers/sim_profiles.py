@@ -99,6 +99,11 @@ _JSBSIM: dict[str, tuple[tuple[str, str, float], ...]] = {
         ("/fdm/jsbsim/fcs/left-aileron-pos-rad", "rad", 1.0),
         ("/fdm/jsbsim/fcs/left-aileron-pos-deg", "deg", 1.0),
     ),
+    # the true airspeed: the velocities group's V_{Total}, else the vt-fps property
+    "airspeed": (
+        ("V_{Total} (ft/s)", "ft/s", 1.0),
+        ("/fdm/jsbsim/velocities/vt-fps", "ft/s", 1.0),
+    ),
 }
 
 _FLIGHTGEAR: dict[str, tuple[tuple[str, str, float], ...]] = {
@@ -110,6 +115,7 @@ _FLIGHTGEAR: dict[str, tuple[tuple[str, str, float], ...]] = {
     "stick_roll": (("/controls/flight/aileron", "1", 1.0), *_JSBSIM["stick_roll"][1:]),
     "elevator": (("/surface-positions/elevator-pos-norm", "1", -1.0), *_JSBSIM["elevator"][1:]),
     "aileron": (("/surface-positions/left-aileron-pos-norm", "1", 1.0), *_JSBSIM["aileron"][1:]),
+    "airspeed": (("/velocities/airspeed-kt", "kt", 1.0), *_JSBSIM["airspeed"][1:]),
 }
 
 #: X-Plane tokens after :func:`xplane_token` (``pitch,__deg`` -> ``pitch deg``); units from the token.
@@ -125,6 +131,7 @@ _XPLANE: dict[str, tuple[tuple[str, str, float], ...]] = {
     "stick_roll": (("ailrn stick", "1", 1.0),),
     "elevator": (("elev surf", "1", 1.0),),
     "aileron": (("ailrn surf", "1", 1.0),),
+    "airspeed": (("Vtrue ktas", "kt", 1.0), ("Vind kias", "kt", 1.0)),
 }
 _XPLANE_TIME = ("totl time", "real time", "missn time")
 

@@ -160,6 +160,10 @@ class AnalysisResult:
     flight_events
         Loss of control, control saturation, attitude tracking, a log that ends in flight
         (:mod:`pio_inspect.events`), or None when not searched.
+    airspeed_m_s
+        The median of the log's ``airspeed`` signal over the window (true airspeed where the log
+        gives it, else indicated), or None without one: the PIO criteria's normal acceleration
+        (CAP, the Smith-Geddes phase parameter) needs it. [m/s]
     """
 
     file: str
@@ -179,6 +183,7 @@ class AnalysisResult:
     time_origin_s: float | None = None
     time_origin_clock: str = ""
     flight_events: FlightEvents | None = None
+    airspeed_m_s: float | None = None
 
     @property
     def kp_unit(self) -> str:
@@ -232,6 +237,7 @@ class AnalysisResult:
             "time_origin_s": self.time_origin_s,
             "time_origin_clock": self.time_origin_clock,
             "window_s": list(self.window_s),
+            "airspeed_m_s": self.airspeed_m_s,
             "pilot_model": None if self.pilot_model is None else self._pilot_dict(self.pilot_model),
             "vehicle_model": None if self.vehicle_model is None else self.vehicle_model.to_dict(),
             "rate_saturation": None if self.rate_saturation is None else self.rate_saturation.to_dict(),
@@ -701,4 +707,23 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         time_origin_s=record.time_origin_s,
         time_origin_clock=record.time_origin_clock,
         flight_events=events,
+        airspeed_m_s=log_airspeed(record, window),
     )
+
+
+#: The fewest airspeed samples in the window that give an airspeed. [-]
+_MIN_AIRSPEED_SAMPLES = 10
+
+
+def log_airspeed(record: LogRecord, window_s: tuple[float, float]) -> float | None:
+    """The median of the record's ``airspeed`` [m/s] over ``window_s`` [s], or None without at least
+    :data:`_MIN_AIRSPEED_SAMPLES` finite, positive samples there."""
+    sig = record.signals.get("airspeed")
+    if sig is None or sig.unit != "m/s":
+        return None
+    sel = (sig.time_s >= window_s[0]) & (sig.time_s <= window_s[1])
+    v = sig.values[sel]
+    v = v[np.isfinite(v) & (v > 0)]
+    if v.size < _MIN_AIRSPEED_SAMPLES:
+        return None
+    return float(np.median(v))

@@ -66,7 +66,8 @@ def test_roundtrip(tmp_path: Path, degrees: bool) -> None:
 def test_writer_columns_and_nan(tmp_path: Path) -> None:
     assert column_name("roll_rate", degrees=False) == "roll_rate_rad_s"
     assert column_name("aileron_cmd") == "aileron_cmd"
-    assert len(set(COLUMN_ORDER)) == 12
+    assert len(set(COLUMN_ORDER)) == 13  # the twelve stick, attitude, rate, surface signals and airspeed
+    assert column_name("airspeed") == "airspeed_m_s"
     t = np.arange(4) * 0.1
     hist = FlightHistory(t, {"pitch": np.array([0.0, np.nan, 0.2, 0.3])})
     path = tmp_path / "nan.csv"

@@ -172,6 +172,8 @@ def test_xplane_data_txt_in_the_exact_written_format(tmp_path: Path, rate_token:
     assert rec.signals["stick_pitch"].unit == "1"
     assert np.allclose(rec.signals["elevator"].values, 0.25 * np.sin(w * tt + 0.2), atol=1e-5)
     assert rec.signals["roll"].values[0] == pytest.approx(math.radians(-1.0))
+    # the true airspeed (Vtrue,_ktas) before the indicated one (_Vind,_kias), in m/s
+    assert rec.signals["airspeed"].values[0] == pytest.approx(118.0 * 1852.0 / 3600.0)
     assert any("X-Plane" in d.message for d in rec.diagnostics)
     assert not rec.damaged
 

@@ -33,6 +33,7 @@ COLUMN_ORDER: tuple[str, ...] = (
     "roll_target",
     "aileron_cmd",
     "aileron",
+    "airspeed",
 )
 
 _ANGLES = frozenset({"pitch", "roll", "pitch_target", "roll_target"})
@@ -47,6 +48,8 @@ def column_name(signal: str, *, degrees: bool = True) -> str:
         return f"{signal}_deg" if degrees else f"{signal}_rad"
     if signal in _RATES:
         return f"{signal}_deg_s" if degrees else f"{signal}_rad_s"
+    if signal == "airspeed":
+        return "airspeed_m_s"
     if signal in COLUMN_ORDER:
         return signal
     raise ValueError(f"{signal!r} is not a canonical signal; expected one of {list(COLUMN_ORDER)}")

@@ -131,6 +131,9 @@ def history(session: FlownSession) -> FlightHistory:
         session.command_rad / fs,
         session.surface_rad / fs,
     )
+    signals = dict(zip(names, values, strict=True))
+    # JSBSim's calibrated airspeed (the criteria's nz needs an airspeed: docs/pio-criteria.md)
+    signals["airspeed"] = session.airspeed_m_s
     spec = session.spec
     texts: list[tuple[float, str]] = [
         (0.0, f"pio-inspect fly {spec.aircraft} {spec.axis}, stick full scale {fs * _DEG:.1f} deg")
@@ -142,7 +145,7 @@ def history(session: FlownSession) -> FlightHistory:
         texts.append((session.stop.time_s, session.stop.text[:50]))
     return FlightHistory(
         time_s=session.time_s,
-        signals=dict(zip(names, values, strict=True)),
+        signals=signals,
         texts=tuple(texts),
     )
 

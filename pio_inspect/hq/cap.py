@@ -76,20 +76,26 @@ def cap_criterion(
     *,
     category: CapCategory = "A",
     levels_table: LevelsTable | None = None,
+    no_airspeed_reason: str | None = None,
 ) -> CapResult:
-    """The CAP criterion of a vehicle at ``airspeed_m_s`` [m/s] (None: not applicable)."""
+    """The CAP criterion of a vehicle at ``airspeed_m_s`` [m/s] (None: not applicable).
+
+    ``no_airspeed_reason`` replaces the reason given without an airspeed (for a vehicle identified
+    from a log: ``"not judged: no airspeed in the log"``).
+    """
     levels = cap_levels(levels_table)
     sp = short_period(vehicle)
     if isinstance(sp, str) or airspeed_m_s is None:
         why = (
-            sp
+            f"not applicable: {sp}"
             if isinstance(sp, str)
-            else "no airspeed is given ([vehicle] airspeed_m_s), so n/alpha is unknown"
+            else no_airspeed_reason
+            or "not applicable: no airspeed is given ([vehicle] airspeed_m_s), so n/alpha is unknown"
         )
         partial = sp if isinstance(sp, ShortPeriod) else None
         return CapResult(
             False,
-            f"not applicable: {why}",
+            why,
             partial.omega_rad_s if partial else None,
             partial.damping if partial else None,
             partial.t_theta2_s if partial else None,

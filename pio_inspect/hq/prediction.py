@@ -50,16 +50,22 @@ def response_pio_criteria(
     vehicle: VehicleConfig,
     category: CapCategory = "A",
     levels_table: LevelsTable | None = None,
+    no_airspeed_reason: str | None = None,
 ) -> PioCriteria:
     """The criteria of a stick-to-pitch-attitude response ``theta`` (low-frequency gain positive).
 
     ``period`` is the vehicle's short-period form (or why it has none), ``vehicle`` its rate model
-    (for CAP) and ``integrators`` the poles of ``theta`` at the origin.
+    (for CAP) and ``integrators`` the poles of ``theta`` at the origin. ``no_airspeed_reason``
+    replaces the reason CAP and the phase parameter give without an airspeed.
     """
     if isinstance(period, str):
         nz_fn, nz_reason = None, f"no normal acceleration: {period}"
     elif airspeed_m_s is None:
-        nz_fn, nz_reason = None, "no normal acceleration: no airspeed is given ([vehicle] airspeed_m_s)"
+        nz_fn, nz_reason = (
+            None,
+            no_airspeed_reason
+            or "no normal acceleration: no airspeed is given ([vehicle] airspeed_m_s)",
+        )
     else:
         sp, v = period, airspeed_m_s
 
@@ -72,7 +78,13 @@ def response_pio_criteria(
         smith_geddes=smith_geddes_criterion(
             theta, nz_fn=nz_fn, nz_reason=nz_reason, levels_table=levels_table
         ),
-        cap=cap_criterion(vehicle, airspeed_m_s, category=category, levels_table=levels_table),
+        cap=cap_criterion(
+            vehicle,
+            airspeed_m_s,
+            category=category,
+            levels_table=levels_table,
+            no_airspeed_reason=no_airspeed_reason,
+        ),
     )
 
 

@@ -9,8 +9,12 @@ A vehicle ``q/stick = K (s + 1/T_theta2) / (s^2 + 2 zeta omega s + omega^2)`` (n
   attack, and the normal acceleration at the centre of gravity, ``nz = (V/g) d(gamma)/dt`` with
   ``gamma/theta = 1/(T_theta2 s + 1)``.
 
-Other shapes (a pure integrator, a third-order model, a real-pole pair) have no such parameters;
-:func:`short_period` then says why.
+An overdamped pair (real roots, ``zeta >= 1``) is still this form: ``omega_sp`` is the square root
+of the roots' product and ``zeta_sp`` above 1, where the CAP chart's damping lines still reach (a
+JSBSim F-4N at 300 kt identifies with ``zeta`` about 1.3; without the form neither CAP nor the
+Smith-Geddes phase parameter, hence no Smith-Geddes Level, could be given for it). Other shapes (a
+pure integrator, a third-order model, an unstable denominator, a zero in the right half plane)
+have no such parameters; :func:`short_period` then says why.
 """
 
 from __future__ import annotations
@@ -75,8 +79,8 @@ def short_period(vehicle: VehicleConfig) -> ShortPeriod | str:
         )
     a2, a1, a0 = den
     b1, b0 = num
-    if a0 / a2 <= 0.0 or (a1 / a2) ** 2 >= 4.0 * a0 / a2:
-        return "the vehicle's denominator has real roots, not an oscillatory short-period pair"
+    if a0 / a2 <= 0.0 or a1 / a2 <= 0.0:
+        return "the vehicle's denominator is not stable (a short-period pair has a0, a1 > 0)"
     if b0 / b1 <= 0.0:
         return "the vehicle's numerator zero is not in the left half plane, so T_theta2 is undefined"
     omega = math.sqrt(a0 / a2)

@@ -17,8 +17,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from parsers.record import FloatArray
+
+BoolArray = npt.NDArray[np.bool_]
 
 __all__ = ["HELD_TOLERANCE", "MIN_HELD_SHARE", "TravelLimit", "travel_limit"]
 
@@ -54,7 +57,7 @@ class TravelLimit:
         sides = [abs(v - self.centre) for v in (self.low, self.high) if v is not None]
         return float(np.mean(sides))
 
-    def off_stops(self, values: FloatArray, tolerance: float = 1e-3) -> np.ndarray:
+    def off_stops(self, values: FloatArray, tolerance: float = 1e-3) -> BoolArray:
         """True for the samples of ``values`` that are not at a held stop (within ``tolerance``
         of the travel from the centre). [stick unit]"""
         v = np.asarray(values, dtype=float)
@@ -64,13 +67,13 @@ class TravelLimit:
             free &= v > self.low + tol
         if self.high is not None:
             free &= v < self.high - tol
-        return free
+        return np.asarray(free, dtype=np.bool_)
 
     def clip(self, values: FloatArray) -> FloatArray:
         """``values`` clipped to the held stops. [stick unit]"""
         lo = -np.inf if self.low is None else self.low
         hi = np.inf if self.high is None else self.high
-        return np.clip(np.asarray(values, dtype=float), lo, hi)
+        return np.asarray(np.clip(np.asarray(values, dtype=float), lo, hi), dtype=np.float64)
 
 
 def travel_limit(values: FloatArray) -> TravelLimit | None:

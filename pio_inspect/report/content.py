@@ -971,7 +971,7 @@ def _criteria_finding(inp: ReportInput) -> Finding:
     key, heading = "pio_criteria", "PIO-prediction criteria (identified vehicle)"
     if inp.vehicle_model is None:
         return Finding(key, heading, "", missing=inp.reason("bandwidth"))
-    c = pio_criteria(inp.vehicle_model)
+    c = pio_criteria(inp.vehicle_model, inp.airspeed_m_s)
     ns, sg, cap = c.neal_smith, c.smith_geddes, c.cap
 
     def level(v: int | None) -> str:
@@ -987,10 +987,15 @@ def _criteria_finding(inp: ReportInput) -> Finding:
     sg_text = (
         f"phase {sg.phase_deg:.0f}° at {sg.criterion_frequency_rad_s:.2f} rad/s: "
         + ("attitude PIO predicted" if sg.attitude_pio else "no attitude PIO predicted")
-        + f", {level(sg.level)}"
+        + f", {level(sg.level)}; phase parameter "
+        + (
+            f"{sg.phase_parameter_deg:.0f}°"
+            if sg.phase_parameter_deg is not None
+            else display_text(sg.phase_parameter_reason, 120)
+        )
     )
     cap_text = (
-        f"CAP {cap.cap:.2f}: {level(cap.level)}"
+        f"CAP {cap.cap:.2f} at {cap.airspeed_m_s or math.nan:.0f} m/s: {level(cap.level)}"
         if cap.applicable and cap.cap is not None
         else display_text(cap.reason, 200)
     )

@@ -268,11 +268,17 @@ def bandwidth_chart(vehicle: VehicleModelSummary, category: str = "A") -> Bandwi
     )
 
 
-def pio_criteria(vehicle: VehicleModelSummary) -> PioCriteria:
+#: What CAP and the Smith-Geddes phase parameter say for an identified vehicle without airspeed.
+NO_LOG_AIRSPEED = "not judged: no airspeed in the log"
+
+
+def pio_criteria(vehicle: VehicleModelSummary, airspeed_m_s: float | None = None) -> PioCriteria:
     """Neal-Smith, Smith-Geddes and CAP (:mod:`pio_inspect.hq.prediction`) of the identified vehicle.
 
-    No airspeed comes with an identified model, so CAP and the Smith-Geddes phase parameter say
-    they do not apply; the judged response is the stick-to-attitude one of the bandwidth chart.
+    ``airspeed_m_s`` is the log's (:func:`pio_inspect.analysis.log_airspeed`) [m/s]: CAP and the
+    Smith-Geddes phase parameter need it for the normal acceleration, and without it say
+    :data:`NO_LOG_AIRSPEED`. The judged response is the stick-to-attitude one of the bandwidth
+    chart.
     """
     rate = VehicleConfig(num=tuple(vehicle.num), den=tuple(vehicle.den), delay_s=vehicle.delay_s)
     sign = low_frequency_sign(rate.num, rate.den)
@@ -284,6 +290,7 @@ def pio_criteria(vehicle: VehicleModelSummary) -> PioCriteria:
         theta,
         integrators=integrator_count(rate),
         period=short_period(rate),
-        airspeed_m_s=None,
+        airspeed_m_s=airspeed_m_s,
         vehicle=rate,
+        no_airspeed_reason=NO_LOG_AIRSPEED,
     )

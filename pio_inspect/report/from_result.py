@@ -479,7 +479,16 @@ def report_input_from_result(
         flight_events=_flight_events(doc.get("flight_events")),
         headline=headline,
         clock=clock,
+        airspeed_m_s=_positive(doc.get("airspeed_m_s")),
     )
+
+
+def _positive(raw: Any) -> float | None:
+    """A positive finite number from the document, else None."""
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+        return None
+    v = float(raw)
+    return v if math.isfinite(v) and v > 0 else None
 
 
 def _flight_events(raw: Any) -> tuple[FlightEvent, ...] | None:

@@ -453,6 +453,9 @@ class ReportInput:
         Intervals a detector fired in that were set aside, with the reason.
     pilot_model, vehicle_model, rate_saturation, whatif
         Findings, or None when not available.
+    airspeed_m_s
+        The log's airspeed over the window (``analyse --json`` ``airspeed_m_s``), for the PIO
+        criteria's normal acceleration; None without one. [m/s]
     pilot_windows
         Sliding-window pilot fits (how the pilot's gain moved), possibly empty.
     pilot_fit, bode, nyquist, whatif_replay, bandwidth
@@ -480,6 +483,7 @@ class ReportInput:
     vehicle_model: VehicleModelSummary | None = None
     rate_saturation: RateSaturationSummary | None = None
     whatif: WhatIfSummary | None = None
+    airspeed_m_s: float | None = None
     pilot_fit: PilotFit | None = None
     bode: tuple[FrequencyCurve, ...] | None = None
     nyquist: tuple[Curve, ...] | None = None
