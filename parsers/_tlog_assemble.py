@@ -38,6 +38,7 @@ DEFAULT_MESSAGES: tuple[str, ...] = (
     "STATUSTEXT",
     "ATTITUDE_TARGET",
     "EXTENDED_SYS_STATE",
+    "VFR_HUD",
 )
 #: MAV_LANDED_STATE_ON_GROUND; 0 is UNDEFINED (no information).
 _LANDED_ON_GROUND = 1
@@ -183,6 +184,17 @@ def _default_signals(b: _Builder) -> None:
             b.add(
                 canonical, "ATTITUDE", every, att.fields[fld].astype(np.float64), unit, f"ATTITUDE.{fld}"
             )
+    if b.has("VFR_HUD") and "airspeed" in b.tables["VFR_HUD"].fields:
+        # the autopilot's airspeed (true or indicated per its sensor), m/s
+        hud = b.tables["VFR_HUD"]
+        b.add(
+            "airspeed",
+            "VFR_HUD",
+            np.ones(hud.size, dtype=bool),
+            hud.fields["airspeed"].astype(np.float64),
+            "m/s",
+            "VFR_HUD.airspeed",
+        )
     ch = b.channels
     for canonical, channel in (("stick_pitch", ch.pitch_rc), ("stick_roll", ch.roll_rc)):
         fld = f"chan{channel}_raw"

@@ -132,3 +132,24 @@ def test_a_flown_session_carries_its_airspeed_to_the_criteria(tmp_path: Path) ->
     c = pio_criteria(VehicleModelSummary(tuple(vm.num), tuple(vm.den), vm.delay_s), res.airspeed_m_s)
     assert c.smith_geddes.phase_parameter_deg is not None
     assert c.smith_geddes.level is not None
+
+
+@pytest.mark.real_logs
+def test_tlog_airspeed_is_vfr_hud_as_pymavlink_decodes_it() -> None:
+    from pymavlink import mavutil
+    from tlog_helpers import REAL_TLOG
+
+    path = REAL_TLOG / "vtol.tlog"
+    if not path.is_file():
+        pytest.skip(f"{path} is absent")
+    sig = read_log(path).signals["airspeed"]
+    assert sig.unit == "m/s"
+    assert sig.source == "VFR_HUD.airspeed"
+    conn = mavutil.mavlink_connection(str(path))
+    by_system: dict[int, list[float]] = {}
+    while (msg := conn.recv_match(type="VFR_HUD")) is not None:
+        by_system.setdefault(msg.get_srcSystem(), []).append(float(msg.airspeed))
+    # the reader keeps the vehicle's messages (one system) in order
+    ref = max(by_system.values(), key=len)
+    assert sig.values.size == len(ref)
+    assert np.allclose(sig.values, ref, rtol=0, atol=1e-6)
