@@ -113,7 +113,7 @@ def _analyse(session: Any) -> Any:
     return analyse_record(rec, AnalyseOptions(whatif=False))
 
 
-def criteria_of(vehicle_model: dict[str, Any]) -> dict[str, Any]:
+def criteria_of(vehicle_model: dict[str, Any], airspeed_m_s: float | None = None) -> dict[str, Any]:
     """Bandwidth, Neal-Smith and Smith-Geddes of a vehicle as ``analyse``'s JSON gives it.
 
     Parameters
@@ -121,6 +121,9 @@ def criteria_of(vehicle_model: dict[str, Any]) -> dict[str, Any]:
     vehicle_model
         The JSON's ``vehicle_model`` object (``num``, ``den`` [stick to rad/s], ``delay_s`` [s],
         ``actuator_time_constant_s`` [s] or null).
+    airspeed_m_s
+        The JSON's ``airspeed_m_s`` (the session's airspeed), for the Smith-Geddes phase parameter
+        as the report computes it. [m/s]
     """
     import numpy as np
 
@@ -139,7 +142,7 @@ def criteria_of(vehicle_model: dict[str, Any]) -> dict[str, Any]:
     bw = bandwidth_criterion(
         lambda w: vehicle_attitude_response(summary, np.asarray(w, dtype=float)), category="A"
     )
-    c = pio_criteria(summary)
+    c = pio_criteria(summary, airspeed_m_s)
     ns, sg = c.neal_smith, c.smith_geddes
     return {
         "bw_rad_s": bw.w_bw_rad_s,
@@ -154,6 +157,7 @@ def criteria_of(vehicle_model: dict[str, Any]) -> dict[str, Any]:
         "sg_phase_deg": sg.phase_deg,
         "sg_attitude_pio": sg.attitude_pio,
         "sg_level": sg.level,
+        "sg_phase_parameter_deg": sg.phase_parameter_deg,
     }
 
 
@@ -175,7 +179,7 @@ def run_pair(pair: Pair) -> dict[str, Any]:
     calm = _analyse(fly(spec(pair, None))).to_dict()
     row: dict[str, Any] = {"pair": pair, "vehicle_model": calm.get("vehicle_model")}
     vm = calm.get("vehicle_model")
-    row["criteria"] = None if vm is None else criteria_of(vm)
+    row["criteria"] = None if vm is None else criteria_of(vm, calm.get("airspeed_m_s"))
     session = fly(spec(pair, GAIN_FACTOR))
     doc = truth(session)
     mild = truth(fly(spec(pair, MILD_GAIN_FACTOR)))
@@ -223,7 +227,8 @@ def table(rows: list[dict[str, Any]]) -> str:
     g, m = f"{GAIN_FACTOR:g}", f"{MILD_GAIN_FACTOR:g}"
     head = (
         "| aircraft | rate limit deg/s | bandwidth: omega_BW rad/s, tau_p s, Level | "
-        "Neal-Smith: compensation deg, peak dB, Level | Smith-Geddes: omega_c rad/s, phase deg, Level | "
+        "Neal-Smith: compensation deg, peak dB, Level | Smith-Geddes: omega_c rad/s, phase deg "
+        "(phase parameter deg), Level | "
         f"PIO-prone (BW / NS / SG) | flown, gain x{g} | detected (x{g}) | agreement x{g} (BW / NS / SG) | "
         f"flown, gain x{m} | agreement x{m} |"
     )
@@ -245,7 +250,8 @@ def table(rows: list[dict[str, Any]]) -> str:
             f"| {name} | {p.rate_limit_deg_s:.0f} | "
             f"{_f(c['bw_rad_s'], '.2f')}, {_f(c['tau_p_s'], '.3f')}, {c['bw_level'] or '-'} | "
             f"{_f(c['ns_compensation_deg'], '+.0f')}, {_f(c['ns_peak_db'], '.1f')}, {c['ns_level'] or '-'} | "
-            f"{_f(c['sg_frequency_rad_s'], '.2f')}, {_f(c['sg_phase_deg'], '.0f')}, {c['sg_level'] or '-'} | "
+            f"{_f(c['sg_frequency_rad_s'], '.2f')}, {_f(c['sg_phase_deg'], '.0f')} "
+            f"({_f(c.get('sg_phase_parameter_deg'), '.0f')}), {c['sg_level'] or '-'} | "
             f"{_yn(v['bw'])} / {_yn(v['ns'])} / {_yn(v['sg'])} | {flown} | {_yn(r['detected'])} | "
             f"{_agree(v, r['flown_pio'])} | {mild} | {_agree(v, r['flown_pio_mild'])} |"
         )

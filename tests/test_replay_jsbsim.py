@@ -31,6 +31,10 @@ def test_travel_limit_finds_a_clipped_stick_and_not_a_sine() -> None:
     assert clipped.half_travel == pytest.approx(1.0, abs=1e-3)
     # an unclipped sine, even rounded to six digits as a CSV writer does, is not held
     assert travel_limit(np.round(sine, 6)) is None
+    # a stick quantised in PWM steps (1 us of a 400 us half-range) repeats its peak, not a stop
+    pwm = np.round(0.5 * np.sin(2.0 * t) * 400.0) / 400.0
+    assert travel_limit(pwm) is None
+    assert travel_limit(np.clip(np.round(1.3 * np.sin(2.0 * t) * 400.0) / 400.0, -1, 1)) is not None
     # one side held only
     one = travel_limit(np.minimum(sine, 1.0))
     assert one is not None

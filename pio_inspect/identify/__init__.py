@@ -9,6 +9,7 @@
   first harmonics, and a pilot model pinned to it.
 - :mod:`.saturation`: the actuator's rate limit from plateaus of its rate, the saturated share and
   intervals, the autopilot's own limit flags.
+- :mod:`.travel`: the stick's travel limit, where the log shows the stick held at a stop.
 - :mod:`.loop`: crossover frequency and phase margin of the identified loop.
 - :mod:`.grid`: signals onto one uniform grid over their longest common gap-free stretch.
 

@@ -3,7 +3,10 @@
 A stick clipped at its stop repeats its extreme value exactly, sample after sample, while an
 unclipped stick touches its extreme once per swing. A side of the stick is *held* when at least
 :data:`MIN_HELD_SHARE` of the samples sit within a relative :data:`HELD_TOLERANCE` of that extreme
-(a sampled sine, even rounded to six digits, sits there for well under 0.1% of its samples).
+(a sampled sine, even rounded to six digits, sits there for well under 0.1% of its samples) and at
+least :data:`HELD_OVER_NEIGHBOURS` times as many as in the band just inside it (the
+:data:`NEIGHBOUR_BAND` of the stick's range below the extreme): a quantised stick (PWM in 1 us
+steps) repeats its peak value too, but no more often than the values next to it.
 
 The what-if (:mod:`pio_inspect.whatif.replay`) replays the travel limit: a pilot whose output is
 clipped by the stick's stop is a different loop from the same pilot without it (on a JSBSim Piper
@@ -23,12 +26,23 @@ from parsers.record import FloatArray
 
 BoolArray = npt.NDArray[np.bool_]
 
-__all__ = ["HELD_TOLERANCE", "MIN_HELD_SHARE", "TravelLimit", "travel_limit"]
+__all__ = [
+    "HELD_OVER_NEIGHBOURS",
+    "HELD_TOLERANCE",
+    "MIN_HELD_SHARE",
+    "NEIGHBOUR_BAND",
+    "TravelLimit",
+    "travel_limit",
+]
 
 #: A side is held when at least this share of the samples sit at its extreme. [-]
 MIN_HELD_SHARE = 0.01
 #: ... within this share of the stick's largest absolute value. [-]
 HELD_TOLERANCE = 1e-6
+#: ... and at least this many times the share in the band just inside the extreme. [-]
+HELD_OVER_NEIGHBOURS = 3.0
+#: That band, as a share of the stick's range. [-]
+NEIGHBOUR_BAND = 0.02
 
 
 @dataclass(frozen=True)
@@ -94,10 +108,16 @@ def travel_limit(values: FloatArray) -> TravelLimit | None:
     if not (hi > lo and scale > 0 and math.isfinite(scale)):
         return None
     tol = HELD_TOLERANCE * scale
+    band = NEIGHBOUR_BAND * (hi - lo)
     at_lo = np.abs(v - lo) <= tol
     at_hi = np.abs(v - hi) <= tol
-    held_lo = float(np.mean(at_lo)) >= MIN_HELD_SHARE and lo < centre
-    held_hi = float(np.mean(at_hi)) >= MIN_HELD_SHARE and hi > centre
+    near_lo = float(np.mean((v > lo + tol) & (v <= lo + band)))
+    near_hi = float(np.mean((v < hi - tol) & (v >= hi - band)))
+    share_lo, share_hi = float(np.mean(at_lo)), float(np.mean(at_hi))
+    held_lo = share_lo >= MIN_HELD_SHARE and share_lo >= HELD_OVER_NEIGHBOURS * near_lo
+    held_hi = share_hi >= MIN_HELD_SHARE and share_hi >= HELD_OVER_NEIGHBOURS * near_hi
+    held_lo = held_lo and lo < centre
+    held_hi = held_hi and hi > centre
     if not (held_lo or held_hi):
         return None
     share = float(np.mean((at_lo & held_lo) | (at_hi & held_hi)))
