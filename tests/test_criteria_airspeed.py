@@ -153,3 +153,19 @@ def test_tlog_airspeed_is_vfr_hud_as_pymavlink_decodes_it() -> None:
     ref = max(by_system.values(), key=len)
     assert sig.values.size == len(ref)
     assert np.allclose(sig.values, ref, rtol=0, atol=1e-6)
+
+
+def test_the_report_card_judges_cap_at_the_log_airspeed_or_says_why_not() -> None:
+    from parsers import LogRecord
+    from pio_inspect.report.content import _criteria_finding
+    from pio_inspect.report.model import ReportInput
+
+    rec = LogRecord(file="x.csv", format="csv", signals={})
+    veh = _vehicle(4.0, 0.7, 0.8)
+    without = dict(_criteria_finding(ReportInput(record=rec, vehicle_model=veh)).rows)
+    assert without["CAP"] == NO_LOG_AIRSPEED
+    assert without["Smith-Geddes"].endswith(f"phase parameter {NO_LOG_AIRSPEED}")
+    with_v = dict(_criteria_finding(ReportInput(record=rec, vehicle_model=veh, airspeed_m_s=154.0)).rows)
+    cap = 16.0 * G * 0.8 / 154.0
+    assert with_v["CAP"].startswith(f"CAP {cap:.2f} at 154 m/s: Level")
+    assert "phase parameter -" in with_v["Smith-Geddes"]
