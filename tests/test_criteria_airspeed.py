@@ -16,17 +16,15 @@ import pytest
 
 from parsers import read_log
 from pio_inspect.analysis import log_airspeed
+from pio_inspect.loop import Vehicle
 from pio_inspect.report.derive import NO_LOG_AIRSPEED, pio_criteria
-from pio_inspect.report.model import VehicleModelSummary
 
 G = 9.80665
 KT = 1852.0 / 3600.0
 
 
-def _vehicle(omega: float, zeta: float, t_theta2: float, k: float = 5.0) -> VehicleModelSummary:
-    return VehicleModelSummary(
-        num=(k, k / t_theta2), den=(1.0, 2.0 * zeta * omega, omega**2), delay_s=0.05
-    )
+def _vehicle(omega: float, zeta: float, t_theta2: float, k: float = 5.0) -> Vehicle:
+    return Vehicle(num=(k, k / t_theta2), den=(1.0, 2.0 * zeta * omega, omega**2), delay_s=0.05)
 
 
 @pytest.mark.parametrize(("omega", "zeta", "t_theta2"), [(4.0, 0.7, 0.8), (2.7, 1.27, 1.49)])
@@ -60,7 +58,7 @@ def test_an_overdamped_f4n_like_fit_gets_a_smith_geddes_level_only_with_airspeed
     # the F-4N at 300 kt as analyse identified it from a JSBSim session (zeta 1.27, T 1.49 s):
     # its phase at the criterion frequency lies where the two branches of the Level lines
     # disagree, so only the phase parameter (which needs nz, so the airspeed) decides the Level
-    veh = VehicleModelSummary(num=(3.436, 2.310), den=(1.0, 6.886, 7.347), delay_s=0.0)
+    veh = Vehicle(num=(3.436, 2.310), den=(1.0, 6.886, 7.347), delay_s=0.0)
     without = pio_criteria(veh).smith_geddes
     with_v = pio_criteria(veh, 154.3).smith_geddes
     assert with_v.phase_parameter_deg is not None
@@ -129,7 +127,7 @@ def test_a_flown_session_carries_its_airspeed_to_the_criteria(tmp_path: Path) ->
     assert res.to_dict()["airspeed_m_s"] == res.airspeed_m_s
     vm = res.vehicle_model
     assert vm is not None
-    c = pio_criteria(VehicleModelSummary(tuple(vm.num), tuple(vm.den), vm.delay_s), res.airspeed_m_s)
+    c = pio_criteria(vm, res.airspeed_m_s)
     assert c.smith_geddes.phase_parameter_deg is not None
     assert c.smith_geddes.level is not None
 
@@ -157,11 +155,20 @@ def test_tlog_airspeed_is_vfr_hud_as_pymavlink_decodes_it() -> None:
 
 def test_the_report_card_judges_cap_at_the_log_airspeed_or_says_why_not() -> None:
     from parsers import LogRecord
+    from pio_inspect.identify.vehicle import VehicleModelFit
     from pio_inspect.report.content import _criteria_finding
     from pio_inspect.report.model import ReportInput
 
     rec = LogRecord(file="x.csv", format="csv", signals={})
-    veh = _vehicle(4.0, 0.7, 0.8)
+    veh = VehicleModelFit(
+        vehicle=_vehicle(4.0, 0.7, 0.8),
+        vaf=0.9,
+        order="second-order",
+        input_signal="stick_pitch",
+        window_s=(0.0, 60.0),
+        used_fraction=1.0,
+        sample_rate_hz=50.0,
+    )
     without = dict(_criteria_finding(ReportInput(record=rec, vehicle_model=veh)).rows)
     assert without["CAP"] == NO_LOG_AIRSPEED
     assert without["Smith-Geddes"].endswith(f"phase parameter {NO_LOG_AIRSPEED}")
