@@ -228,6 +228,7 @@ def assemble_report_input(
     tool_version: str = "",
     kp_unit: str = "",
     kp_deg_per_deg: float = math.nan,
+    airspeed_m_s: float | None = None,
 ) -> ReportInput:
     """The :class:`ReportInput` of an analysis's parts, with the reason for every missing one.
 
@@ -249,6 +250,8 @@ def assemble_report_input(
         The simulator's what-if runs for the replay chart, and the log time of their start. [s]
     kp_unit, kp_deg_per_deg
         The pilot gain's unit and its value in the paper's units. [deg/deg]
+    airspeed_m_s
+        The log's airspeed over the window, for the PIO criteria (None: none in the log). [m/s]
     """
     missing: dict[Section, str] = {}
 
@@ -314,6 +317,7 @@ def assemble_report_input(
         clock=clock or Clock(),
         kp_unit=kp_unit,
         kp_deg_per_deg=kp_deg_per_deg,
+        airspeed_m_s=airspeed_m_s,
     )
 
 
@@ -379,4 +383,5 @@ def report_input_from_analysis(
         tool_version=tool_version,
         kp_unit=result.kp_unit,
         kp_deg_per_deg=math.nan if paper is None else float(paper),
+        airspeed_m_s=getattr(result, "airspeed_m_s", None),
     )

@@ -377,7 +377,16 @@ def report_input_from_result(
         tool_version=tool_version,
         kp_unit=str(pilot_doc.get("kp_unit") or "")[:10] if isinstance(pilot_doc, Mapping) else "",
         kp_deg_per_deg=paper,
+        airspeed_m_s=_positive(doc.get("airspeed_m_s")),
     )
+
+
+def _positive(raw: Any) -> float | None:
+    """A positive finite number from the document, else None."""
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+        return None
+    v = float(raw)
+    return v if math.isfinite(v) and v > 0 else None
 
 
 def _flight_events(raw: Any) -> tuple[FlightEvent, ...] | None:
