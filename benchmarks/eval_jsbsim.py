@@ -1,7 +1,8 @@
 """Accuracy on independent physics: detection and identification on sessions flown in JSBSim.
 
-    python benchmarks/eval_jsbsim.py [--set tuning|held-out|all] [--jobs 2] [--write-docs]
-    python benchmarks/eval_jsbsim.py --whatif [--jobs 1] [--write-docs]
+    python benchmarks/eval_jsbsim.py [--set tuning|held-out|all|slow] [--jobs 2] [--write-docs]
+    python benchmarks/eval_jsbsim.py --sines [--write-docs]
+    python benchmarks/eval_jsbsim.py --whatif [--whatif-seed 12] [--jobs 1] [--write-docs]
 
 Two fixed sets of sessions, flown by ``pio_inspect.fly`` through a rate-limited actuator:
 
@@ -564,14 +565,19 @@ def main(argv: list[str] | None = None) -> int:
         help="instead: fly each aircraft's PIO session (first pilot, first seed) again with the "
         "paper's PCD and compare with analyse's what-if",
     )
+    ap.add_argument(
+        "--whatif-seed",
+        type=int,
+        default=SEEDS[1],
+        choices=SEEDS,
+        help="the remnant seed of the --whatif sessions (default %(default)s: the replay's stick "
+        "travel limit was found on seed 11, so the table is measured on the other)",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     if args.whatif:
-        subset = [
-            c
-            for c in tuning_cases()
-            if c.pio and c.pilot == PILOTS[0] and c.seed == SEEDS[0] and not c.kind
-        ]
+        # each aircraft's PIO session of the first grid (first pilot) at the --whatif seed
+        subset = [Case(ac, kt, kp, PILOTS[0], rl, args.whatif_seed, True) for ac, kt, kp, rl in AIRCRAFT]
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             wrows = list(pool.map(run_whatif, subset))
         text = whatif_table(wrows) + "\n"

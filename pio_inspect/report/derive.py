@@ -273,11 +273,17 @@ def bandwidth_chart(vehicle: VehicleLike, category: str = "A") -> BandwidthChart
     )
 
 
-def pio_criteria(vehicle: VehicleLike) -> PioCriteria:
+#: What CAP and the Smith-Geddes phase parameter say for an identified vehicle without airspeed.
+NO_LOG_AIRSPEED = "not judged: no airspeed in the log"
+
+
+def pio_criteria(vehicle: VehicleLike, airspeed_m_s: float | None = None) -> PioCriteria:
     """Neal-Smith, Smith-Geddes and CAP (:mod:`pio_inspect.hq.prediction`) of the identified vehicle.
 
-    No airspeed comes with an identified model, so CAP and the Smith-Geddes phase parameter say
-    they do not apply; the judged response is the stick-to-attitude one of the bandwidth chart.
+    ``airspeed_m_s`` is the log's (:func:`pio_inspect.analysis.log_airspeed`) [m/s]: CAP and the
+    Smith-Geddes phase parameter need it for the normal acceleration, and without it say
+    :data:`NO_LOG_AIRSPEED`. The judged response is the stick-to-attitude one of the bandwidth
+    chart.
     """
     rate = replace(_vehicle(vehicle)[0], airspeed_m_s=None)
     sign = low_frequency_sign(rate.num, rate.den)
@@ -289,6 +295,7 @@ def pio_criteria(vehicle: VehicleLike) -> PioCriteria:
         theta,
         integrators=integrator_count(rate),
         period=short_period(rate),
-        airspeed_m_s=None,
+        airspeed_m_s=airspeed_m_s,
         vehicle=rate,
+        no_airspeed_reason=NO_LOG_AIRSPEED,
     )
