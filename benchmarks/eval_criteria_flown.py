@@ -126,7 +126,7 @@ def criteria_of(vehicle_model: dict[str, Any]) -> dict[str, Any]:
 
     from pio_inspect.hq.bandwidth import bandwidth_criterion
     from pio_inspect.identify.vehicle import ActuatorFit, VehicleModelFit
-    from pio_inspect.loop import Vehicle
+    from pio_inspect.loop import Actuator, Vehicle
     from pio_inspect.report.derive import pio_criteria, vehicle_attitude_response
 
     tau_a = vehicle_model.get("actuator_time_constant_s")
@@ -142,7 +142,9 @@ def criteria_of(vehicle_model: dict[str, Any]) -> dict[str, Any]:
         window_s=(math.nan, math.nan),
         used_fraction=math.nan,
         sample_rate_hz=math.nan,
-        actuator=None if not tau_a else ActuatorFit(float(tau_a), math.nan, math.nan, math.nan),
+        actuator=None
+        if not tau_a
+        else ActuatorFit(Actuator(float(tau_a)), delay_s=math.nan, gain=math.nan, vaf=math.nan),
     )
     bw = bandwidth_criterion(
         lambda w: vehicle_attitude_response(summary, np.asarray(w, dtype=float)), category="A"

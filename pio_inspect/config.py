@@ -19,6 +19,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .errors import ConfigError
+from .loop.actuator import Actuator
 from .loop.pcd import PCD
 from .loop.pilot import Pilot
 from .loop.vehicle import Vehicle
@@ -42,23 +43,8 @@ _DEG = math.pi / 180.0
 VehicleConfig = Vehicle
 
 
-@dataclass(frozen=True)
-class ActuatorConfig:
-    """First-order actuator ``1/(T s + 1)`` with an optional rate and position limit.
-
-    Attributes
-    ----------
-    time_constant_s
-        T. [s]
-    rate_limit_rad_s
-        Output rate limit, or None for none. [rad/s]
-    position_limit_rad
-        Output position limit (symmetric), or None for none. [rad]
-    """
-
-    time_constant_s: float
-    rate_limit_rad_s: float | None = None
-    position_limit_rad: float | None = None
+#: The configuration's ``[actuator]`` is the loop's one actuator type (first order, limited).
+ActuatorConfig = Actuator
 
 
 #: The configuration's ``[pilot]`` is the loop's one pilot type (McRuer's model).

@@ -20,7 +20,7 @@ from pio_inspect.config import load_model_config
 from pio_inspect.identify.pilot import PilotModelFit, PilotParams
 from pio_inspect.identify.synthetic import record_from_simulation
 from pio_inspect.identify.vehicle import ActuatorFit, SurfacePath, VehicleModelFit
-from pio_inspect.loop import Vehicle
+from pio_inspect.loop import Actuator, Vehicle
 from pio_inspect.replay import WhatIfPrediction, predict_whatif
 from pio_inspect.sim import GainSchedule, Remnant, simulate
 
@@ -120,7 +120,9 @@ def truth_replay(session: Session, unit_rad: float = 1.0) -> WhatIfPrediction:
     )
     path = SurfacePath(
         "elevator",
-        ActuatorFit(base.actuator.time_constant_s, base.vehicle.delay_s, 1.0, 1.0),
+        ActuatorFit(
+            Actuator(base.actuator.time_constant_s), delay_s=base.vehicle.delay_s, gain=1.0, vaf=1.0
+        ),
         airframe,
     )
     vehicle = dataclasses.replace(airframe, input_signal="stick_pitch", surface_path=path)

@@ -18,7 +18,7 @@ from parsers import Diagnostic, Event, LogRecord, Signal
 from parsers.writers import FlightHistory
 from pio_inspect.identify.pilot import PilotModelFit
 from pio_inspect.identify.vehicle import ActuatorFit, VehicleModelFit
-from pio_inspect.loop import Pilot, Vehicle
+from pio_inspect.loop import Actuator, Pilot, Vehicle
 
 JS = "document.documentElement.dataset.pwned=1"
 
@@ -301,7 +301,7 @@ def vehicle_fit(
         sample_rate_hz=50.0,
         actuator=None
         if actuator_time_constant_s is None
-        else ActuatorFit(actuator_time_constant_s, 0.0, 1.0, 1.0),
+        else ActuatorFit(Actuator(actuator_time_constant_s), delay_s=0.0, gain=1.0, vaf=1.0),
     )
 
 

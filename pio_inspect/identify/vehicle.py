@@ -27,6 +27,7 @@ from scipy import optimize
 
 from parsers.record import FloatArray
 
+from ..loop.actuator import Actuator
 from ..loop.vehicle import Vehicle
 from .lti import delay, lsim_tf, lstsq
 
@@ -46,24 +47,32 @@ DELAY_BOUNDS_S = (0.0, 0.6)
 
 @dataclass(frozen=True)
 class ActuatorFit:
-    """A first-order actuator ``g exp(-T s) / (Ta s + 1)`` fitted from command to position.
+    """A first-order actuator ``g exp(-T s) / (Ta s + 1)`` fitted from command to position: the
+    loop's :class:`~pio_inspect.loop.actuator.Actuator` with what the fit measured beyond it and its
+    quality figure.
 
     Attributes
     ----------
-    time_constant_s
-        Ta. [s]
+    actuator
+        The fitted lag ``1/(Ta s + 1)`` (no limits: the rate limit comes from the saturation
+        check); ``time_constant_s`` reads through to it. [s]
     delay_s
-        T. [s]
+        T, the delay from the logged command to the position. [s]
     gain
         Steady-state gain g (1 when command and position share a scale). [-]
     vaf
         VAF of the position over the samples used. [-]
     """
 
-    time_constant_s: float
+    actuator: Actuator
     delay_s: float
     gain: float
     vaf: float
+
+    @property
+    def time_constant_s(self) -> float:
+        """Ta, the fitted actuator's time constant. [s]"""
+        return self.actuator.time_constant_s
 
 
 @dataclass(frozen=True)
@@ -406,7 +415,7 @@ def fit_actuator(
     yk = position[keep]
     sst = float(np.sum((yk - yk.mean()) ** 2))
     return ActuatorFit(
-        time_constant_s=ta,
+        actuator=Actuator(time_constant_s=ta),
         delay_s=td,
         gain=float(coef[0]),
         vaf=1.0 - float(r @ r) / sst if sst > 0 else float("nan"),

@@ -1,5 +1,5 @@
-"""One model of the loop: the pilot (:class:`Pilot`), the vehicle (:class:`Vehicle`), their
-responses (:mod:`.response`), and the correctors: the :class:`Compensator` protocol and its
+"""One model of the loop: the pilot (:class:`Pilot`), the vehicle (:class:`Vehicle`), the actuator
+(:class:`Actuator`), their responses (:mod:`.response`), and the correctors: the :class:`Compensator` protocol and its
 implementations.
 
 - :class:`PCD` (:mod:`.pcd`): the paper's pseudo-linear corrector;
@@ -11,6 +11,7 @@ See :mod:`.compensator` for what a compensator provides and how a new one is add
 
 from __future__ import annotations
 
+from .actuator import Actuator
 from .command_gain import CommandGain, gain_for_resonance_bound
 from .compensator import (
     KERNEL_SLOTS,
@@ -33,6 +34,7 @@ __all__ = [
     "KIND_PCD",
     "KIND_RATE_LIMITER",
     "PCD",
+    "Actuator",
     "CommandGain",
     "Compensator",
     "CompensatorError",

@@ -24,6 +24,7 @@ from ..events.headline import Headline
 from ..events.model import EVENT_KINDS, FlightEvent
 from ..identify.pilot import PilotModelFit
 from ..identify.vehicle import ActuatorFit, VehicleModelFit
+from ..loop.actuator import Actuator
 from ..loop.pilot import Pilot
 from ..loop.vehicle import Vehicle
 from ..whatif.result import WhatIfResult
@@ -143,7 +144,7 @@ def _vehicle_fit(d: Any) -> VehicleModelFit | None:
         window_s=_pair(d.get("window_s")) or (math.nan, math.nan),
         used_fraction=_float(d, "used_fraction"),
         sample_rate_hz=_float(d, "sample_rate_hz"),
-        actuator=ActuatorFit(tau_a, math.nan, math.nan, math.nan)
+        actuator=ActuatorFit(Actuator(tau_a), delay_s=math.nan, gain=math.nan, vaf=math.nan)
         if math.isfinite(tau_a) and tau_a > 0
         else None,
     )
