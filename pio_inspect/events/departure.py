@@ -20,7 +20,7 @@ from parsers import LogRecord
 from parsers.record import FloatArray
 
 from .model import EventsConfig, Evidence, FlightEvent
-from .runs import BoolArray, at_times, departures, flying_at, gaps, wrap
+from .runs import BoolArray, at_times, departures, finite_values, flying_at, gaps, wrap
 
 if TYPE_CHECKING:
     from ..detect import Episode
@@ -229,7 +229,7 @@ def divergence_departures(
     if sig is None or sig.samples < 2 or not episodes:
         return []
     t = sig.time_s
-    x = sig.values.astype(np.float64)
+    x = finite_values(sig)
     ref_sig, ref_kind = record.signals.get(f"{axis}_desired"), "desired"
     if ref_sig is None:
         ref_sig, ref_kind = record.signals.get(f"{axis}_target"), "target"

@@ -15,6 +15,7 @@ __all__ = [
     "Departure",
     "at_times",
     "departures",
+    "finite_values",
     "flying_at",
     "gaps",
     "run_end",
@@ -27,9 +28,21 @@ BoolArray = npt.NDArray[np.bool_]
 
 
 def wrap(angle_rad: FloatArray) -> FloatArray:
-    """Angles folded into [-pi, pi). [rad]"""
-    out: FloatArray = (angle_rad + np.pi) % (2.0 * np.pi) - np.pi
+    """Angles folded into [-pi, pi); a non-finite angle (missing, or an infinity in a damaged
+    record) has no fold and is NaN. [rad]"""
+    a = np.asarray(angle_rad, dtype=np.float64)
+    out: FloatArray = np.full(a.shape, np.nan)
+    ok = np.isfinite(a)
+    out[ok] = (a[ok] + np.pi) % (2.0 * np.pi) - np.pi
     return out
+
+
+def finite_values(sig: Signal) -> FloatArray:
+    """A signal's values, NaN where a sample is not finite (an infinity in a damaged or hostile
+    record is a missing sample, not a huge one)."""
+    v = sig.values.astype(np.float64)
+    v[~np.isfinite(v)] = np.nan
+    return v
 
 
 def gaps(time_s: FloatArray, max_gap_s: float) -> BoolArray:
@@ -85,7 +98,7 @@ def at_times(sig: Signal, time_s: FloatArray, *, angle: bool = False) -> FloatAr
     interpolated unwrapped and wrapped again.
     """
     if sig.time_s.size == time_s.size and np.array_equal(sig.time_s, time_s):
-        return sig.values.astype(np.float64)
+        return finite_values(sig)
     ok = np.isfinite(sig.values)
     t, v = sig.time_s[ok], sig.values[ok]
     if t.size < 2:

@@ -15,7 +15,7 @@ from parsers import LogRecord
 from parsers.record import FloatArray
 
 from .model import EventsConfig, FlightEvent
-from .runs import BoolArray, at_times, departures, run_end, runs, wrap
+from .runs import BoolArray, at_times, departures, finite_values, run_end, runs, wrap
 
 __all__ = ["AttitudeLoop", "attitude_loop", "loss_of_control", "tracking_events"]
 
@@ -67,7 +67,7 @@ def attitude_loop(record: LogRecord, notes: list[str]) -> AttitudeLoop | None:
         )
         return None
     t = pitch.time_s
-    p = pitch.values
+    p = finite_values(pitch)
     p_des = at_times(pd, t, angle=True)
     roll = record.signals.get("roll")
     r = at_times(roll, t, angle=True) if roll is not None else np.full(t.size, np.nan)
