@@ -1,6 +1,6 @@
-"""One model of the loop: the pilot (:class:`Pilot`), the vehicle (:class:`Vehicle`), their
-responses (:mod:`.response`), and the correctors: the :class:`Compensator` protocol and its
-implementations.
+"""One model of the loop: the pilot (:class:`Pilot`), the vehicle (:class:`Vehicle`), the actuator
+(:class:`Actuator`), their responses (:mod:`.response`), and the correctors: the
+:class:`Compensator` protocol and its implementations.
 
 - :class:`PCD` (:mod:`.pcd`): the paper's pseudo-linear corrector;
 - :class:`CommandGain` (:mod:`.command_gain`): a stick-gain reduction;
@@ -12,6 +12,7 @@ See :mod:`.compensator` for what a compensator provides and how a new one is add
 
 from __future__ import annotations
 
+from .actuator import Actuator
 from .command_gain import CommandGain, gain_for_resonance_bound
 from .compensator import STATE_SLOTS, Compensator, CompensatorError, StepFunction, identity_step
 from .pcd import PAPER_PCD, PCD
@@ -24,6 +25,7 @@ __all__ = [
     "PAPER_PCD",
     "PCD",
     "STATE_SLOTS",
+    "Actuator",
     "CommandGain",
     "Compensator",
     "CompensatorError",
