@@ -47,7 +47,20 @@ from parsers import read_log  # noqa: E402
 from parsers.writers import FlightHistory  # noqa: E402
 from parsers.writers.tlog import write_tlog  # noqa: E402
 from pio_inspect.detect import DetectConfig, detect_in_record  # noqa: E402
-from pio_inspect.watch import ReplayLink, WatchEvent, WatchSession  # noqa: E402
+from pio_inspect.watch import (  # noqa: E402
+    EarlyRule,
+    LiveConfig,
+    ReplayLink,
+    WatchEvent,
+    WatchOptions,
+    WatchSession,
+)
+
+
+#: Sessions the early rule was tuned on: even indices of this seed.
+TUNING_SEED = 2025
+#: Sessions reported: odd indices of this seed (the detection benchmark's held-out half).
+HELD_OUT_SEED = 2026
 
 
 @dataclass(frozen=True)
@@ -58,6 +71,7 @@ class Match:
     matched: bool
     latency_s: float
     start_shift_s: float
+    early: bool  # the first warning came from the early rule
 
     @property
     def latency_cycles(self) -> float:
@@ -68,21 +82,30 @@ class Match:
 class Compared:
     name: str
     matches: tuple[Match, ...]
-    live_only: int
+    live_only: int  # confirmed live episodes matching no offline one
     split: int  # of live_only: overlapping an offline episode another live one matched
     offline_episodes: int
-    live_episodes: int
+    live_episodes: int  # every onset, retracted ones included
     early: int  # onsets decided before the offline start (must be 0)
+    retracted: int  # early warnings the offline rules did not confirm
+    outside: int  # warnings (any onset, retracted included) overlapping no offline episode
 
 
-def compare(name: str, tlog: Path) -> Compared:
-    offline = detect_in_record(read_log(tlog)).episodes
+def _interval(on: WatchEvent, end: WatchEvent | None) -> tuple[float, float]:
+    if end is None:
+        return float(on.data["start_s"]), math.inf  # type: ignore[arg-type]
+    return float(end.data["start_s"]), float(end.data["end_s"])  # type: ignore[arg-type]
+
+
+def compare(name: str, tlog: Path, live: LiveConfig) -> Compared:
+    offline = detect_in_record(read_log(tlog), config=live.detect).episodes
     link = ReplayLink(tlog, speed=0)
     events: list[WatchEvent] = []
-    WatchSession(link, on_event=events.append).run()
+    WatchSession(link, WatchOptions(live=live), on_event=events.append).run()
     link.close()
     onsets = [e for e in events if e.event == "pio_onset"]
     ends = {int(e.data["episode"]): e for e in events if e.event == "pio_end"}  # type: ignore[call-overload]
+    retracted = {n for n, e in ends.items() if e.data.get("confirmed") is False}
     used: set[int] = set()
     matches: list[Match] = []
     early = 0
@@ -90,33 +113,51 @@ def compare(name: str, tlog: Path) -> Compared:
         hit = None
         for on in onsets:
             n = int(on.data["episode"])  # type: ignore[call-overload]
-            end = ends.get(n)
-            a = float(end.data["start_s"]) if end else float(on.data["start_s"])  # type: ignore[arg-type]
-            b = float(end.data["end_s"]) if end else math.inf  # type: ignore[arg-type]
-            if n not in used and a <= ep.end_s and b >= ep.start_s:
+            if n in used or n in retracted:
+                continue
+            a, b = _interval(on, ends.get(n))
+            if a <= ep.end_s and b >= ep.start_s:
                 hit = (n, on, a)
                 break
         if hit is None:
-            matches.append(Match(name, ep.start_s, ep.frequency_rad_s, False, math.nan, math.nan))
+            matches.append(
+                Match(name, ep.start_s, ep.frequency_rad_s, False, math.nan, math.nan, False)
+            )
             continue
         n, on, a = hit
         used.add(n)
         early += on.detected_at_s < ep.start_s
         matches.append(
             Match(
-                name, ep.start_s, ep.frequency_rad_s, True, on.detected_at_s - ep.start_s, a - ep.start_s
+                name,
+                ep.start_s,
+                ep.frequency_rad_s,
+                True,
+                on.detected_at_s - ep.start_s,
+                a - ep.start_s,
+                on.data.get("confirmed") is False,
             )
         )
-    split = 0
+    split = outside = 0
     for on in onsets:
         n = int(on.data["episode"])  # type: ignore[call-overload]
-        end = ends.get(n)
-        if n in used or end is None:
+        a, b = _interval(on, ends.get(n))
+        overlaps = any(a <= ep.end_s and b >= ep.start_s for ep in offline)
+        outside += not overlaps
+        if n in used or n in retracted or n not in ends:
             continue
-        a, b = float(end.data["start_s"]), float(end.data["end_s"])  # type: ignore[arg-type]
-        split += any(a <= ep.end_s and b >= ep.start_s for ep in offline)
+        split += overlaps
+    confirmed = len(onsets) - len(retracted)
     return Compared(
-        name, tuple(matches), len(onsets) - len(used), split, len(offline), len(onsets), early
+        name,
+        tuple(matches),
+        confirmed - len(used),
+        split,
+        len(offline),
+        len(onsets),
+        early,
+        len(retracted),
+        outside,
     )
 
 
@@ -151,14 +192,17 @@ def table(results: list[Compared]) -> str:
     p = out.write
     split = sum(r.split for r in results)
     p(
-        "| inputs | offline episodes | matched live | further live episodes inside an offline one "
-        "(a split) | live episodes with no offline one | warnings before the offline start | "
-        "calm inputs (offline) with a live warning |\n"
+        "| inputs | offline episodes | matched live | first warned by the early rule | "
+        "further live episodes inside an offline one (a split) | confirmed live episodes with no "
+        "offline one | early warnings retracted | warnings outside every offline episode | "
+        "warnings before the offline start | calm inputs (offline) with a live warning |\n"
     )
-    p("| --- | --- | --- | --- | --- | --- | --- |\n")
+    p("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n")
     p(
-        f"| {len(results)} | {len(ms)} | {len(hit)} | {split} | {sum(r.live_only for r in results) - split} | "
-        f"{sum(r.early for r in results)} | {sum(r.live_episodes > 0 for r in calm)} of {len(calm)} |\n\n"
+        f"| {len(results)} | {len(ms)} | {len(hit)} | {sum(m.early for m in hit)} | {split} | "
+        f"{sum(r.live_only for r in results) - split} | {sum(r.retracted for r in results)} | "
+        f"{sum(r.outside for r in results)} | {sum(r.early for r in results)} | "
+        f"{sum(r.live_episodes > 0 for r in calm)} of {len(calm)} |\n\n"
     )
     p("| warning latency after the offline start | median | 10 % | 90 % | max |\n")
     p("| --- | --- | --- | --- | --- |\n")
@@ -172,43 +216,83 @@ def table(results: list[Compared]) -> str:
     return out.getvalue()
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sessions", type=int, default=60, help="held-out benchmark sessions (odd indices)")
-    ap.add_argument("--seed", type=int, default=2026)
-    ap.add_argument("--write-docs", action="store_true")
-    args = ap.parse_args(argv)
+def run_sessions(indices: list[int], seed: int, live: LiveConfig, work: Path) -> list[Compared]:
     t0 = time.perf_counter()
     results: list[Compared] = []
+    for k, index in enumerate(indices):
+        r = compare(f"session {index}", session_tlog(index, seed, work), live)
+        results.append(r)
+        if r.live_only or r.outside or any(not m.matched for m in r.matches):
+            print(
+                f"  {r.name}: offline {r.offline_episodes}, live {r.live_episodes}, "
+                f"retracted {r.retracted}, outside {r.outside}, "
+                f"unmatched offline {[round(m.offline_start_s, 1) for m in r.matches if not m.matched]}",
+                file=sys.stderr,
+            )
+        if (k + 1) % 10 == 0:
+            print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sessions", type=int, default=60, help="benchmark sessions")
+    ap.add_argument(
+        "--seed", type=int, default=HELD_OUT_SEED, help=f"session seed (held out: {HELD_OUT_SEED})"
+    )
+    ap.add_argument(
+        "--tune",
+        action="store_true",
+        help=f"the tuning set instead: even indices, seed {TUNING_SEED} (no samples, no docs)",
+    )
+    ap.add_argument("--half-cycles", type=int, default=None, help="the early rule's half-cycles")
+    ap.add_argument("--growth", type=float, default=None, help="the early rule's growth_min")
+    ap.add_argument("--amplitude", type=float, default=None, help="the early rule's amplitude_factor")
+    ap.add_argument("--lag-margin", type=float, default=None, help="the early rule's lag_margin_deg")
+    ap.add_argument("--write-docs", action="store_true")
+    args = ap.parse_args(argv)
+    base = EarlyRule()
+    rule = EarlyRule(
+        half_cycles=base.half_cycles if args.half_cycles is None else args.half_cycles,
+        growth_min=base.growth_min if args.growth is None else args.growth,
+        recent_half_cycles=base.recent_half_cycles,
+        amplitude_factor=base.amplitude_factor if args.amplitude is None else args.amplitude,
+        lag_margin_deg=base.lag_margin_deg if args.lag_margin is None else args.lag_margin,
+    )
+    live = LiveConfig(early=rule)
+    t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        results.append(compare("pio_flight.tlog", ROOT / "sample_logs" / "pio_flight.tlog"))
-        results.append(compare("calm_flight.csv", ROOT / "sample_logs" / "calm_flight.csv"))
-        samples = list(results)
-        for k in range(args.sessions):
-            index = 2 * k + 1
-            r = compare(f"session {index}", session_tlog(index, args.seed, work))
-            results.append(r)
-            if r.live_only or any(not m.matched for m in r.matches):
-                print(
-                    f"  {r.name}: offline {r.offline_episodes}, live {r.live_episodes}, "
-                    f"unmatched offline {[round(m.offline_start_s, 1) for m in r.matches if not m.matched]}",
-                    file=sys.stderr,
-                )
-            if (k + 1) % 10 == 0:
-                print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+        if args.tune:
+            seed = TUNING_SEED if args.seed == HELD_OUT_SEED else args.seed
+            results = run_sessions([2 * k for k in range(args.sessions)], seed, live, work)
+            sys.stdout.write(f"tuning set: {args.sessions} sessions (even), seed {seed}, {rule}\n\n")
+            sys.stdout.write(table(results))
+            return 0
+        samples = [
+            compare("pio_flight.tlog", ROOT / "sample_logs" / "pio_flight.tlog", live),
+            compare("calm_flight.csv", ROOT / "sample_logs" / "calm_flight.csv", live),
+        ]
+        results = samples + run_sessions(
+            [2 * k + 1 for k in range(args.sessions)], args.seed, live, work
+        )
     text = io.StringIO()
     text.write("The shipped samples:\n\n")
     for r in samples:
         for m in r.matches:
             text.write(
                 f"- {r.name}: offline episode from {m.offline_start_s:.2f} s at {m.frequency_rad_s:.2f} rad/s; "
-                f"warned {m.latency_s:.2f} s ({m.latency_cycles:.2f} cycles) after it\n"
+                f"warned {m.latency_s:.2f} s ({m.latency_cycles:.2f} cycles) after it"
+                f"{' (early rule)' if m.early else ''}\n"
             )
-        if not r.matches:
-            text.write(f"- {r.name}: no offline episode; {r.live_episodes} live warnings\n")
+        text.write(
+            f"- {r.name}: {r.live_episodes} live warnings, {r.outside} outside every offline "
+            f"episode, {r.retracted} retracted\n"
+        )
     text.write(
-        f"\nSimulated held-out sessions ({args.sessions}, seed {args.seed}) and the two samples:\n\n"
+        f"\nSimulated held-out sessions ({args.sessions}, odd indices, seed {args.seed}) and the "
+        f"two samples, early rule {rule.half_cycles} half-cycles, growth {rule.growth_min:g}, "
+        f"amplitude x{rule.amplitude_factor:g}, lag margin {rule.lag_margin_deg:g} deg:\n\n"
     )
     text.write(table(results))
     body = text.getvalue()

@@ -15,6 +15,8 @@ from collections.abc import Mapping, Sequence
 
 from parsers import LogRecord
 
+from ..identify.saturation import SaturationReport
+
 from .live import FlightEventHook
 
 __all__ = ["LIVE_KINDS", "flight_event_hook"]
@@ -32,8 +34,10 @@ def flight_event_hook(axis: str) -> FlightEventHook | None:
     if find is None:
         return None
 
-    def hook(window: LogRecord, now_s: float) -> Sequence[Mapping[str, object]]:
-        found = find(window)
+    def hook(
+        window: LogRecord, now_s: float, surface: SaturationReport | None = None
+    ) -> Sequence[Mapping[str, object]]:
+        found = find(window, surface=surface)
         return [e.to_dict() for e in found.events if e.kind in LIVE_KINDS]
 
     return hook

@@ -35,6 +35,8 @@ WATCHED: tuple[str, ...] = (
     "SERVO_OUTPUT_RAW",
     "PARAM_VALUE",
     "STATUSTEXT",
+    "ATTITUDE_TARGET",
+    "EXTENDED_SYS_STATE",
 )
 _V1, _V2 = 0xFE, 0xFD
 _BUFFER_LIMIT = 1 << 20  # bytes kept waiting for the rest of a frame on a byte stream
@@ -201,11 +203,22 @@ class FrameSplitter:
 
 
 @functools.cache
-def _layout(msgid: int) -> tuple[struct.Struct, dict[str, int]] | None:
+def _layout(msgid: int) -> tuple[struct.Struct, dict[str, int | slice]] | None:
     cls = dialect().mavlink_map.get(msgid)
     if cls is None:
         return None
-    return cls.unpacker, {name: i for i, name in enumerate(cls.ordered_fieldnames)}
+    types = dict(zip(cls.fieldnames, cls.fieldtypes, strict=True))
+    index: dict[str, int | slice] = {}
+    i = 0
+    # array_lengths follows the wire order; a char array is one string, other arrays n values
+    for name, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
+        if n > 0 and types[name] != "char":
+            index[name] = slice(i, i + n)
+            i += n
+        else:
+            index[name] = i
+            i += 1
+    return cls.unpacker, index
 
 
 @functools.cache

@@ -45,9 +45,18 @@ import numpy as np
 from parsers import LogRecord, Signal
 from parsers.record import FloatArray
 
-from ..detect import DetectConfig, Episode, SampledSignal, detect_in_record, estimate_stick_sign
+from ..identify.saturation import SaturationReport, saturation_report
+from ..detect import (
+    DetectConfig,
+    Episode,
+    Features,
+    SampledSignal,
+    detect_in_record,
+    estimate_stick_sign,
+)
+from .early import EarlyRule, early_episodes
 from .events import WatchEvent
-from .vehicle import VehicleStream
+from .vehicle import EXTRA_SOURCES, VehicleStream
 
 __all__ = ["FlightEventHook", "LiveConfig", "LiveDetector", "LiveEpisode"]
 
@@ -74,9 +83,13 @@ class LiveConfig:
         How much is kept for the measurement of an episode when it ends (an episode longer
         than this is measured on its latest part). [s]
     flight_events_every_s
-        How often the flight-event hook runs on the window. [s]
+        How often the flight-event hook runs, and the surface's rate saturation is measured,
+        on the data kept. [s]
     detect
         The offline detector's thresholds.
+    early
+        The early-warning rule (:mod:`.early`; ``EarlyRule(half_cycles=0)``: none, onsets on the
+        offline rules only).
     """
 
     window_s: float = 30.0
@@ -88,6 +101,7 @@ class LiveConfig:
     summary_window_s: float = 120.0
     flight_events_every_s: float = 1.0
     detect: DetectConfig = field(default_factory=DetectConfig)
+    early: EarlyRule = field(default_factory=EarlyRule)
 
     def close_delay_s(self, frequency_rad_s: float) -> float:
         """How far an episode's end must lie behind the newest sample before it is over. [s]"""
@@ -98,14 +112,18 @@ class LiveConfig:
 
 
 class FlightEventHook(Protocol):
-    """Finds flight events (loss of control, control saturation) in a window of the stream.
+    """Finds flight events (loss of control, control saturation) in the data kept of the stream.
 
-    Called after every analysis with the window's record and the newest stream time; returns
-    events as ``{"kind", "start_s", "end_s", "severity", "text", "evidence"}`` (the ``analyse
-    --json`` ``flight_events`` form), times on the stream clock.
+    Called every ``flight_events_every_s`` with the record of the data kept (the last
+    ``summary_window_s``), the newest stream time and the surface's rate-saturation analysis on
+    that data (None without a surface command); returns events as ``{"kind", "start_s",
+    "end_s", "severity", "text", "evidence"}`` (the ``analyse --json`` ``flight_events`` form),
+    times on the stream clock.
     """
 
-    def __call__(self, window: LogRecord, now_s: float) -> Sequence[Mapping[str, object]]: ...
+    def __call__(
+        self, window: LogRecord, now_s: float, surface: SaturationReport | None = None
+    ) -> Sequence[Mapping[str, object]]: ...
 
 
 @dataclass
@@ -133,6 +151,12 @@ class LiveEpisode:
     floor_s
         For a continuation, the end of the episode it continues: its start never goes earlier.
         [s]
+    confirmed
+        False for an early onset (:mod:`.early`) the offline rules have not found yet; an
+        episode that ends unconfirmed was retracted.
+    confirmed_at_s
+        Stream time at which the offline rules confirmed it (its onset time when they made
+        it). [s]
     """
 
     number: int
@@ -145,10 +169,17 @@ class LiveEpisode:
     last_update_s: float = -math.inf
     onset_start_s: float = math.nan
     floor_s: float = -math.inf
+    confirmed: bool = True
+    confirmed_at_s: float = math.nan
 
     @property
     def open(self) -> bool:
         return math.isnan(self.ended_at_s)
+
+    @property
+    def retracted(self) -> bool:
+        """An early onset that ended without the offline rules confirming it."""
+        return not self.open and not self.confirmed
 
     def to_dict(self) -> dict[str, object]:
         out = self.latest.to_dict()
@@ -162,8 +193,10 @@ class LiveEpisode:
                 "onset_start_s": None
                 if math.isnan(self.onset_start_s)
                 else round(self.onset_start_s, 2),
-                "rate_saturated_fraction": None,
-                "category": None,
+                "confirmed": self.confirmed,
+                "confirmed_at_s": None
+                if math.isnan(self.confirmed_at_s)
+                else round(self.confirmed_at_s, 2),
             }
         )
         if self.truncated:
@@ -248,6 +281,11 @@ class LiveDetector:
         self._att = _Ring(cap)
         self._stick = _Ring(cap)
         self._surface = _Ring(cap)
+        self._extra: dict[str, _Ring] = {}
+        self._cap = cap
+        #: The surface's rate saturation on the data kept (None: no surface command yet).
+        self.saturation: SaturationReport | None = None
+        self._next_saturation_s = -math.inf
         self._hist_att = _Ring(int(self.config.sign_history_s * 10) + 16)
         self._hist_stick = _Ring(int(self.config.sign_history_s * 10) + 16)
         self._decimate = 0
@@ -269,8 +307,11 @@ class LiveDetector:
         attitude: list[tuple[float, float]],
         stick_pwm: list[tuple[float, float]],
         surface_pwm: list[tuple[float, float]] | None = None,
+        extra: Mapping[str, list[tuple[float, float]]] | None = None,
     ) -> None:
         """Add the samples the stream decoded (times on the stream clock)."""
+        for name, samples in (extra or {}).items():
+            self._extra.setdefault(name, _Ring(self._cap)).extend(samples)
         self._att.extend(attitude)
         self._stick.extend(stick_pwm)
         self._surface.extend(surface_pwm or [])
@@ -310,6 +351,14 @@ class LiveDetector:
                 self.stream.normalise_surface(vu[c:]),
                 "1",
                 f"SERVO_OUTPUT_RAW.servo{servo}_raw",
+            )
+        for name, ring in self._extra.items():
+            if len(ring) < 2:
+                continue
+            d = int(np.searchsorted(ring.time_s, start_s))
+            unit, source = next(v for k, v in EXTRA_SOURCES.items() if name.startswith(k))
+            signals[name] = Signal(
+                name, ring.time_s[d:].copy(), ring.values[d:].copy(), unit, source
             )
         arms = self.stream.arm_changes
         if arms and ta.size:
@@ -365,7 +414,7 @@ class LiveDetector:
         self._next_step_s = (math.floor(now / self.config.hop_s) + 1) * self.config.hop_s
         lo = now - self.config.window_s
         keep = now - self._keep_s
-        for ring in (self._att, self._stick, self._surface):
+        for ring in (self._att, self._stick, self._surface, *self._extra.values()):
             ring.drop_before(keep)
             ring.compact(int(self._keep_s * 200))
         hist_lo = now - self.config.sign_history_s
@@ -378,12 +427,18 @@ class LiveDetector:
             self.state = "waiting"
             self.reason = "waiting for ATTITUDE and RC_CHANNELS samples"
             return self._close(now, ())
+        kept: LogRecord | None = None
+        if now >= self._next_saturation_s:
+            self._next_saturation_s = now + self.config.flight_events_every_s
+            kept = self.window_record()
+            self.saturation = self._measure_saturation(kept)
         window = self.window_record(lo)
         result = detect_in_record(
             window,
             axis=self.stream.axis,
             config=self.config.detect,
             stick_sign=1.0 if self.stick_sign is None else self.stick_sign,
+            saturation_intervals_s=self._saturation_intervals(),
         )
         self.analyses += 1
         events: list[WatchEvent] = []
@@ -396,16 +451,29 @@ class LiveDetector:
             self.reason = result.reason
             self.last_result_episodes = result.episodes
             events += self._track(now, lo, result.episodes)
+            if result.features is not None:
+                events += self._early(now, result.features)
             self.state = "pio" if any(e.open for e in self.episodes) else "calm"
         if self.flight_events is not None and now >= self._next_flight_s:
             self._next_flight_s = now + self.config.flight_events_every_s
-            events += self._flight_events(window, now)
+            events += self._flight_events(kept or self.window_record(), now)
         return events
+
+    def _measure_saturation(self, kept: LogRecord) -> SaturationReport | None:
+        """The surface command's rate saturation on the data kept, as the offline check makes it."""
+        name = "elevator_cmd" if self.stream.axis == "pitch" else "aileron_cmd"
+        surface = kept.signals.get(name)
+        if surface is None or surface.time_s.size < 16:
+            return None
+        return saturation_report(surface)
+
+    def _saturation_intervals(self) -> tuple[tuple[float, float], ...] | None:
+        return None if self.saturation is None else self.saturation.intervals_s
 
     def _flight_events(self, window: LogRecord, now: float) -> list[WatchEvent]:
         out: list[WatchEvent] = []
         assert self.flight_events is not None
-        for fe in self.flight_events(window, now):
+        for fe in self.flight_events(window, now, self.saturation):
             start = fe.get("start_s")
             key = (
                 str(fe.get("kind")),
@@ -417,6 +485,34 @@ class LiveDetector:
             out.append(WatchEvent("flight_event", now, dict(fe)))
         return out
 
+    def _early(self, now: float, features: Features) -> list[WatchEvent]:
+        """Provisional onsets of the early rule; an open one's end follows its run."""
+        events: list[WatchEvent] = []
+        gap = self.config.detect.merge_gap_s
+        for ep in early_episodes(features, self.config.detect, self.config.early, now):
+            near = [
+                tr
+                for tr in self.episodes
+                if ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap
+            ]
+            if near:
+                for tr in near:
+                    if tr.open and not tr.confirmed:
+                        tr.end_s = max(tr.end_s, ep.end_s)
+                continue
+            tr = LiveEpisode(
+                len(self.episodes) + 1,
+                ep.start_s,
+                now,
+                ep,
+                ep.end_s,
+                last_update_s=now,
+                confirmed=False,
+            )
+            self.episodes.append(tr)
+            events.append(WatchEvent("pio_onset", now, self._fields(tr)))
+        return events
+
     def _track(self, now: float, window_start: float, found: tuple[Episode, ...]) -> list[WatchEvent]:
         cfg = self.config
         gap = cfg.detect.merge_gap_s
@@ -426,7 +522,7 @@ class LiveDetector:
             near = [
                 tr
                 for tr in self.episodes
-                if ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap
+                if not tr.retracted and ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap
             ]
             owner = next((tr for tr in near if tr.open), near[0] if near else None)
             floor = -math.inf
@@ -448,6 +544,7 @@ class LiveDetector:
                     ep.end_s,
                     last_update_s=now,
                     floor_s=floor,
+                    confirmed_at_s=now,
                 )
                 self.episodes.append(tr)
                 matched.add(tr.number)
@@ -459,6 +556,13 @@ class LiveDetector:
             owner.latest = replace(ep, start_s=max(min(ep.start_s, owner.start_s), owner.floor_s))
             # the newest window's view of the end: an end the window's edge had stretched retracts
             owner.end_s = ep.end_s
+            if not owner.confirmed:
+                # an early onset the offline rules now find: confirmed, said at once
+                owner.confirmed = True
+                owner.confirmed_at_s = now
+                owner.last_update_s = now
+                events.append(WatchEvent("pio_update", now, self._fields(owner)))
+                continue
             if (
                 now - owner.last_update_s >= cfg.update_interval_s
                 and owner.end_s >= now - cfg.close_delay_s(owner.latest.frequency_rad_s)
@@ -474,19 +578,35 @@ class LiveDetector:
                 continue
             if tr.end_s < now - self.config.close_delay_s(tr.latest.frequency_rad_s):
                 tr.ended_at_s = now
+                if not tr.confirmed:
+                    events.append(WatchEvent("pio_end", now, self._retraction(tr)))
+                    continue
                 self._measure(tr)
                 events.append(WatchEvent("pio_end", now, tr.to_dict()))
         return events
+
+    def _retraction(self, tr: LiveEpisode, why: str = "") -> dict[str, object]:
+        d = self._fields(tr)
+        d["end_s"] = tr.end_s
+        d["notes"] = [
+            why
+            or "retracted: an early warning the offline rules did not confirm (the oscillation "
+            "did not go on for the half-cycles they need)"
+        ]
+        return d
 
     def _measure(self, tr: LiveEpisode) -> None:
         """Measure an ended episode on all the data kept (one more offline run, bounded)."""
         if len(self._att) < 4 or len(self._stick) < 4:
             return
+        kept = self.window_record()
+        self.saturation = self._measure_saturation(kept)
         result = detect_in_record(
-            self.window_record(),
+            kept,
             axis=self.stream.axis,
             config=self.config.detect,
             stick_sign=1.0 if self.stick_sign is None else self.stick_sign,
+            saturation_intervals_s=self._saturation_intervals(),
         )
         kept_from = float(self._att.time_s[0])
         for ep in result.episodes:
@@ -504,7 +624,11 @@ class LiveDetector:
         events: list[WatchEvent] = self.step(force=True) if self.analyses else []
         now = self.now_s
         for tr in self.episodes:
-            if tr.open:
+            if tr.open and not tr.confirmed:
+                tr.ended_at_s = now
+                why = "retracted: an early warning not confirmed when the stream ended"
+                events.append(WatchEvent("pio_end", now, self._retraction(tr, why)))
+            elif tr.open:
                 tr.ended_at_s = now
                 self._measure(tr)
                 d = tr.to_dict()
@@ -525,5 +649,9 @@ class LiveDetector:
             "phase_deg": ep.phase_deg,
             "severity": ep.severity,
             "detectors": list(ep.detectors),
-            "rate_saturated_fraction": None,
+            "rate_saturated_fraction": None
+            if math.isnan(ep.rate_saturated_fraction)
+            else round(ep.rate_saturated_fraction, 3),
+            "confirmed": tr.confirmed,
+            "rule": "offline" if tr.confirmed and tr.confirmed_at_s <= tr.detected_at_s else "early",
         }

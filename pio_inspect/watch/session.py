@@ -259,8 +259,9 @@ class WatchSession:
 
     def _analyse(self) -> None:
         att, stick, surface = self.stream.take()
-        if att or stick or surface:
-            self.detector.push(att, stick, surface)
+        extra = self.stream.take_extra()
+        if att or stick or surface or extra:
+            self.detector.push(att, stick, surface, extra)
         for event in self.detector.step():
             self._emit(event)
 
@@ -320,11 +321,13 @@ class WatchSession:
 
     def summary(self) -> dict[str, object]:
         """The ``summary`` event's fields."""
-        eps = [e.to_dict() for e in self.detector.episodes]
+        eps = [e.to_dict() for e in self.detector.episodes if e.confirmed]
+        retracted = [e.number for e in self.detector.episodes if not e.confirmed]
         sc = self.stream.counts
         return {
             "pio": bool(eps),
             "episodes": eps,
+            "retracted_warnings": retracted,
             "duration_s": self.stream.last_time_s if self.stream.origin_ms is not None else 0.0,
             "wall_s": time.monotonic() - self._start,
             "system_id": self.stream.system_id,
@@ -338,5 +341,7 @@ class WatchSession:
             "late_or_duplicate": sc.late_or_duplicate,
             "clock_resets": sc.clock_resets,
             "recorded_frames": self.recorded_frames,
-            "rate_saturation": "not measured live; the offline report (--report) has it",
+            "rate_saturation": None
+            if self.detector.saturation is None
+            else self.detector.saturation.to_dict(),
         }

@@ -13,6 +13,12 @@ The surface command is SERVO_OUTPUT_RAW ``servoN_raw`` (port 0) of the servo who
 is the elevator (19) or the aileron (4), normalised with its SERVOn_ calibration, for the flight
 events; its 32-bit microsecond clock is unwrapped against the attitude's.
 
+For the flight events, as the tlog reader names them: ``pitch_desired`` / ``roll_desired`` [rad]
+from ATTITUDE_TARGET's quaternion (time_boot_ms), ``motor_<n>`` [us] from SERVO_OUTPUT_RAW (port
+0) of the servos whose SERVOn_FUNCTION is a motor (33-40), and ``landed`` (1 on the ground, 0 in
+the air) from EXTENDED_SYS_STATE ``landed_state`` (at the newest attitude's time; an unknown
+state is skipped).
+
 The stick is RC_CHANNELS ``chanN_raw`` (RC_CHANNELS_RAW port 0 until an RC_CHANNELS arrives) with
 ``N`` from RCMAP_PITCH / RCMAP_ROLL, kept as raw PWM: the window is normalised when it is analysed,
 with the RCn_MIN / TRIM / MAX / REVERSED parameters received so far (PARAM_VALUE; ArduPilot's
@@ -28,18 +34,28 @@ import numpy as np
 
 from parsers import Event
 from parsers._mavlink_dialect import mode_name
-from parsers.mapping import ArduPilotChannels, ardupilot_channels, normalise_pwm
+from parsers.mapping import ArduPilotChannels, ardupilot_channels, motor_channels, normalise_pwm
+from parsers.px4_ulog import quaternion_to_pitch_roll
 from parsers.record import FloatArray
 
 from .frames import Frame, decode, watched_ids
 
-__all__ = ["StreamCounts", "VehicleStream"]
+__all__ = ["EXTRA_SOURCES", "StreamCounts", "VehicleStream"]
 
 _STEP_BACK_MS = 1000.0
 _RC_UNUSED = 65535
 _GCS_TYPE = 6
 _MODE_CHANGES_KEPT = 256
 _ARMED_FLAG = 128  # MAV_MODE_FLAG_SAFETY_ARMED
+_LANDED_ON_GROUND = 1  # MAV_LANDED_STATE_ON_GROUND
+
+#: Unit and source of each extra series (:meth:`VehicleStream.take_extra`), by name prefix.
+EXTRA_SOURCES: dict[str, tuple[str, str]] = {
+    "pitch_desired": ("rad", "ATTITUDE_TARGET.q"),
+    "roll_desired": ("rad", "ATTITUDE_TARGET.q"),
+    "motor_": ("us", "SERVO_OUTPUT_RAW"),
+    "landed": ("1", "EXTENDED_SYS_STATE.landed_state"),
+}
 
 
 @dataclass
@@ -84,6 +100,7 @@ class VehicleStream:
         self.params: dict[str, float] = {}
         self._params_by_sys: dict[int, dict[str, float]] = {}
         self.channels: ArduPilotChannels = ardupilot_channels({})
+        self._motors: dict[int, int] = {}
         self.mode: str | None = None
         self.heartbeat_count = 0
         self.origin_ms: float | None = None
@@ -100,6 +117,9 @@ class VehicleStream:
         self.stick_pwm: list[tuple[float, float]] = []
         self.surface_pwm: list[tuple[float, float]] = []
         self._last_surface_t = -math.inf
+        self._target_q: list[tuple[float, tuple[float, float, float, float]]] = []
+        self._last_target_t = -math.inf
+        self._extra: dict[str, list[tuple[float, float]]] = {}
         self.statustext: list[tuple[float, str]] = []
         #: (stream time [s], 1.0 armed / 0.0 disarmed) at each change of HEARTBEAT's armed flag.
         self.arm_changes: list[tuple[float, float]] = []
@@ -116,6 +136,22 @@ class VehicleStream:
         att, stick, surf = self.attitude, self.stick_pwm, self.surface_pwm
         self.attitude, self.stick_pwm, self.surface_pwm = [], [], []
         return att, stick, surf
+
+    def take_extra(self) -> dict[str, list[tuple[float, float]]]:
+        """The flight-event series since the last call, by name (see module docstring)."""
+        out, self._extra = self._extra, {}
+        if self._target_q:
+            t = [tq[0] for tq in self._target_q]
+            q = np.asarray([tq[1] for tq in self._target_q], dtype=np.float64)
+            self._target_q = []
+            norm = np.linalg.norm(q, axis=1)
+            ok = np.isfinite(norm) & (np.abs(norm - 1.0) < 0.1)
+            if ok.any():
+                pitch, roll = quaternion_to_pitch_roll(q[ok])
+                times = [ti for ti, k in zip(t, ok, strict=True) if k]
+                out["pitch_desired"] = list(zip(times, pitch.tolist(), strict=True))
+                out["roll_desired"] = list(zip(times, roll.tolist(), strict=True))
+        return out
 
     def normalise_surface(self, pwm_us: FloatArray) -> FloatArray:
         """Surface command PWM to [-1, 1] with the servo's calibration received so far."""
@@ -147,6 +183,7 @@ class VehicleStream:
             self.system_id = frame.sysid
             self.params = self._params_by_sys.get(frame.sysid, {})
             self.channels = ardupilot_channels(self.params)
+            self._motors = motor_channels(self.params)
         if name == "PARAM_VALUE":
             fields = decode(frame)
             if fields is not None:
@@ -156,6 +193,7 @@ class VehicleStream:
                 if frame.sysid == self.system_id and (key.startswith("RC") or key.startswith("SERVO")):
                     self.params = store
                     self.channels = ardupilot_channels(store)
+                    self._motors = motor_channels(store)
         if self.system_id is None:
             label = f"{name or frame.msgid} from system {frame.sysid}"
             self.pre_vehicle[label] = self.pre_vehicle.get(label, 0) + 1
@@ -173,6 +211,13 @@ class VehicleStream:
             self._servo(frame)
         elif name == "HEARTBEAT":
             self._heartbeat(frame)
+        elif name == "ATTITUDE_TARGET":
+            self._target(frame)
+        elif name == "EXTENDED_SYS_STATE":
+            fields = decode(frame)
+            if fields is not None and fields["landed_state"] != 0 and math.isfinite(self.last_time_s):
+                landed = 1.0 if fields["landed_state"] == _LANDED_ON_GROUND else 0.0
+                self._add("landed", self.last_time_s, landed)
         elif name == "STATUSTEXT":
             fields = decode(frame)
             if fields is not None:
@@ -235,12 +280,28 @@ class VehicleStream:
         self._last_stick_t = t
         self.stick_pwm.append((t, float(fields[key])))
 
+    def _add(self, name: str, t: float, value: float) -> None:
+        series = self._extra.setdefault(name, [])
+        if series and not t > series[-1][0]:
+            return
+        series.append((t, value))
+
+    def _target(self, frame: Frame) -> None:
+        fields = decode(frame)
+        if fields is None or self.origin_ms is None:
+            return
+        t = self._clock(float(fields["time_boot_ms"]))
+        if not t > self._last_target_t:
+            self.counts.late_or_duplicate += 1
+            return
+        self._last_target_t = t
+        self._target_q.append((t, tuple(float(x) for x in fields["q"])))  # type: ignore[arg-type]
+
     def _servo(self, frame: Frame) -> None:
-        servo = self.surface_servo()
-        if servo is None or self.origin_ms is None or not math.isfinite(self._last_att_ms):
+        if self.origin_ms is None or not math.isfinite(self._last_att_ms):
             return
         fields = decode(frame)
-        if fields is None or fields.get("port", 0) != 0 or f"servo{servo}_raw" not in fields:
+        if fields is None or fields.get("port", 0) != 0:
             return
         usec = float(fields["time_usec"])
         # a 32-bit microsecond counter: unwrapped against the attitude's millisecond clock
@@ -250,7 +311,14 @@ class VehicleStream:
             self.counts.late_or_duplicate += 1
             return
         self._last_surface_t = t
-        self.surface_pwm.append((t, float(fields[f"servo{servo}_raw"])))
+        servo = self.surface_servo()
+        if servo is not None and f"servo{servo}_raw" in fields:
+            self.surface_pwm.append((t, float(fields[f"servo{servo}_raw"])))
+        for n, ch in self._motors.items():
+            raw = fields.get(f"servo{ch}_raw")
+            if raw is not None:
+                value = math.nan if raw in (0, _RC_UNUSED) else float(raw)
+                self._add(f"motor_{n}", t, value)
 
     def _heartbeat(self, frame: Frame) -> None:
         fields = decode(frame)
