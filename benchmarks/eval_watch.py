@@ -34,6 +34,7 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -47,6 +48,7 @@ from parsers import read_log  # noqa: E402
 from parsers.writers import FlightHistory  # noqa: E402
 from parsers.writers.tlog import write_tlog  # noqa: E402
 from pio_inspect.detect import DetectConfig, detect_in_record  # noqa: E402
+from pio_inspect.watch import live as live_module  # noqa: E402
 from pio_inspect.watch import (  # noqa: E402
     EarlyRule,
     LiveConfig,
@@ -95,6 +97,39 @@ def _interval(on: WatchEvent, end: WatchEvent | None) -> tuple[float, float]:
     if end is None:
         return float(on.data["start_s"]), math.inf  # type: ignore[arg-type]
     return float(end.data["start_s"]), float(end.data["end_s"])  # type: ignore[arg-type]
+
+
+class _Memo:
+    """The window analyses of one input, kept while several early rules replay it.
+
+    The offline detector's result on a window depends on the window's samples only, not on the
+    early rule, so each rule after the first reuses it (a tuning sweep costs about one replay).
+    """
+
+    def __init__(self) -> None:
+        self.results: dict[tuple[object, ...], Any] = {}
+
+    def __call__(self, record: Any, **kw: Any) -> Any:
+        axis = kw.get("axis", "pitch")
+        key: tuple[object, ...] = (axis, kw.get("stick_sign"), kw.get("saturation_intervals_s"))
+        for name in (axis, f"stick_{axis}"):
+            sig = record.signals[name]
+            key += (sig.time_s.size, float(sig.time_s[0]) if sig.time_s.size else 0.0)
+            key += (float(sig.time_s[-1]) if sig.time_s.size else 0.0,)
+        if key not in self.results:
+            self.results[key] = detect_in_record(record, **kw)
+        return self.results[key]
+
+
+def compare_many(name: str, tlog: Path, lives: list[LiveConfig]) -> list[Compared]:
+    """:func:`compare` for several live settings on one input, the window analyses shared."""
+    memo = _Memo()
+    saved = live_module.detect_in_record
+    live_module.detect_in_record = memo  # type: ignore[assignment]
+    try:
+        return [compare(name, tlog, live) for live in lives]
+    finally:
+        live_module.detect_in_record = saved
 
 
 def compare(name: str, tlog: Path, live: LiveConfig) -> Compared:
@@ -170,11 +205,19 @@ def session_tlog(index: int, seed: int, out: Path) -> Path:
     stick = np.round(np.nan_to_num(r.pilot_out_rad) / cfg.stick_full_scale_rad * 500.0) / 500.0
     st = _decimate(r.time_s, np.clip(stick, -1, 1), s.log_rate_hz, s.cut_s)
     at = _decimate(r.time_s, pitch, s.log_rate_hz, s.cut_s)
+    # the surface, normalised by its travel (the rate limit, where there is one, in travel / s)
+    travel = s.config.actuator.position_limit_rad
+    el = _decimate(r.time_s, np.nan_to_num(r.surface_rad) / travel, s.log_rate_hz, s.cut_s)
     path = out / f"session_{index}.tlog"
-    write_tlog(
-        path, FlightHistory(at.time_s, {"pitch": at.values, "stick_pitch": st.values}), rc_every=1
-    )
+    signals = {"pitch": at.values, "stick_pitch": st.values, "elevator_cmd": el.values}
+    write_tlog(path, FlightHistory(at.time_s, signals), rc_every=1)
     return path
+
+
+def session_rate_limit(index: int, seed: int) -> float | None:
+    """The simulated actuator's rate limit in travel per second (None: no limit). [1/s]"""
+    act = make_session(index, seed).config.actuator
+    return None if act.rate_limit_rad_s is None else act.rate_limit_rad_s / act.position_limit_rad
 
 
 def _q(x: list[float], p: float) -> str:
@@ -249,6 +292,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--growth", type=float, default=None, help="the early rule's growth_min")
     ap.add_argument("--amplitude", type=float, default=None, help="the early rule's amplitude_factor")
     ap.add_argument("--lag-margin", type=float, default=None, help="the early rule's lag_margin_deg")
+    ap.add_argument(
+        "--sweep",
+        nargs="+",
+        metavar="K,GROWTH,AMPLITUDE,LAG",
+        help="with --tune: several early rules at once (half-cycles, growth_min, amplitude_factor, "
+        "lag_margin_deg), one table each",
+    )
     ap.add_argument("--write-docs", action="store_true")
     args = ap.parse_args(argv)
     base = EarlyRule()
@@ -263,6 +313,25 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
+        if args.tune and args.sweep:
+            seed = TUNING_SEED if args.seed == HELD_OUT_SEED else args.seed
+            rules = []
+            for spec in args.sweep:
+                k, g, amp, lag = spec.split(",")
+                rules.append(EarlyRule(int(k), float(g), base.recent_half_cycles, float(amp), float(lag)))
+            lives = [LiveConfig(early=r) for r in rules]
+            per_rule: list[list[Compared]] = [[] for _ in rules]
+            for k in range(args.sessions):
+                index = 2 * k
+                tlog = session_tlog(index, seed, work)
+                for acc, r in zip(per_rule, compare_many(f"session {index}", tlog, lives), strict=True):
+                    acc.append(r)
+                if (k + 1) % 10 == 0:
+                    print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+            for rule_k, acc in zip(rules, per_rule, strict=True):
+                sys.stdout.write(f"\ntuning set: {args.sessions} sessions (even), seed {seed}, {rule_k}\n\n")
+                sys.stdout.write(table(acc))
+            return 0
         if args.tune:
             seed = TUNING_SEED if args.seed == HELD_OUT_SEED else args.seed
             results = run_sessions([2 * k for k in range(args.sessions)], seed, live, work)

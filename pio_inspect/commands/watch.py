@@ -67,6 +67,11 @@ def register(sub: Any) -> None:
         metavar="S",
         help="report a missing HEARTBEAT or ATTITUDE after S seconds (default 5)",
     )
+    p.add_argument(
+        "--map",
+        metavar="PATH.toml",
+        help="map MAVLink fields to the stick, attitude and surface command (the offline --map file)",
+    )
     p.add_argument("--record", metavar="PATH.tlog", help="write the received frames as a tlog")
     p.add_argument(
         "--report", metavar="PATH.html", help="on exit, write the offline report of what was received"
@@ -101,6 +106,15 @@ def run(args: argparse.Namespace) -> int:
             f"--system-id must be a MAVLink system id, 1-255, got {args.system_id}."
         )
     _output.check_output_paths(json=args.json, record=args.record, report=args.report)
+    mapping = None
+    if args.map:
+        from ..watch.mapped import load_live_map
+
+        mapping = load_live_map(args.map, args.axis)
+        if mapping.unused:
+            sys.stderr.write(
+                f"pio-inspect: note: {args.map}: not read live: {', '.join(mapping.unused)}\n"
+            )
     link = (
         ReplayLink(args.replay, args.speed)
         if args.replay
@@ -126,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
                 record_fh = record_path.open("wb")
             except OSError as exc:
                 raise WatchError(f"{record_path}: cannot write the recording ({exc.strerror}).") from exc
-        status = _watch(args, link, json_out, record_fh, WatchSession, WatchOptions)
+        status = _watch(args, link, json_out, record_fh, WatchSession, WatchOptions, mapping)
         if record_fh is not None:
             record_fh.close()
             record_fh = None
@@ -150,6 +164,7 @@ def _watch(
     record_fh: Any,
     session_cls: Any,
     options_cls: Any,
+    mapping: Any = None,
 ) -> int:
     import json
 
@@ -184,6 +199,7 @@ def _watch(
         idle_exit_s=args.idle_exit,
         heartbeat_timeout_s=args.heartbeat_timeout,
         notify=args.notify,
+        mapping=mapping,
     )
     session: Any = session_cls(
         link,
@@ -268,7 +284,10 @@ def _report(path: Any, args: argparse.Namespace, output: Any) -> None:
     if not path.is_file() or path.stat().st_size == 0:
         output.warn("watch: nothing was received; no report written.")
         return
-    record = read_log(path, ReadOptions(system_id=args.system_id))
+    from parsers import load_channel_map
+
+    cmap = load_channel_map(args.map) if args.map else None
+    record = read_log(path, ReadOptions(system_id=args.system_id, mapping=cmap))
     result = analyse_record(record, AnalyseOptions(axis=args.axis))
     write_analysis_report(record, result, args.report)
     sys.stderr.write(f"pio-inspect: report written to {output.terminal_safe(args.report, 300)}\n")

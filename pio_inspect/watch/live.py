@@ -294,7 +294,8 @@ class LiveDetector:
         self._next_flight_s = -math.inf
         self.stick_sign: float | None = None
         self.episodes: list[LiveEpisode] = []
-        self._seen_flight_events: set[tuple[str, float]] = set()
+        #: Each flight event reported, as last seen (its end follows the newest window's view).
+        self.flight_events_seen: dict[tuple[str, float], dict[str, object]] = {}
         self.analyses = 0
         self.now_s = math.nan
         self.state = "waiting"
@@ -325,7 +326,6 @@ class LiveDetector:
     def window_record(self, start_s: float = -math.inf) -> LogRecord:
         """The samples from ``start_s`` on as a log record (stick normalised, attitude in rad)."""
         axis = self.stream.axis
-        ch = self.stream.channels.pitch_rc if axis == "pitch" else self.stream.channels.roll_rc
         ta, va = self._att.time_s, self._att.values
         ts, vs = self._stick.time_s, self._stick.values
         a = int(np.searchsorted(ta, start_s))
@@ -336,12 +336,12 @@ class LiveDetector:
                 f"stick_{axis}",
                 ts[b:].copy(),
                 self.stream.normalise(vs[b:]),
-                "1",
-                f"RC_CHANNELS.chan{ch}_raw",
+                self.stream.stick_unit,
+                self.stream.stick_source,
             ),
         }
-        servo = self.stream.surface_servo()
-        if len(self._surface) >= 8 and servo is not None:
+        surface_source = self.stream.surface_source
+        if len(self._surface) >= 8 and surface_source is not None:
             tu, vu = self._surface.time_s, self._surface.values
             c = int(np.searchsorted(tu, start_s))
             name = "elevator_cmd" if axis == "pitch" else "aileron_cmd"
@@ -349,8 +349,8 @@ class LiveDetector:
                 name,
                 tu[c:].copy(),
                 self.stream.normalise_surface(vu[c:]),
-                "1",
-                f"SERVO_OUTPUT_RAW.servo{servo}_raw",
+                self.stream.surface_unit,
+                surface_source,
             )
         for name, ring in self._extra.items():
             if len(ring) < 2:
@@ -386,7 +386,7 @@ class LiveDetector:
         self._next_sign_s = now + self.config.sign_every_s
         if len(self._hist_att) < 16 or len(self._hist_stick) < 16:
             return
-        full = self.config.detect.stick_full_scale_rad
+        full = self.config.detect.stick_full_scale_rad if self.stream.stick_unit == "1" else 1.0
         stick = SampledSignal(
             self._hist_stick.time_s.copy(), self.stream.normalise(self._hist_stick.values) * full
         )
@@ -479,9 +479,11 @@ class LiveDetector:
                 str(fe.get("kind")),
                 round(float(start), 1) if isinstance(start, (int, float)) else math.nan,
             )
-            if key in self._seen_flight_events:
+            seen = self.flight_events_seen.get(key)
+            if seen is not None:
+                seen.update(fe)  # the same event, seen again: its latest extent
                 continue
-            self._seen_flight_events.add(key)
+            self.flight_events_seen[key] = dict(fe)
             out.append(WatchEvent("flight_event", now, dict(fe)))
         return out
 
@@ -576,7 +578,13 @@ class LiveDetector:
         for tr in self.episodes:
             if not tr.open:
                 continue
-            if tr.end_s < now - self.config.close_delay_s(tr.latest.frequency_rad_s):
+            delay = self.config.close_delay_s(tr.latest.frequency_rad_s)
+            if not tr.confirmed and now > tr.detected_at_s + delay:
+                # the offline rules had the time they need, and did not find it: retracted
+                tr.ended_at_s = now
+                events.append(WatchEvent("pio_end", now, self._retraction(tr)))
+                continue
+            if tr.end_s < now - delay:
                 tr.ended_at_s = now
                 if not tr.confirmed:
                     events.append(WatchEvent("pio_end", now, self._retraction(tr)))

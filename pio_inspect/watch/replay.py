@@ -120,6 +120,8 @@ class ReplayLink:
     """
 
     datagram = True
+    #: The session measures timeouts on the log's receive times (``last_stamps``), not the wall.
+    log_clock = True
 
     def __init__(self, path: str | Path, speed: float = 1.0) -> None:
         self.path = Path(path)

@@ -18,7 +18,9 @@ On a ``udpout`` link the session sends a ground station's HEARTBEAT (system 255)
 as ground stations do, so that the other end learns where to send; it sends nothing on the others
 (except the ``notify`` warnings).
 
-Timeouts are measured on the wall clock (the link's silence), decisions on the stream clock.
+Timeouts are measured on the wall clock (the link's silence) for a live link, and on the log's
+own receive times for a replay (:attr:`~.replay.ReplayLink.log_clock`), so that a gap in a
+replayed log is a link loss at any ``--speed``; decisions are on the stream clock.
 Library code: nothing is printed; events go to the ``on_event`` callback.
 """
 
@@ -39,6 +41,7 @@ from .connection import Link
 from .events import WatchEvent
 from .frames import FrameSplitter, watched_ids
 from .live import FlightEventHook, LiveConfig, LiveDetector
+from .mapped import LiveMap
 from .vehicle import VehicleStream
 
 __all__ = ["WatchOptions", "WatchSession"]
@@ -73,6 +76,8 @@ class WatchOptions:
         Send a MAVLink STATUSTEXT warning back over the link at each PIO onset.
     live
         The streaming detector's settings.
+    mapping
+        The ``--map`` file's entries for the axis (:mod:`.mapped`), or None.
     """
 
     axis: str = "pitch"
@@ -84,6 +89,7 @@ class WatchOptions:
     damage_every_s: float = 5.0
     notify: bool = False
     live: LiveConfig = field(default_factory=LiveConfig)
+    mapping: LiveMap | None = None
 
 
 class WatchSession:
@@ -121,7 +127,9 @@ class WatchSession:
         self.on_event = on_event or (lambda _e: None)
         self.record = record
         self.splitter = FrameSplitter()
-        self.stream = VehicleStream(self.options.axis, self.options.system_id)
+        self.stream = VehicleStream(
+            self.options.axis, self.options.system_id, self.options.mapping
+        )
         self.detector = LiveDetector(self.stream, self.options.live, flight_events)
         #: The latest events (at most :data:`_EVENTS_KEPT`; all of them went to ``on_event``).
         self.events: deque[WatchEvent] = deque(maxlen=_EVENTS_KEPT)
@@ -130,7 +138,10 @@ class WatchSession:
         self._ids = watched_ids()
         self._hb_id = next(k for k, v in self._ids.items() if v == "HEARTBEAT")
         self._start = time.monotonic()
-        self._last_rx = self._start
+        #: Timeouts on the log's receive times (a replay) instead of the wall clock.
+        self._log_clock = bool(getattr(link, "log_clock", False))
+        self._t0 = math.nan if self._log_clock else self._start
+        self._last_rx = self._t0
         self._last_hb = math.nan
         self._hb_lost = False
         self._missing_at = -math.inf
@@ -189,6 +200,8 @@ class WatchSession:
             if self.link.connection.kind == "udpout" and now - self._gcs_hb_at >= 1.0:
                 self._gcs_hb_at = now
                 self.link.write(self._gcs_heartbeat)
+            if self._log_clock:
+                now = self._replay_clock(data)
             if data:
                 self._receive(data, now)
             elif getattr(self.link, "finished", False):
@@ -205,7 +218,17 @@ class WatchSession:
                 self._link("ended", f"no data for {self.options.idle_exit_s:g} s (--idle-exit)")
                 return
 
-    def _receive(self, data: bytes, now: float) -> None:
+    def _replay_clock(self, data: bytes) -> float:
+        """The log's receive time the replay has reached (its last frame's). [s]"""
+        stamps: list[int] = list(getattr(self.link, "last_stamps", ()))
+        if not data or not stamps:
+            return self._last_rx
+        if math.isnan(self._t0):
+            self._t0 = self._last_rx = stamps[0] / 1e6
+        return stamps[-1] / 1e6
+
+    def _back(self, now: float) -> None:
+        """Bytes at ``now`` (wall, or the log's receive time in a replay): a lost link recovers."""
         if self.link_state == "lost":
             self._link(
                 "recovered",
@@ -214,12 +237,28 @@ class WatchSession:
             )
         self.link_state = "up"
         self._last_rx = now
+
+    def _receive(self, data: bytes, now: float) -> None:
+        if not self._log_clock:
+            self._back(now)
         frames = self.splitter.feed(data, datagram=self.link.datagram)
         stamps: list[int] = list(getattr(self.link, "last_stamps", ()))
         if len(stamps) != len(frames):
-            stamps = [round(time.time() * 1e6)] * len(frames)
+            stamps = (
+                [stamps[-1]] * len(frames)
+                if self._log_clock and stamps
+                else [round(time.time() * 1e6)] * len(frames)
+            )
         stream, detector = self.stream, self.detector
+        opt = self.options
+        quiet_s = min(opt.link_timeout_s, opt.heartbeat_timeout_s)
         for frame, stamp in zip(frames, stamps, strict=True):
+            if self._log_clock:
+                # a replay: the silence before each frame on the log's own receive times
+                t = stamp / 1e6
+                if t - self._last_rx > quiet_s or t - self._last_hb > opt.heartbeat_timeout_s:
+                    self._timeouts(t)
+                self._back(t)
             if self.record is not None:
                 self.record.write(struct.pack(">Q", stamp) + frame.raw)
                 self.recorded_frames += 1
@@ -228,7 +267,7 @@ class WatchSession:
                 if self._hb_lost:
                     self._hb_lost = False
                     self._link("heartbeat", "the vehicle's HEARTBEAT is back")
-                self._last_hb = now
+                self._last_hb = stamp / 1e6 if self._log_clock else now
             if not self._vehicle_announced and stream.origin_ms is not None:
                 self._announce(now)
             if detector.due(stream.last_time_s):
@@ -281,7 +320,7 @@ class WatchSession:
                 "heartbeat_timeout",
                 f"no HEARTBEAT from system {self.stream.system_id} for {now - self._last_hb:.1f} s",
             )
-        waited = now - self._start
+        waited = now - self._t0
         if waited > opt.heartbeat_timeout_s and now - self._missing_at >= opt.missing_repeat_s:
             missing = self._missing()
             if missing:
@@ -299,7 +338,13 @@ class WatchSession:
             )
             who = f" from system {self.options.system_id}" if self.options.system_id is not None else ""
             return f"no ATTITUDE{who} yet (received: {got}); still waiting"
-        if not seen.get("RC_CHANNELS") and not seen.get("RC_CHANNELS_RAW"):
+        mapped = self.stream.mapping.stick if self.stream.mapping else None
+        if mapped is not None and not self.stream.stick_samples:
+            return (
+                f"no {mapped.source} for system {self.stream.system_id} (the --map stick): the "
+                "stick is missing, no PIO can be detected; still waiting"
+            )
+        if mapped is None and not seen.get("RC_CHANNELS") and not seen.get("RC_CHANNELS_RAW"):
             extra = f"; frames from other systems {sorted(others)}" if others else ""
             return (
                 f"no RC_CHANNELS or RC_CHANNELS_RAW from system {self.stream.system_id}: the stick is "
@@ -328,6 +373,7 @@ class WatchSession:
             "pio": bool(eps),
             "episodes": eps,
             "retracted_warnings": retracted,
+            "flight_events": list(self.detector.flight_events_seen.values()),
             "duration_s": self.stream.last_time_s if self.stream.origin_ms is not None else 0.0,
             "wall_s": time.monotonic() - self._start,
             "system_id": self.stream.system_id,

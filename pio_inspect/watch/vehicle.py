@@ -38,7 +38,10 @@ from parsers.mapping import ArduPilotChannels, ardupilot_channels, motor_channel
 from parsers.px4_ulog import quaternion_to_pitch_roll
 from parsers.record import FloatArray
 
+from parsers._mavlink_dialect import dialect
+
 from .frames import Frame, decode, watched_ids
+from .mapped import LiveMap, MappedSource
 
 __all__ = ["EXTRA_SOURCES", "StreamCounts", "VehicleStream"]
 
@@ -55,6 +58,8 @@ EXTRA_SOURCES: dict[str, tuple[str, str]] = {
     "roll_desired": ("rad", "ATTITUDE_TARGET.q"),
     "motor_": ("us", "SERVO_OUTPUT_RAW"),
     "landed": ("1", "EXTENDED_SYS_STATE.landed_state"),
+    "roll": ("rad", "ATTITUDE.roll"),
+    "pitch": ("rad", "ATTITUDE.pitch"),
 }
 
 
@@ -88,14 +93,27 @@ class VehicleStream:
     axis
         ``"pitch"`` or ``"roll"``.
     system_id
-        The vehicle's system id, or None to take the first system sending ATTITUDE.
+        The vehicle's system id, or None to take the first system sending ATTITUDE (or the
+        mapped attitude's message).
+    mapping
+        A ``--map`` file's entries for the axis (:mod:`.mapped`), or None.
     """
 
-    def __init__(self, axis: str = "pitch", system_id: int | None = None) -> None:
+    def __init__(
+        self, axis: str = "pitch", system_id: int | None = None, mapping: LiveMap | None = None
+    ) -> None:
         if axis not in ("pitch", "roll"):
             raise ValueError(f"axis must be 'pitch' or 'roll', got {axis!r}")
         self.axis = axis
         self.system_id = system_id
+        self.mapping = mapping
+        #: Message id -> the mapped sources read from it.
+        self._mapped: dict[int, list[MappedSource]] = {}
+        mav = dialect()
+        for src in (m for m in (mapping.stick, mapping.attitude, mapping.surface) if m) if mapping else ():
+            msgid = int(getattr(mav, f"MAVLINK_MSG_ID_{src.message}"))
+            self._mapped.setdefault(msgid, []).append(src)
+        self._att_message = mapping.attitude.message if mapping and mapping.attitude else "ATTITUDE"
         self.counts = StreamCounts()
         self.params: dict[str, float] = {}
         self._params_by_sys: dict[int, dict[str, float]] = {}
@@ -117,6 +135,9 @@ class VehicleStream:
         self.stick_pwm: list[tuple[float, float]] = []
         self.surface_pwm: list[tuple[float, float]] = []
         self._last_surface_t = -math.inf
+        self._last_servo_t = -math.inf
+        #: Stick samples taken so far.
+        self.stick_samples = 0
         self._target_q: list[tuple[float, tuple[float, float, float, float]]] = []
         self._last_target_t = -math.inf
         self._extra: dict[str, list[tuple[float, float]]] = {}
@@ -153,8 +174,36 @@ class VehicleStream:
                 out["roll_desired"] = list(zip(times, roll.tolist(), strict=True))
         return out
 
+    @property
+    def stick_source(self) -> str:
+        """Where the stick is read (for the window's signal)."""
+        if self.mapping and self.mapping.stick:
+            return self.mapping.stick.source
+        rc = self._channel()
+        return f"RC_CHANNELS.chan{rc}_raw"
+
+    @property
+    def stick_unit(self) -> str:
+        """The stick's unit after :meth:`normalise` (``"1"``, or an angle's SI unit)."""
+        return self.mapping.stick.unit() if self.mapping and self.mapping.stick else "1"
+
+    @property
+    def surface_unit(self) -> str:
+        """The surface command's unit after :meth:`normalise_surface`."""
+        return self.mapping.surface.unit() if self.mapping and self.mapping.surface else "1"
+
+    @property
+    def surface_source(self) -> str | None:
+        """Where the surface command is read, or None where it is not known."""
+        if self.mapping and self.mapping.surface:
+            return self.mapping.surface.source
+        servo = self.surface_servo()
+        return None if servo is None else f"SERVO_OUTPUT_RAW.servo{servo}_raw"
+
     def normalise_surface(self, pwm_us: FloatArray) -> FloatArray:
         """Surface command PWM to [-1, 1] with the servo's calibration received so far."""
+        if self.mapping and self.mapping.surface:
+            return self.mapping.surface.convert(pwm_us, self.channels)
         servo = self.surface_servo()
         if servo is None:
             return np.full(np.shape(pwm_us), np.nan)
@@ -167,7 +216,10 @@ class VehicleStream:
         return self.channels.elevator_servo if self.axis == "pitch" else self.channels.aileron_servo
 
     def normalise(self, pwm_us: FloatArray) -> FloatArray:
-        """Stick PWM to [-1, 1] with the calibration received so far (0 becomes NaN)."""
+        """Stick PWM to [-1, 1] with the calibration received so far (0 becomes NaN); a mapped
+        stick by its map entry's rule."""
+        if self.mapping and self.mapping.stick:
+            return self.mapping.stick.convert(pwm_us, self.channels)
         rc = self.channels.pitch_rc if self.axis == "pitch" else self.channels.roll_rc
         out = normalise_pwm(np.asarray(pwm_us, dtype=float), self.channels.rc_range(rc))
         out[np.asarray(pwm_us) == _RC_UNUSED] = np.nan
@@ -179,7 +231,10 @@ class VehicleStream:
     def handle(self, frame: Frame) -> None:
         """Take one checked frame."""
         name = self._ids.get(frame.msgid)
-        if self.system_id is None and name == "ATTITUDE":
+        mapped = self._mapped.get(frame.msgid)
+        if mapped and name is None:
+            name = mapped[0].message
+        if self.system_id is None and name == self._att_message:
             self.system_id = frame.sysid
             self.params = self._params_by_sys.get(frame.sysid, {})
             self.channels = ardupilot_channels(self.params)
@@ -199,14 +254,20 @@ class VehicleStream:
             self.pre_vehicle[label] = self.pre_vehicle.get(label, 0) + 1
             return
         if frame.sysid != self.system_id:
+            if mapped and self._addressed(frame):
+                self._read_mapped(frame, mapped)  # e.g. the ground station's MANUAL_CONTROL
+                return
             self.counts.other_systems[frame.sysid] = self.counts.other_systems.get(frame.sysid, 0) + 1
             return
         label = name or str(frame.msgid)
         self.counts.messages[label] = self.counts.messages.get(label, 0) + 1
-        if name == "ATTITUDE":
+        if mapped:
+            self._read_mapped(frame, mapped)
+        if name == self._att_message:
             self._attitude(frame)
-        elif name in ("RC_CHANNELS", "RC_CHANNELS_RAW"):
-            self._rc(frame, name)
+        if name in ("RC_CHANNELS", "RC_CHANNELS_RAW"):
+            if not (self.mapping and self.mapping.stick):
+                self._rc(frame, name)
         elif name == "SERVO_OUTPUT_RAW":
             self._servo(frame)
         elif name == "HEARTBEAT":
@@ -224,6 +285,45 @@ class VehicleStream:
                 raw = bytes(fields["text"]).split(b"\0", 1)[0]
                 self.statustext.append((self.last_time_s, raw.decode("utf-8", "replace")))
                 del self.statustext[:-_MODE_CHANGES_KEPT]
+
+    def _addressed(self, frame: Frame) -> bool:
+        """A frame from another system addressed to the vehicle (``target`` / ``target_system``)."""
+        fields = decode(frame)
+        if fields is None:
+            return False
+        target = fields.get("target", fields.get("target_system"))
+        return target is not None and int(target) == self.system_id
+
+    def _read_mapped(self, frame: Frame, sources: list[MappedSource]) -> None:
+        """Samples of the mapped stick and surface (the mapped attitude is :meth:`_attitude`'s)."""
+        fields = decode(frame)
+        if fields is None or self.origin_ms is None:
+            return
+        for src in sources:
+            if src.canonical == self.axis:
+                continue
+            value = float(fields[src.field])
+            if src.time_field == "time_boot_ms":
+                t = self._clock(float(fields["time_boot_ms"]))
+            elif src.time_field == "time_usec":
+                t = self._usec_clock(float(fields["time_usec"]))
+            else:
+                t = self.last_time_s
+            if not math.isfinite(t):
+                continue
+            if src.canonical.startswith("stick_"):
+                if not t > self._last_stick_t:
+                    self.counts.late_or_duplicate += 1
+                    continue
+                self._last_stick_t = t
+                self.stick_pwm.append((t, value))
+                self.stick_samples += 1
+            else:
+                if not t > self._last_surface_t:
+                    self.counts.late_or_duplicate += 1
+                    continue
+                self._last_surface_t = t
+                self.surface_pwm.append((t, value))
 
     def _clock(self, ms: float) -> float:
         return (ms - (self.origin_ms or 0.0)) / 1000.0 + self._offset_s
@@ -247,7 +347,13 @@ class VehicleStream:
         self._last_att_ms = ms
         self._last_att_t = t
         self.last_time_s = t
-        raw = float(fields[self.axis])
+        src = self.mapping.attitude if self.mapping else None
+        if src is None:
+            other = "roll" if self.axis == "pitch" else "pitch"
+            self._add(other, t, float(fields[other]))  # for the flight events (both axes)
+            raw = float(fields[self.axis])
+        else:
+            raw = float(src.convert(np.array([float(fields[src.field])]), self.channels)[0])
         if not math.isfinite(raw):
             return
         if math.isfinite(self._last_att_raw):
@@ -279,6 +385,7 @@ class VehicleStream:
             return
         self._last_stick_t = t
         self.stick_pwm.append((t, float(fields[key])))
+        self.stick_samples += 1
 
     def _add(self, name: str, t: float, value: float) -> None:
         series = self._extra.setdefault(name, [])
@@ -297,22 +404,26 @@ class VehicleStream:
         self._last_target_t = t
         self._target_q.append((t, tuple(float(x) for x in fields["q"])))  # type: ignore[arg-type]
 
+    def _usec_clock(self, usec: float) -> float:
+        """A microsecond time on the stream clock; SERVO_OUTPUT_RAW's is a 32-bit counter,
+        unwrapped against the attitude's millisecond clock (a 64-bit one is unchanged). [s]"""
+        wraps = round((self._last_att_ms * 1000.0 - usec) / 2.0**32) if math.isfinite(self._last_att_ms) else 0
+        return self._clock((usec + wraps * 2.0**32) / 1000.0)
+
     def _servo(self, frame: Frame) -> None:
         if self.origin_ms is None or not math.isfinite(self._last_att_ms):
             return
         fields = decode(frame)
         if fields is None or fields.get("port", 0) != 0:
             return
-        usec = float(fields["time_usec"])
-        # a 32-bit microsecond counter: unwrapped against the attitude's millisecond clock
-        wraps = round((self._last_att_ms * 1000.0 - usec) / 2.0**32)
-        t = self._clock((usec + wraps * 2.0**32) / 1000.0)
-        if not t > self._last_surface_t:
+        t = self._usec_clock(float(fields["time_usec"]))
+        if not t > self._last_servo_t:
             self.counts.late_or_duplicate += 1
             return
-        self._last_surface_t = t
+        self._last_servo_t = t
         servo = self.surface_servo()
-        if servo is not None and f"servo{servo}_raw" in fields:
+        mapped = self.mapping is not None and self.mapping.surface is not None
+        if servo is not None and not mapped and f"servo{servo}_raw" in fields:
             self.surface_pwm.append((t, float(fields[f"servo{servo}_raw"])))
         for n, ch in self._motors.items():
             raw = fields.get(f"servo{ch}_raw")
