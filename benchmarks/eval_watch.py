@@ -48,7 +48,6 @@ from parsers import read_log  # noqa: E402
 from parsers.writers import FlightHistory  # noqa: E402
 from parsers.writers.tlog import write_tlog  # noqa: E402
 from pio_inspect.detect import DetectConfig, detect_in_record  # noqa: E402
-from pio_inspect.watch import live as live_module  # noqa: E402
 from pio_inspect.watch import (  # noqa: E402
     EarlyRule,
     LiveConfig,
@@ -57,7 +56,7 @@ from pio_inspect.watch import (  # noqa: E402
     WatchOptions,
     WatchSession,
 )
-
+from pio_inspect.watch import live as live_module  # noqa: E402
 
 #: Sessions the early rule was tuned on: even indices of this seed.
 TUNING_SEED = 2025
@@ -155,9 +154,7 @@ def compare(name: str, tlog: Path, live: LiveConfig) -> Compared:
                 hit = (n, on, a)
                 break
         if hit is None:
-            matches.append(
-                Match(name, ep.start_s, ep.frequency_rad_s, False, math.nan, math.nan, False)
-            )
+            matches.append(Match(name, ep.start_s, ep.frequency_rad_s, False, math.nan, math.nan, False))
             continue
         n, on, a = hit
         used.add(n)
@@ -277,6 +274,35 @@ def run_sessions(indices: list[int], seed: int, live: LiveConfig, work: Path) ->
     return results
 
 
+def _rule(spec: str, base: EarlyRule) -> EarlyRule:
+    k, g, amp, lag = spec.split(",")
+    return EarlyRule(int(k), float(g), base.recent_half_cycles, float(amp), float(lag))
+
+
+def _body(rule: EarlyRule, results: list[Compared], args: argparse.Namespace) -> str:
+    samples, sessions = results[:2], results[2:]
+    text = io.StringIO()
+    text.write("The shipped samples:\n\n")
+    for r in samples:
+        for m in r.matches:
+            text.write(
+                f"- {r.name}: offline episode from {m.offline_start_s:.2f} s at {m.frequency_rad_s:.2f} rad/s; "
+                f"warned {m.latency_s:.2f} s ({m.latency_cycles:.2f} cycles) after it"
+                f"{' (early rule)' if m.early else ''}\n"
+            )
+        text.write(
+            f"- {r.name}: {r.live_episodes} live warnings, {r.outside} outside every offline "
+            f"episode, {r.retracted} retracted\n"
+        )
+    text.write(
+        f"\nSimulated held-out sessions ({len(sessions)}, odd indices, seed {args.seed}) and the "
+        f"two samples, early rule {rule.half_cycles} half-cycles, growth {rule.growth_min:g}, "
+        f"amplitude x{rule.amplitude_factor:g}, lag margin {rule.lag_margin_deg:g} deg:\n\n"
+    )
+    text.write(table(results))
+    return text.getvalue()
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sessions", type=int, default=60, help="benchmark sessions")
@@ -299,6 +325,14 @@ def main(argv: list[str] | None = None) -> int:
         help="with --tune: several early rules at once (half-cycles, growth_min, amplitude_factor, "
         "lag_margin_deg), one table each",
     )
+    ap.add_argument(
+        "--report-rule",
+        type=int,
+        default=0,
+        metavar="N",
+        help="with --sweep on the held-out set: the rule (0-based, the one the tuning set chose) "
+        "whose table --write-docs writes",
+    )
     ap.add_argument("--write-docs", action="store_true")
     args = ap.parse_args(argv)
     base = EarlyRule()
@@ -315,21 +349,20 @@ def main(argv: list[str] | None = None) -> int:
         work = Path(tmp)
         if args.tune and args.sweep:
             seed = TUNING_SEED if args.seed == HELD_OUT_SEED else args.seed
-            rules = []
-            for spec in args.sweep:
-                k, g, amp, lag = spec.split(",")
-                rules.append(EarlyRule(int(k), float(g), base.recent_half_cycles, float(amp), float(lag)))
+            rules = [_rule(spec, base) for spec in args.sweep]
             lives = [LiveConfig(early=r) for r in rules]
-            per_rule: list[list[Compared]] = [[] for _ in rules]
+            tuned: list[list[Compared]] = [[] for _ in rules]
             for k in range(args.sessions):
                 index = 2 * k
                 tlog = session_tlog(index, seed, work)
-                for acc, r in zip(per_rule, compare_many(f"session {index}", tlog, lives), strict=True):
+                for acc, r in zip(tuned, compare_many(f"session {index}", tlog, lives), strict=True):
                     acc.append(r)
                 if (k + 1) % 10 == 0:
                     print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
-            for rule_k, acc in zip(rules, per_rule, strict=True):
-                sys.stdout.write(f"\ntuning set: {args.sessions} sessions (even), seed {seed}, {rule_k}\n\n")
+            for rule_k, acc in zip(rules, tuned, strict=True):
+                sys.stdout.write(
+                    f"\ntuning set: {args.sessions} sessions (even), seed {seed}, {rule_k}\n\n"
+                )
                 sys.stdout.write(table(acc))
             return 0
         if args.tune:
@@ -338,34 +371,34 @@ def main(argv: list[str] | None = None) -> int:
             sys.stdout.write(f"tuning set: {args.sessions} sessions (even), seed {seed}, {rule}\n\n")
             sys.stdout.write(table(results))
             return 0
-        samples = [
-            compare("pio_flight.tlog", ROOT / "sample_logs" / "pio_flight.tlog", live),
-            compare("calm_flight.csv", ROOT / "sample_logs" / "calm_flight.csv", live),
+        if args.sweep:
+            # several candidate rules at once (the window analyses shared); only one of them, the
+            # one the tuning set chose, is reported
+            rules = [_rule(spec, base) for spec in args.sweep]
+        else:
+            rules = [rule]
+        lives = [LiveConfig(early=r) for r in rules]
+        per_rule: list[list[Compared]] = [[] for _ in rules]
+        inputs = [
+            ("pio_flight.tlog", ROOT / "sample_logs" / "pio_flight.tlog"),
+            ("calm_flight.csv", ROOT / "sample_logs" / "calm_flight.csv"),
         ]
-        results = samples + run_sessions(
-            [2 * k + 1 for k in range(args.sessions)], args.seed, live, work
-        )
-    text = io.StringIO()
-    text.write("The shipped samples:\n\n")
-    for r in samples:
-        for m in r.matches:
-            text.write(
-                f"- {r.name}: offline episode from {m.offline_start_s:.2f} s at {m.frequency_rad_s:.2f} rad/s; "
-                f"warned {m.latency_s:.2f} s ({m.latency_cycles:.2f} cycles) after it"
-                f"{' (early rule)' if m.early else ''}\n"
-            )
-        text.write(
-            f"- {r.name}: {r.live_episodes} live warnings, {r.outside} outside every offline "
-            f"episode, {r.retracted} retracted\n"
-        )
-    text.write(
-        f"\nSimulated held-out sessions ({args.sessions}, odd indices, seed {args.seed}) and the "
-        f"two samples, early rule {rule.half_cycles} half-cycles, growth {rule.growth_min:g}, "
-        f"amplitude x{rule.amplitude_factor:g}, lag margin {rule.lag_margin_deg:g} deg:\n\n"
-    )
-    text.write(table(results))
-    body = text.getvalue()
-    sys.stdout.write(body)
+        for name, path in inputs:
+            for acc, r in zip(per_rule, compare_many(name, path, lives), strict=True):
+                acc.append(r)
+        for k in range(args.sessions):
+            index = 2 * k + 1
+            tlog = session_tlog(index, args.seed, work)
+            for acc, r in zip(per_rule, compare_many(f"session {index}", tlog, lives), strict=True):
+                acc.append(r)
+            if (k + 1) % 10 == 0:
+                print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    bodies = [_body(r, acc, args) for r, acc in zip(rules, per_rule, strict=True)]
+    for r, body in zip(rules, bodies, strict=True):
+        if len(rules) > 1:
+            sys.stdout.write(f"\n=== {r}\n")
+        sys.stdout.write(body)
+    body = bodies[args.report_rule if args.sweep else 0]
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     if args.write_docs:
         doc = ROOT / "docs" / "watch.md"

@@ -606,7 +606,8 @@ def test_flight_event_hook_gets_the_data_kept_and_each_event_is_emitted_once() -
         assert window.signals["pitch"].time_s[-1] <= now_s + 1e-9
         assert now_s - window.signals["pitch"].time_s[0] <= 120.0 + 1e-6  # the data kept, bounded
         if now_s > 60.0:  # the sample's elevator reaches its rate limit at 53 s
-            assert surface is not None and surface.rate_limit_per_s is not None
+            assert surface is not None
+            assert surface.rate_limit_per_s is not None
         if now_s < 60.0:
             return []
         return [

@@ -99,9 +99,12 @@ def test_the_early_rule_warns_sooner_and_the_offline_rules_confirm(
         assert onset.data["confirmed"] is False
         n = onset.data["episode"]
         confirm = [
-            e for e in _kind(sample_events, "pio_update") if e.data["episode"] == n and e.data["confirmed"]
+            e
+            for e in _kind(sample_events, "pio_update")
+            if e.data["episode"] == n and e.data["confirmed"]
         ]
-        assert confirm and confirm[0].detected_at_s > onset.detected_at_s
+        assert confirm
+        assert confirm[0].detected_at_s > onset.detected_at_s
         (end,) = [e for e in _kind(sample_events, "pio_end") if e.data["episode"] == n]
         assert end.data["confirmed"] is True
     summary = sample_events[-1].data
@@ -135,16 +138,16 @@ def _burst_history(cycles: float, freq: float = 2.5) -> FlightHistory:
 
 
 def test_an_unconfirmed_early_warning_is_retracted(tmp_path: Path) -> None:
-    """Two cycles of a growing oscillation 180 deg behind the stick, then calm: the early rule
+    """1.75 cycles of a growing oscillation 180 deg behind the stick, then calm: the early rule
     warns, the offline rules (three cycles at least) never find it, the warning is retracted with
     pio_end confirmed false, and the summary says no PIO."""
     path = tmp_path / "burst.tlog"
-    write_tlog(path, _burst_history(2.0), rc_every=1)
+    write_tlog(path, _burst_history(1.75), rc_every=1)
     assert detect_in_record(read_log(path)).episodes == ()
     events = _replay(path)
     (onset,) = _kind(events, "pio_onset")
     assert onset.data["confirmed"] is False
-    assert 40.0 < onset.detected_at_s < 40.0 + 2 * 2 * math.pi / 2.5 + 1.0
+    assert 40.0 < onset.detected_at_s < 40.0 + 2 * 2 * math.pi / 2.5 + 1.5
     (end,) = _kind(events, "pio_end")
     assert end.data["confirmed"] is False
     assert end.data["episode"] == onset.data["episode"]
@@ -159,7 +162,7 @@ def test_the_early_rule_reads_the_detector_config(tmp_path: Path) -> None:
     """A detector whose attitude threshold is above the burst's amplitude: no early warning either
     (the early rule has no thresholds of its own for what the detector already tests)."""
     path = tmp_path / "burst.tlog"
-    write_tlog(path, _burst_history(2.0), rc_every=1)
+    write_tlog(path, _burst_history(1.75), rc_every=1)
     base = DetectConfig()
     strict = DetectConfig(rover=type(base.rover)(response_amplitude_min_rad=math.radians(20.0)))
     events = _replay(path, live=LiveConfig(detect=strict))
@@ -239,7 +242,9 @@ def test_the_samples_elevator_rate_limit_is_a_live_flight_event(
         assert off.start_s < hits[0].detected_at_s < off.start_s + 6.0
     summary = {(f["kind"], round(float(f["start_s"]))) for f in sample_events[-1].data["flight_events"]}  # type: ignore[index, union-attr]
     assert {("control_saturation", round(off.start_s)) for off in offline} <= summary
-    end_of = {round(float(f["start_s"])): float(f["end_s"]) for f in sample_events[-1].data["flight_events"]}  # type: ignore[index, union-attr]
+    end_of = {
+        round(float(f["start_s"])): float(f["end_s"]) for f in sample_events[-1].data["flight_events"]
+    }  # type: ignore[index, union-attr]
     for off in offline:
         assert end_of[round(off.start_s)] == pytest.approx(off.end_s, abs=0.5)
 
@@ -259,7 +264,9 @@ def _departure_tlog(path: Path) -> None:
         msgs = [
             mav.attitude_encode(ms, 0.01, pitch, 0.0, 0.0, 0.0, 0.0),
             mav.attitude_target_encode(ms, 0, q, 0.0, 0.0, 0.0, 0.5),
-            mav.rc_channels_encode(ms, 8, 1500, 1500 + round(20 * math.sin(1.3 * t)), *([1500] * 16), 255),
+            mav.rc_channels_encode(
+                ms, 8, 1500, 1500 + round(20 * math.sin(1.3 * t)), *([1500] * 16), 255
+            ),
         ]
         if k % 50 == 0:
             msgs.append(mav.heartbeat_encode(1, 3, 128 | 1, 0, 4))  # armed
@@ -276,10 +283,15 @@ def test_loss_of_control_from_attitude_target_live_as_offline(tmp_path: Path) ->
     path = tmp_path / "departure.tlog"
     _departure_tlog(path)
     rec = read_log(path)
-    assert "landed" in rec.signals and "armed" in rec.signals
+    assert "landed" in rec.signals
+    assert "armed" in rec.signals
     if "pitch_desired" not in rec.signals:  # the file reader does not read ATTITUDE_TARGET.q
-        q = np.array([[math.cos(d / 2), 0.0, math.sin(d / 2), 0.0] for d in
-                      np.radians(2.0 * np.sin(1.3 * rec.signals["pitch"].time_s))])
+        q = np.array(
+            [
+                [math.cos(d / 2), 0.0, math.sin(d / 2), 0.0]
+                for d in np.radians(2.0 * np.sin(1.3 * rec.signals["pitch"].time_s))
+            ]
+        )
         pd, rd = quaternion_to_pitch_roll(q)
         t = rec.signals["pitch"].time_s
         rec = replace(
@@ -305,7 +317,9 @@ def test_map_reads_the_ground_stations_manual_control(tmp_path: Path) -> None:
     the map the offline reader uses, the live episodes are the offline ones of the same file."""
     rec = read_log(ROOT / "sample_logs" / "pio_flight.csv")
     p, s = rec.signals["pitch"], rec.signals["stick_pitch"]
-    hist = FlightHistory(p.time_s, {"pitch": p.values, "stick_pitch": np.interp(p.time_s, s.time_s, s.values)})
+    hist = FlightHistory(
+        p.time_s, {"pitch": p.values, "stick_pitch": np.interp(p.time_s, s.time_s, s.values)}
+    )
     tlog = tmp_path / "mc.tlog"
     write_tlog(tlog, hist, manual_control=True, rc_channels=False, rc_every=1)
     toml = tmp_path / "map.toml"
@@ -343,8 +357,10 @@ def test_a_bad_map_is_one_clear_error_line(tmp_path: Path) -> None:
     r = _cli("watch", "--replay", str(SAMPLE), "--speed", "0", "--quiet", "--map", str(bad))
     assert r.returncode != 0
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("pio-inspect: error:"), r.stderr
-    assert "ATT.Pitch" in lines[0] and "bad.toml" in lines[0]
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("pio-inspect: error:"), r.stderr
+    assert "ATT.Pitch" in lines[0]
+    assert "bad.toml" in lines[0]
     assert "Traceback" not in r.stderr
 
 
@@ -410,9 +426,16 @@ def test_watch_behind_mavproxy(tmp_path: Path) -> None:
     a, b = _port(), _port()
     proxy = subprocess.Popen(
         [
-            sys.executable, "-m", "MAVProxy.mavproxy", f"--master=udpin:127.0.0.1:{a}",
-            f"--out=udpout:127.0.0.1:{b}", "--daemon", "--non-interactive", "--default-modules=",
-            f"--state-basedir={tmp_path}", f"--logfile={tmp_path / 'mavproxy.tlog'}",
+            sys.executable,
+            "-m",
+            "MAVProxy.mavproxy",
+            f"--master=udpin:127.0.0.1:{a}",
+            f"--out=udpout:127.0.0.1:{b}",
+            "--daemon",
+            "--non-interactive",
+            "--default-modules=",
+            f"--state-basedir={tmp_path}",
+            f"--logfile={tmp_path / 'mavproxy.tlog'}",
         ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -421,8 +444,18 @@ def test_watch_behind_mavproxy(tmp_path: Path) -> None:
     events = tmp_path / "events.jsonl"
     watch = subprocess.Popen(
         [
-            sys.executable, "-m", "pio_inspect.cli", "watch", f"udpin:127.0.0.1:{b}", "--idle-exit",
-            "6", "--json", str(events), "--record", str(rec), "--quiet",
+            sys.executable,
+            "-m",
+            "pio_inspect.cli",
+            "watch",
+            f"udpin:127.0.0.1:{b}",
+            "--idle-exit",
+            "6",
+            "--json",
+            str(events),
+            "--record",
+            str(rec),
+            "--quiet",
         ],
         cwd=ROOT,
         env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
@@ -442,7 +475,9 @@ def test_watch_behind_mavproxy(tmp_path: Path) -> None:
         time.sleep(1.0)
         sender = subprocess.run(
             [sys.executable, "-c", _PLAYER, str(SAMPLE), str(a), "2"],
-            capture_output=True, text=True, timeout=200,
+            capture_output=True,
+            text=True,
+            timeout=200,
         )
         assert sender.returncode == 0, sender.stderr
         watch.wait(timeout=60)

@@ -234,10 +234,15 @@ def _event_line(event: Any) -> str:
     at = d.get("detected_at_s")
     when = f"[{at:8.1f} s]" if isinstance(at, float) else "[       - ]"
     if event.event == "pio_onset":
+        early = " (early warning, to be confirmed)" if d.get("confirmed") is False else ""
         return (
-            f"{when} PIO WARNING: oscillation since {d['start_s']:.1f} s at {d['frequency_rad_s']:.2f} rad/s, "
-            f"{d['amplitude_deg']:.1f} deg ({d['severity']})"
+            f"{when} PIO WARNING{early}: oscillation since {d['start_s']:.1f} s at "
+            f"{d['frequency_rad_s']:.2f} rad/s, {d['amplitude_deg']:.1f} deg ({d['severity']})"
         )
+    if event.event == "pio_update" and d.get("confirmed_at_s") == d.get("detected_at_s"):
+        return f"{when} PIO confirmed: the oscillation since {d['start_s']:.1f} s"
+    if event.event == "pio_end" and d.get("confirmed") is False:
+        return f"{when} PIO warning retracted: the oscillation since {d['start_s']:.1f} s did not go on"
     if event.event == "pio_end":
         return (
             f"{when} PIO over: {d['start_s']:.1f}-{d['end_s']:.1f} s, {d['frequency_rad_s']:.2f} rad/s"

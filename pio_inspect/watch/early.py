@@ -63,7 +63,7 @@ class EarlyRule:
     half_cycles: int = 3
     growth_min: float = 1.0
     recent_half_cycles: float = 2.0
-    amplitude_factor: float = 1.0
+    amplitude_factor: float = 1.5
     lag_margin_deg: float = 0.0
 
     def __post_init__(self) -> None:
@@ -78,9 +78,7 @@ class EarlyRule:
         if not (0 <= self.lag_margin_deg < 90):
             raise ValueError(f"lag_margin_deg must be in [0, 90), got {self.lag_margin_deg!r}")
         if not self.recent_half_cycles > 0:
-            raise ValueError(
-                f"recent_half_cycles must be positive, got {self.recent_half_cycles!r}"
-            )
+            raise ValueError(f"recent_half_cycles must be positive, got {self.recent_half_cycles!r}")
 
 
 def early_episodes(

@@ -16,7 +16,6 @@ from collections.abc import Mapping, Sequence
 from parsers import LogRecord
 
 from ..identify.saturation import SaturationReport
-
 from .live import FlightEventHook
 
 __all__ = ["LIVE_KINDS", "flight_event_hook"]

@@ -45,7 +45,6 @@ import numpy as np
 from parsers import LogRecord, Signal
 from parsers.record import FloatArray
 
-from ..identify.saturation import SaturationReport, saturation_report
 from ..detect import (
     DetectConfig,
     Episode,
@@ -54,6 +53,7 @@ from ..detect import (
     detect_in_record,
     estimate_stick_sign,
 )
+from ..identify.saturation import SaturationReport, saturation_report
 from .early import EarlyRule, early_episodes
 from .events import WatchEvent
 from .vehicle import EXTRA_SOURCES, VehicleStream
@@ -357,9 +357,7 @@ class LiveDetector:
                 continue
             d = int(np.searchsorted(ring.time_s, start_s))
             unit, source = next(v for k, v in EXTRA_SOURCES.items() if name.startswith(k))
-            signals[name] = Signal(
-                name, ring.time_s[d:].copy(), ring.values[d:].copy(), unit, source
-            )
+            signals[name] = Signal(name, ring.time_s[d:].copy(), ring.values[d:].copy(), unit, source)
         arms = self.stream.arm_changes
         if arms and ta.size:
             t0 = float(ta[a]) if a < ta.size else float(ta[-1])
@@ -661,5 +659,6 @@ class LiveDetector:
             if math.isnan(ep.rate_saturated_fraction)
             else round(ep.rate_saturated_fraction, 3),
             "confirmed": tr.confirmed,
+            "confirmed_at_s": None if math.isnan(tr.confirmed_at_s) else tr.confirmed_at_s,
             "rule": "offline" if tr.confirmed and tr.confirmed_at_s <= tr.detected_at_s else "early",
         }

@@ -127,9 +127,7 @@ class WatchSession:
         self.on_event = on_event or (lambda _e: None)
         self.record = record
         self.splitter = FrameSplitter()
-        self.stream = VehicleStream(
-            self.options.axis, self.options.system_id, self.options.mapping
-        )
+        self.stream = VehicleStream(self.options.axis, self.options.system_id, self.options.mapping)
         self.detector = LiveDetector(self.stream, self.options.live, flight_events)
         #: The latest events (at most :data:`_EVENTS_KEPT`; all of them went to ``on_event``).
         self.events: deque[WatchEvent] = deque(maxlen=_EVENTS_KEPT)

@@ -33,12 +33,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from parsers import Event
-from parsers._mavlink_dialect import mode_name
+from parsers._mavlink_dialect import dialect, mode_name
 from parsers.mapping import ArduPilotChannels, ardupilot_channels, motor_channels, normalise_pwm
 from parsers.px4_ulog import quaternion_to_pitch_roll
 from parsers.record import FloatArray
-
-from parsers._mavlink_dialect import dialect
 
 from .frames import Frame, decode, watched_ids
 from .mapped import LiveMap, MappedSource
@@ -110,7 +108,9 @@ class VehicleStream:
         #: Message id -> the mapped sources read from it.
         self._mapped: dict[int, list[MappedSource]] = {}
         mav = dialect()
-        for src in (m for m in (mapping.stick, mapping.attitude, mapping.surface) if m) if mapping else ():
+        for src in (
+            (m for m in (mapping.stick, mapping.attitude, mapping.surface) if m) if mapping else ()
+        ):
             msgid = int(getattr(mav, f"MAVLINK_MSG_ID_{src.message}"))
             self._mapped.setdefault(msgid, []).append(src)
         self._att_message = mapping.attitude.message if mapping and mapping.attitude else "ATTITUDE"
@@ -407,7 +407,11 @@ class VehicleStream:
     def _usec_clock(self, usec: float) -> float:
         """A microsecond time on the stream clock; SERVO_OUTPUT_RAW's is a 32-bit counter,
         unwrapped against the attitude's millisecond clock (a 64-bit one is unchanged). [s]"""
-        wraps = round((self._last_att_ms * 1000.0 - usec) / 2.0**32) if math.isfinite(self._last_att_ms) else 0
+        wraps = (
+            round((self._last_att_ms * 1000.0 - usec) / 2.0**32)
+            if math.isfinite(self._last_att_ms)
+            else 0
+        )
         return self._clock((usec + wraps * 2.0**32) / 1000.0)
 
     def _servo(self, frame: Frame) -> None:

@@ -87,10 +87,15 @@ class TerminalView:
         if event.event == "pio_onset":
             if self.bell:
                 self.console.bell()
+            early = " (early warning, to be confirmed)" if d.get("confirmed") is False else ""
             self._log.append(
-                f"{when}  PIO onset #{d['episode']}: started {d['start_s']:.1f} s, "
+                f"{when}  PIO onset #{d['episode']}{early}: started {d['start_s']:.1f} s, "
                 f"{d['frequency_rad_s']:.2f} rad/s, {d['amplitude_deg']:.1f} deg"
             )
+        elif event.event == "pio_update" and d.get("confirmed_at_s") == d.get("detected_at_s"):
+            self._log.append(f"{when}  PIO #{d['episode']} confirmed")
+        elif event.event == "pio_end" and d.get("confirmed") is False:
+            self._log.append(f"{when}  PIO warning #{d['episode']} retracted (not confirmed)")
         elif event.event == "pio_end":
             self._log.append(f"{when}  PIO #{d['episode']} over: {d['start_s']:.1f}-{d['end_s']:.1f} s")
         elif event.event in ("link", "flight_event"):
@@ -143,7 +148,8 @@ class TerminalView:
                 Panel(
                     Text(
                         f"PIO  {e.latest.frequency_rad_s:.2f} rad/s  {e.latest.amplitude_deg:.1f} deg  "
-                        f"since {e.start_s:.1f} s ({e.latest.severity})",
+                        f"since {e.start_s:.1f} s ({e.latest.severity})"
+                        + ("" if e.confirmed else "  early warning"),
                         style="bold white on red",
                     ),
                     style="red",
