@@ -83,8 +83,10 @@ class LiveConfig:
         How much is kept for the measurement of an episode when it ends (an episode longer
         than this is measured on its latest part). [s]
     flight_events_every_s
-        How often the flight-event hook runs, and the surface's rate saturation is measured,
-        on the data kept. [s]
+        How often the flight-event hook runs on the data kept. [s]
+    saturation_every_s
+        How often the surface's rate saturation is measured on the data kept (and always when
+        an episode ends). [s]
     detect
         The offline detector's thresholds.
     early
@@ -100,6 +102,7 @@ class LiveConfig:
     sign_every_s: float = 10.0
     summary_window_s: float = 120.0
     flight_events_every_s: float = 1.0
+    saturation_every_s: float = 2.0
     detect: DetectConfig = field(default_factory=DetectConfig)
     early: EarlyRule = field(default_factory=EarlyRule)
 
@@ -427,7 +430,7 @@ class LiveDetector:
             return self._close(now, ())
         kept: LogRecord | None = None
         if now >= self._next_saturation_s:
-            self._next_saturation_s = now + self.config.flight_events_every_s
+            self._next_saturation_s = now + self.config.saturation_every_s
             kept = self.window_record()
             self.saturation = self._measure_saturation(kept)
         window = self.window_record(lo)
