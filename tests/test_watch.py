@@ -601,7 +601,7 @@ def test_tracking_rules_onset_update_end_and_continuation() -> None:
 def test_flight_event_hook_gets_the_data_kept_and_each_event_is_emitted_once() -> None:
     seen: list[float] = []
 
-    def hook(window, now_s, surface=None):  # type: ignore[no-untyped-def]
+    def hook(window, now_s, surface=None, episodes=()):  # type: ignore[no-untyped-def]
         seen.append(now_s)
         assert window.signals["pitch"].time_s[-1] <= now_s + 1e-9
         assert now_s - window.signals["pitch"].time_s[0] <= 120.0 + 1e-6  # the data kept, bounded

@@ -18,15 +18,13 @@ import struct
 import subprocess
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from parsers import ReadOptions, Signal, load_channel_map, read_log
+from parsers import ReadOptions, load_channel_map, read_log
 from parsers._mavlink_dialect import dialect
-from parsers.px4_ulog import quaternion_to_pitch_roll
 from parsers.writers import FlightHistory
 from parsers.writers.tlog import write_tlog
 from pio_inspect.detect import DetectConfig, detect_in_record
@@ -281,37 +279,23 @@ def _departure_tlog(path: Path) -> None:
 
 def test_loss_of_control_from_attitude_target_live_as_offline(tmp_path: Path) -> None:
     """ATTITUDE_TARGET, HEARTBEAT's armed flag and EXTENDED_SYS_STATE decoded live: the departure
-    is a live loss_of_control, as the offline finder gives it on the same data (the desired
-    attitude converted by the reader's own quaternion rule)."""
+    is a live loss_of_control and attitude_tracking, as the offline finder gives them on the same
+    file."""
     path = tmp_path / "departure.tlog"
     _departure_tlog(path)
     rec = read_log(path)
     assert "landed" in rec.signals
     assert "armed" in rec.signals
-    if "pitch_desired" not in rec.signals:  # the file reader does not read ATTITUDE_TARGET.q
-        q = np.array(
-            [
-                [math.cos(d / 2), 0.0, math.sin(d / 2), 0.0]
-                for d in np.radians(2.0 * np.sin(1.3 * rec.signals["pitch"].time_s))
-            ]
-        )
-        pd, rd = quaternion_to_pitch_roll(q)
-        t = rec.signals["pitch"].time_s
-        rec = replace(
-            rec,
-            signals={
-                **rec.signals,
-                "pitch_desired": Signal("pitch_desired", t, pd, "rad", "ATTITUDE_TARGET.q"),
-                "roll_desired": Signal("roll_desired", t, rd, "rad", "ATTITUDE_TARGET.q"),
-            },
-        )
-    offline = [e for e in find_flight_events(rec).events if e.kind == "loss_of_control"]
-    assert len(offline) == 1
+    assert "pitch_desired" in rec.signals  # ATTITUDE_TARGET's quaternion, by the file reader
+    found = find_flight_events(rec).events
     events = _replay(path)
-    live = [e for e in _kind(events, "flight_event") if e.data["kind"] == "loss_of_control"]
-    assert len(live) == 1
-    assert float(live[0].data["start_s"]) == pytest.approx(offline[0].start_s, abs=0.25)  # type: ignore[arg-type]
-    assert offline[0].start_s <= live[0].detected_at_s <= offline[0].start_s + 3.0
+    for kind in ("loss_of_control", "attitude_tracking"):
+        offline = [e for e in found if e.kind == kind]
+        assert len(offline) == 1, found
+        live = [e for e in _kind(events, "flight_event") if e.data["kind"] == kind]
+        assert len(live) == 1, kind
+        assert float(live[0].data["start_s"]) == pytest.approx(offline[0].start_s, abs=0.25)  # type: ignore[arg-type]
+        assert offline[0].start_s <= live[0].detected_at_s <= offline[0].start_s + 3.0
 
 
 # ----------------------------------------------------------------------------- --map

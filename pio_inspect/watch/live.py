@@ -56,7 +56,7 @@ from ..detect import (
 from ..identify.saturation import SaturationReport, saturation_report
 from .early import EarlyRule, early_episodes
 from .events import WatchEvent
-from .vehicle import EXTRA_SOURCES, VehicleStream
+from .vehicle import VehicleStream, extra_source
 
 __all__ = ["FlightEventHook", "LiveConfig", "LiveDetector", "LiveEpisode"]
 
@@ -118,14 +118,19 @@ class FlightEventHook(Protocol):
     """Finds flight events (loss of control, control saturation) in the data kept of the stream.
 
     Called every ``flight_events_every_s`` with the record of the data kept (the last
-    ``summary_window_s``), the newest stream time and the surface's rate-saturation analysis on
-    that data (None without a surface command); returns events as ``{"kind", "start_s",
+    ``summary_window_s``), the newest stream time, the surface's rate-saturation analysis on
+    that data (None without a surface command) and the confirmed PIO episodes so far (for a
+    departure the detector can no longer follow); returns events as ``{"kind", "start_s",
     "end_s", "severity", "text", "evidence"}`` (the ``analyse --json`` ``flight_events`` form),
     times on the stream clock.
     """
 
     def __call__(
-        self, window: LogRecord, now_s: float, surface: SaturationReport | None = None
+        self,
+        window: LogRecord,
+        now_s: float,
+        surface: SaturationReport | None = None,
+        episodes: Sequence[Episode] = (),
     ) -> Sequence[Mapping[str, object]]: ...
 
 
@@ -359,7 +364,7 @@ class LiveDetector:
             if len(ring) < 2:
                 continue
             d = int(np.searchsorted(ring.time_s, start_s))
-            unit, source = next(v for k, v in EXTRA_SOURCES.items() if name.startswith(k))
+            unit, source = extra_source(name)
             signals[name] = Signal(name, ring.time_s[d:].copy(), ring.values[d:].copy(), unit, source)
         arms = self.stream.arm_changes
         if arms and ta.size:
@@ -474,7 +479,8 @@ class LiveDetector:
     def _flight_events(self, window: LogRecord, now: float) -> list[WatchEvent]:
         out: list[WatchEvent] = []
         assert self.flight_events is not None
-        for fe in self.flight_events(window, now, self.saturation):
+        episodes = [tr.latest for tr in self.episodes if tr.confirmed]
+        for fe in self.flight_events(window, now, self.saturation, episodes):
             start = fe.get("start_s")
             key = (
                 str(fe.get("kind")),

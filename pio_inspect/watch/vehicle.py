@@ -13,7 +13,8 @@ The surface command is SERVO_OUTPUT_RAW ``servoN_raw`` (port 0) of the servo who
 is the elevator (19) or the aileron (4), normalised with its SERVOn_ calibration, for the flight
 events; its 32-bit microsecond clock is unwrapped against the attitude's.
 
-For the flight events, as the tlog reader names them: ``pitch_desired`` / ``roll_desired`` [rad]
+For the flight events, as the tlog reader names them: the other axis's attitude and both body
+rates (ATTITUDE ``pitchspeed`` / ``rollspeed`` as ``pitch_rate`` / ``roll_rate``), ``pitch_desired`` / ``roll_desired`` [rad]
 from ATTITUDE_TARGET's quaternion (time_boot_ms), ``motor_<n>`` [us] from SERVO_OUTPUT_RAW (port
 0) of the servos whose SERVOn_FUNCTION is a motor (33-40), and ``landed`` (1 on the ground, 0 in
 the air) from EXTENDED_SYS_STATE ``landed_state`` (at the newest attitude's time; an unknown
@@ -41,7 +42,7 @@ from parsers.record import FloatArray
 from .frames import Frame, decode, watched_ids
 from .mapped import LiveMap, MappedSource
 
-__all__ = ["EXTRA_SOURCES", "StreamCounts", "VehicleStream"]
+__all__ = ["EXTRA_SOURCES", "StreamCounts", "VehicleStream", "extra_source"]
 
 _STEP_BACK_MS = 1000.0
 _RC_UNUSED = 65535
@@ -58,7 +59,14 @@ EXTRA_SOURCES: dict[str, tuple[str, str]] = {
     "landed": ("1", "EXTENDED_SYS_STATE.landed_state"),
     "roll": ("rad", "ATTITUDE.roll"),
     "pitch": ("rad", "ATTITUDE.pitch"),
+    "pitch_rate": ("rad/s", "ATTITUDE.pitchspeed"),
+    "roll_rate": ("rad/s", "ATTITUDE.rollspeed"),
 }
+
+
+def extra_source(name: str) -> tuple[str, str]:
+    """Unit and source of an extra series (``motor_<n>`` by its prefix)."""
+    return EXTRA_SOURCES["motor_"] if name.startswith("motor_") else EXTRA_SOURCES[name]
 
 
 @dataclass
@@ -350,7 +358,10 @@ class VehicleStream:
         src = self.mapping.attitude if self.mapping else None
         if src is None:
             other = "roll" if self.axis == "pitch" else "pitch"
-            self._add(other, t, float(fields[other]))  # for the flight events (both axes)
+            # for the flight events: both axes' attitude and body rates
+            self._add(other, t, float(fields[other]))
+            self._add("pitch_rate", t, float(fields["pitchspeed"]))
+            self._add("roll_rate", t, float(fields["rollspeed"]))
             raw = float(fields[self.axis])
         else:
             raw = float(src.convert(np.array([float(fields[src.field])]), self.channels)[0])
