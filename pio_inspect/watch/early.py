@@ -29,6 +29,7 @@ have not by the time the episode would be closed.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -82,7 +83,11 @@ class EarlyRule:
 
 
 def early_episodes(
-    features: Features, config: DetectConfig, rule: EarlyRule, now_s: float
+    features: Features,
+    config: DetectConfig,
+    rule: EarlyRule,
+    now_s: float,
+    known_s: Sequence[tuple[float, float]] = (),
 ) -> tuple[Episode, ...]:
     """Provisional episodes of the early rule in one window's features (see module docstring).
 
@@ -96,6 +101,9 @@ def early_episodes(
         The early rule's own settings.
     now_s
         The newest sample's time. [s]
+    known_s
+        Intervals already reported (each widened by the merge gap): a run overlapping one is not
+        a new onset and is not measured. [s]
     """
     if rule.half_cycles < 1 or rule.half_cycles >= config.rover.min_half_cycles:
         return ()
@@ -108,6 +116,9 @@ def early_episodes(
             continue
         half = math.pi / det.frequency_rad_s
         if det.end_s < now_s - rule.recent_half_cycles * half:
+            continue
+        gap = config.merge_gap_s
+        if any(det.start_s <= b + gap and det.end_s >= a - gap for a, b in known_s):
             continue
         amp = hc.response_amplitude_rad[inside]
         if not amp[-1] >= rule.growth_min * amp[0]:

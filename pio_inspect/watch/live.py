@@ -102,7 +102,7 @@ class LiveConfig:
     sign_every_s: float = 10.0
     summary_window_s: float = 120.0
     flight_events_every_s: float = 1.0
-    saturation_every_s: float = 2.0
+    saturation_every_s: float = 5.0
     detect: DetectConfig = field(default_factory=DetectConfig)
     early: EarlyRule = field(default_factory=EarlyRule)
 
@@ -331,8 +331,9 @@ class LiveDetector:
         if attitude:
             self.now_s = attitude[-1][0]
 
-    def window_record(self, start_s: float = -math.inf) -> LogRecord:
-        """The samples from ``start_s`` on as a log record (stick normalised, attitude in rad)."""
+    def window_record(self, start_s: float = -math.inf, extras: bool = True) -> LogRecord:
+        """The samples from ``start_s`` on as a log record (stick normalised, attitude in rad);
+        ``extras=False`` leaves out the flight-event series (the detector does not read them)."""
         axis = self.stream.axis
         ta, va = self._att.time_s, self._att.values
         ts, vs = self._stick.time_s, self._stick.values
@@ -360,7 +361,7 @@ class LiveDetector:
                 self.stream.surface_unit,
                 surface_source,
             )
-        for name, ring in self._extra.items():
+        for name, ring in self._extra.items() if extras else ():
             if len(ring) < 2:
                 continue
             d = int(np.searchsorted(ring.time_s, start_s))
@@ -438,7 +439,7 @@ class LiveDetector:
             self._next_saturation_s = now + self.config.saturation_every_s
             kept = self.window_record()
             self.saturation = self._measure_saturation(kept)
-        window = self.window_record(lo)
+        window = self.window_record(lo, extras=False)
         result = detect_in_record(
             window,
             axis=self.stream.axis,
@@ -498,7 +499,9 @@ class LiveDetector:
         """Provisional onsets of the early rule; an open one's end follows its run."""
         events: list[WatchEvent] = []
         gap = self.config.detect.merge_gap_s
-        for ep in early_episodes(features, self.config.detect, self.config.early, now):
+        # reported episodes, except the open early ones (whose runs the rule still follows)
+        known = [(tr.start_s, tr.end_s) for tr in self.episodes if tr.confirmed or not tr.open]
+        for ep in early_episodes(features, self.config.detect, self.config.early, now, known):
             near = [
                 tr
                 for tr in self.episodes
