@@ -60,6 +60,8 @@ from .vehicle import VehicleStream, extra_source
 
 __all__ = ["FlightEventHook", "LiveConfig", "LiveDetector", "LiveEpisode"]
 
+_FLIGHT_EVENTS_KEPT = 256  # flight events remembered (for the summary and to report each once)
+
 
 @dataclass(frozen=True)
 class LiveConfig:
@@ -492,6 +494,8 @@ class LiveDetector:
                 seen.update(fe)  # the same event, seen again: its latest extent
                 continue
             self.flight_events_seen[key] = dict(fe)
+            while len(self.flight_events_seen) > _FLIGHT_EVENTS_KEPT:  # bounded: the oldest go
+                del self.flight_events_seen[next(iter(self.flight_events_seen))]
             out.append(WatchEvent("flight_event", now, dict(fe)))
         return out
 
