@@ -131,6 +131,9 @@ def history(session: FlownSession) -> FlightHistory:
         session.command_rad / fs,
         session.surface_rad / fs,
     )
+    signals = dict(zip(names, values, strict=True))
+    # JSBSim's calibrated airspeed (the criteria's nz needs an airspeed: docs/pio-criteria.md)
+    signals["airspeed"] = session.airspeed_m_s
     spec = session.spec
     texts: list[tuple[float, str]] = [
         (0.0, f"pio-inspect fly {spec.aircraft} {spec.axis}, stick full scale {fs * _DEG:.1f} deg")
@@ -142,7 +145,7 @@ def history(session: FlownSession) -> FlightHistory:
         texts.append((session.stop.time_s, session.stop.text[:50]))
     return FlightHistory(
         time_s=session.time_s,
-        signals=dict(zip(names, values, strict=True)),
+        signals=signals,
         texts=tuple(texts),
     )
 
@@ -210,6 +213,13 @@ def truth(session: FlownSession) -> dict[str, Any]:
         "pcd": None
         if spec.pcd is None
         else {"t1_s": spec.pcd.t1_s, "t2_s": spec.pcd.t2_s, "k": spec.pcd.k},
+        "compensator": None
+        if spec.corrector is None
+        else {
+            "name": spec.corrector.name,
+            "label": spec.corrector.label,
+            "params": spec.corrector.params(),
+        },
         "target": {"kind": "step", "amplitude_deg": task.amplitude_rad * _DEG}
         if task.kind == "step"
         else {
