@@ -34,6 +34,7 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -47,7 +48,20 @@ from parsers import read_log  # noqa: E402
 from parsers.writers import FlightHistory  # noqa: E402
 from parsers.writers.tlog import write_tlog  # noqa: E402
 from pio_inspect.detect import DetectConfig, detect_in_record  # noqa: E402
-from pio_inspect.watch import ReplayLink, WatchEvent, WatchSession  # noqa: E402
+from pio_inspect.watch import (  # noqa: E402
+    EarlyRule,
+    LiveConfig,
+    ReplayLink,
+    WatchEvent,
+    WatchOptions,
+    WatchSession,
+)
+from pio_inspect.watch import live as live_module  # noqa: E402
+
+#: Sessions the early rule was tuned on: even indices of this seed.
+TUNING_SEED = 2025
+#: Sessions reported: odd indices of this seed (the detection benchmark's held-out half).
+HELD_OUT_SEED = 2026
 
 
 @dataclass(frozen=True)
@@ -58,6 +72,7 @@ class Match:
     matched: bool
     latency_s: float
     start_shift_s: float
+    early: bool  # the first warning came from the early rule
 
     @property
     def latency_cycles(self) -> float:
@@ -68,21 +83,63 @@ class Match:
 class Compared:
     name: str
     matches: tuple[Match, ...]
-    live_only: int
+    live_only: int  # confirmed live episodes matching no offline one
     split: int  # of live_only: overlapping an offline episode another live one matched
     offline_episodes: int
-    live_episodes: int
+    live_episodes: int  # every onset, retracted ones included
     early: int  # onsets decided before the offline start (must be 0)
+    retracted: int  # early warnings the offline rules did not confirm
+    outside: int  # warnings (any onset, retracted included) overlapping no offline episode
 
 
-def compare(name: str, tlog: Path) -> Compared:
-    offline = detect_in_record(read_log(tlog)).episodes
+def _interval(on: WatchEvent, end: WatchEvent | None) -> tuple[float, float]:
+    if end is None:
+        return float(on.data["start_s"]), math.inf  # type: ignore[arg-type]
+    return float(end.data["start_s"]), float(end.data["end_s"])  # type: ignore[arg-type]
+
+
+class _Memo:
+    """The window analyses of one input, kept while several early rules replay it.
+
+    The offline detector's result on a window depends on the window's samples only, not on the
+    early rule, so each rule after the first reuses it (a tuning sweep costs about one replay).
+    """
+
+    def __init__(self) -> None:
+        self.results: dict[tuple[object, ...], Any] = {}
+
+    def __call__(self, record: Any, **kw: Any) -> Any:
+        axis = kw.get("axis", "pitch")
+        key: tuple[object, ...] = (axis, kw.get("stick_sign"), kw.get("saturation_intervals_s"))
+        for name in (axis, f"stick_{axis}"):
+            sig = record.signals[name]
+            key += (sig.time_s.size, float(sig.time_s[0]) if sig.time_s.size else 0.0)
+            key += (float(sig.time_s[-1]) if sig.time_s.size else 0.0,)
+        if key not in self.results:
+            self.results[key] = detect_in_record(record, **kw)
+        return self.results[key]
+
+
+def compare_many(name: str, tlog: Path, lives: list[LiveConfig]) -> list[Compared]:
+    """:func:`compare` for several live settings on one input, the window analyses shared."""
+    memo = _Memo()
+    saved = live_module.detect_in_record
+    live_module.detect_in_record = memo  # type: ignore[assignment]
+    try:
+        return [compare(name, tlog, live) for live in lives]
+    finally:
+        live_module.detect_in_record = saved
+
+
+def compare(name: str, tlog: Path, live: LiveConfig) -> Compared:
+    offline = detect_in_record(read_log(tlog), config=live.detect).episodes
     link = ReplayLink(tlog, speed=0)
     events: list[WatchEvent] = []
-    WatchSession(link, on_event=events.append).run()
+    WatchSession(link, WatchOptions(live=live), on_event=events.append).run()
     link.close()
     onsets = [e for e in events if e.event == "pio_onset"]
     ends = {int(e.data["episode"]): e for e in events if e.event == "pio_end"}  # type: ignore[call-overload]
+    retracted = {n for n, e in ends.items() if e.data.get("confirmed") is False}
     used: set[int] = set()
     matches: list[Match] = []
     early = 0
@@ -90,33 +147,49 @@ def compare(name: str, tlog: Path) -> Compared:
         hit = None
         for on in onsets:
             n = int(on.data["episode"])  # type: ignore[call-overload]
-            end = ends.get(n)
-            a = float(end.data["start_s"]) if end else float(on.data["start_s"])  # type: ignore[arg-type]
-            b = float(end.data["end_s"]) if end else math.inf  # type: ignore[arg-type]
-            if n not in used and a <= ep.end_s and b >= ep.start_s:
+            if n in used or n in retracted:
+                continue
+            a, b = _interval(on, ends.get(n))
+            if a <= ep.end_s and b >= ep.start_s:
                 hit = (n, on, a)
                 break
         if hit is None:
-            matches.append(Match(name, ep.start_s, ep.frequency_rad_s, False, math.nan, math.nan))
+            matches.append(Match(name, ep.start_s, ep.frequency_rad_s, False, math.nan, math.nan, False))
             continue
         n, on, a = hit
         used.add(n)
         early += on.detected_at_s < ep.start_s
         matches.append(
             Match(
-                name, ep.start_s, ep.frequency_rad_s, True, on.detected_at_s - ep.start_s, a - ep.start_s
+                name,
+                ep.start_s,
+                ep.frequency_rad_s,
+                True,
+                on.detected_at_s - ep.start_s,
+                a - ep.start_s,
+                on.data.get("confirmed") is False,
             )
         )
-    split = 0
+    split = outside = 0
     for on in onsets:
         n = int(on.data["episode"])  # type: ignore[call-overload]
-        end = ends.get(n)
-        if n in used or end is None:
+        a, b = _interval(on, ends.get(n))
+        overlaps = any(a <= ep.end_s and b >= ep.start_s for ep in offline)
+        outside += not overlaps
+        if n in used or n in retracted or n not in ends:
             continue
-        a, b = float(end.data["start_s"]), float(end.data["end_s"])  # type: ignore[arg-type]
-        split += any(a <= ep.end_s and b >= ep.start_s for ep in offline)
+        split += overlaps
+    confirmed = len(onsets) - len(retracted)
     return Compared(
-        name, tuple(matches), len(onsets) - len(used), split, len(offline), len(onsets), early
+        name,
+        tuple(matches),
+        confirmed - len(used),
+        split,
+        len(offline),
+        len(onsets),
+        early,
+        len(retracted),
+        outside,
     )
 
 
@@ -129,11 +202,19 @@ def session_tlog(index: int, seed: int, out: Path) -> Path:
     stick = np.round(np.nan_to_num(r.pilot_out_rad) / cfg.stick_full_scale_rad * 500.0) / 500.0
     st = _decimate(r.time_s, np.clip(stick, -1, 1), s.log_rate_hz, s.cut_s)
     at = _decimate(r.time_s, pitch, s.log_rate_hz, s.cut_s)
+    # the surface, normalised by its travel (the rate limit, where there is one, in travel / s)
+    travel = s.config.actuator.position_limit_rad
+    el = _decimate(r.time_s, np.nan_to_num(r.surface_rad) / travel, s.log_rate_hz, s.cut_s)
     path = out / f"session_{index}.tlog"
-    write_tlog(
-        path, FlightHistory(at.time_s, {"pitch": at.values, "stick_pitch": st.values}), rc_every=1
-    )
+    signals = {"pitch": at.values, "stick_pitch": st.values, "elevator_cmd": el.values}
+    write_tlog(path, FlightHistory(at.time_s, signals), rc_every=1)
     return path
+
+
+def session_rate_limit(index: int, seed: int) -> float | None:
+    """The simulated actuator's rate limit in travel per second (None: no limit). [1/s]"""
+    act = make_session(index, seed).config.actuator
+    return None if act.rate_limit_rad_s is None else act.rate_limit_rad_s / act.position_limit_rad
 
 
 def _q(x: list[float], p: float) -> str:
@@ -151,14 +232,17 @@ def table(results: list[Compared]) -> str:
     p = out.write
     split = sum(r.split for r in results)
     p(
-        "| inputs | offline episodes | matched live | further live episodes inside an offline one "
-        "(a split) | live episodes with no offline one | warnings before the offline start | "
-        "calm inputs (offline) with a live warning |\n"
+        "| inputs | offline episodes | matched live | first warned by the early rule | "
+        "further live episodes inside an offline one (a split) | confirmed live episodes with no "
+        "offline one | early warnings retracted | warnings outside every offline episode | "
+        "warnings before the offline start | calm inputs (offline) with a live warning |\n"
     )
-    p("| --- | --- | --- | --- | --- | --- | --- |\n")
+    p("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n")
     p(
-        f"| {len(results)} | {len(ms)} | {len(hit)} | {split} | {sum(r.live_only for r in results) - split} | "
-        f"{sum(r.early for r in results)} | {sum(r.live_episodes > 0 for r in calm)} of {len(calm)} |\n\n"
+        f"| {len(results)} | {len(ms)} | {len(hit)} | {sum(m.early for m in hit)} | {split} | "
+        f"{sum(r.live_only for r in results) - split} | {sum(r.retracted for r in results)} | "
+        f"{sum(r.outside for r in results)} | {sum(r.early for r in results)} | "
+        f"{sum(r.live_episodes > 0 for r in calm)} of {len(calm)} |\n\n"
     )
     p("| warning latency after the offline start | median | 10 % | 90 % | max |\n")
     p("| --- | --- | --- | --- | --- |\n")
@@ -172,47 +256,149 @@ def table(results: list[Compared]) -> str:
     return out.getvalue()
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sessions", type=int, default=60, help="held-out benchmark sessions (odd indices)")
-    ap.add_argument("--seed", type=int, default=2026)
-    ap.add_argument("--write-docs", action="store_true")
-    args = ap.parse_args(argv)
+def run_sessions(indices: list[int], seed: int, live: LiveConfig, work: Path) -> list[Compared]:
     t0 = time.perf_counter()
     results: list[Compared] = []
-    with tempfile.TemporaryDirectory() as tmp:
-        work = Path(tmp)
-        results.append(compare("pio_flight.tlog", ROOT / "sample_logs" / "pio_flight.tlog"))
-        results.append(compare("calm_flight.csv", ROOT / "sample_logs" / "calm_flight.csv"))
-        samples = list(results)
-        for k in range(args.sessions):
-            index = 2 * k + 1
-            r = compare(f"session {index}", session_tlog(index, args.seed, work))
-            results.append(r)
-            if r.live_only or any(not m.matched for m in r.matches):
-                print(
-                    f"  {r.name}: offline {r.offline_episodes}, live {r.live_episodes}, "
-                    f"unmatched offline {[round(m.offline_start_s, 1) for m in r.matches if not m.matched]}",
-                    file=sys.stderr,
-                )
-            if (k + 1) % 10 == 0:
-                print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    for k, index in enumerate(indices):
+        r = compare(f"session {index}", session_tlog(index, seed, work), live)
+        results.append(r)
+        if r.live_only or r.outside or any(not m.matched for m in r.matches):
+            print(
+                f"  {r.name}: offline {r.offline_episodes}, live {r.live_episodes}, "
+                f"retracted {r.retracted}, outside {r.outside}, "
+                f"unmatched offline {[round(m.offline_start_s, 1) for m in r.matches if not m.matched]}",
+                file=sys.stderr,
+            )
+        if (k + 1) % 10 == 0:
+            print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    return results
+
+
+def _rule(spec: str, base: EarlyRule) -> EarlyRule:
+    k, g, amp, lag = spec.split(",")
+    return EarlyRule(int(k), float(g), base.recent_half_cycles, float(amp), float(lag))
+
+
+def _body(rule: EarlyRule, results: list[Compared], args: argparse.Namespace) -> str:
+    samples, sessions = results[:2], results[2:]
     text = io.StringIO()
     text.write("The shipped samples:\n\n")
     for r in samples:
         for m in r.matches:
             text.write(
                 f"- {r.name}: offline episode from {m.offline_start_s:.2f} s at {m.frequency_rad_s:.2f} rad/s; "
-                f"warned {m.latency_s:.2f} s ({m.latency_cycles:.2f} cycles) after it\n"
+                f"warned {m.latency_s:.2f} s ({m.latency_cycles:.2f} cycles) after it"
+                f"{' (early rule)' if m.early else ''}\n"
             )
-        if not r.matches:
-            text.write(f"- {r.name}: no offline episode; {r.live_episodes} live warnings\n")
+        text.write(
+            f"- {r.name}: {r.live_episodes} live warnings, {r.outside} outside every offline "
+            f"episode, {r.retracted} retracted\n"
+        )
     text.write(
-        f"\nSimulated held-out sessions ({args.sessions}, seed {args.seed}) and the two samples:\n\n"
+        f"\nSimulated held-out sessions ({len(sessions)}, odd indices, seed {args.seed}) and the "
+        f"two samples, early rule {rule.half_cycles} half-cycles, growth {rule.growth_min:g}, "
+        f"amplitude x{rule.amplitude_factor:g}, lag margin {rule.lag_margin_deg:g} deg:\n\n"
     )
     text.write(table(results))
-    body = text.getvalue()
-    sys.stdout.write(body)
+    return text.getvalue()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sessions", type=int, default=60, help="benchmark sessions")
+    ap.add_argument(
+        "--seed", type=int, default=HELD_OUT_SEED, help=f"session seed (held out: {HELD_OUT_SEED})"
+    )
+    ap.add_argument(
+        "--tune",
+        action="store_true",
+        help=f"the tuning set instead: even indices, seed {TUNING_SEED} (no samples, no docs)",
+    )
+    ap.add_argument("--half-cycles", type=int, default=None, help="the early rule's half-cycles")
+    ap.add_argument("--growth", type=float, default=None, help="the early rule's growth_min")
+    ap.add_argument("--amplitude", type=float, default=None, help="the early rule's amplitude_factor")
+    ap.add_argument("--lag-margin", type=float, default=None, help="the early rule's lag_margin_deg")
+    ap.add_argument(
+        "--sweep",
+        nargs="+",
+        metavar="K,GROWTH,AMPLITUDE,LAG",
+        help="with --tune: several early rules at once (half-cycles, growth_min, amplitude_factor, "
+        "lag_margin_deg), one table each",
+    )
+    ap.add_argument(
+        "--report-rule",
+        type=int,
+        default=0,
+        metavar="N",
+        help="with --sweep on the held-out set: the rule (0-based, the one the tuning set chose) "
+        "whose table --write-docs writes",
+    )
+    ap.add_argument("--write-docs", action="store_true")
+    args = ap.parse_args(argv)
+    base = EarlyRule()
+    rule = EarlyRule(
+        half_cycles=base.half_cycles if args.half_cycles is None else args.half_cycles,
+        growth_min=base.growth_min if args.growth is None else args.growth,
+        recent_half_cycles=base.recent_half_cycles,
+        amplitude_factor=base.amplitude_factor if args.amplitude is None else args.amplitude,
+        lag_margin_deg=base.lag_margin_deg if args.lag_margin is None else args.lag_margin,
+    )
+    live = LiveConfig(early=rule)
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        if args.tune and args.sweep:
+            seed = TUNING_SEED if args.seed == HELD_OUT_SEED else args.seed
+            rules = [_rule(spec, base) for spec in args.sweep]
+            lives = [LiveConfig(early=r) for r in rules]
+            tuned: list[list[Compared]] = [[] for _ in rules]
+            for k in range(args.sessions):
+                index = 2 * k
+                tlog = session_tlog(index, seed, work)
+                for acc, r in zip(tuned, compare_many(f"session {index}", tlog, lives), strict=True):
+                    acc.append(r)
+                if (k + 1) % 10 == 0:
+                    print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+            for rule_k, acc in zip(rules, tuned, strict=True):
+                sys.stdout.write(
+                    f"\ntuning set: {args.sessions} sessions (even), seed {seed}, {rule_k}\n\n"
+                )
+                sys.stdout.write(table(acc))
+            return 0
+        if args.tune:
+            seed = TUNING_SEED if args.seed == HELD_OUT_SEED else args.seed
+            results = run_sessions([2 * k for k in range(args.sessions)], seed, live, work)
+            sys.stdout.write(f"tuning set: {args.sessions} sessions (even), seed {seed}, {rule}\n\n")
+            sys.stdout.write(table(results))
+            return 0
+        if args.sweep:
+            # several candidate rules at once (the window analyses shared); only one of them, the
+            # one the tuning set chose, is reported
+            rules = [_rule(spec, base) for spec in args.sweep]
+        else:
+            rules = [rule]
+        lives = [LiveConfig(early=r) for r in rules]
+        per_rule: list[list[Compared]] = [[] for _ in rules]
+        inputs = [
+            ("pio_flight.tlog", ROOT / "sample_logs" / "pio_flight.tlog"),
+            ("calm_flight.csv", ROOT / "sample_logs" / "calm_flight.csv"),
+        ]
+        for name, path in inputs:
+            for acc, r in zip(per_rule, compare_many(name, path, lives), strict=True):
+                acc.append(r)
+        for k in range(args.sessions):
+            index = 2 * k + 1
+            tlog = session_tlog(index, args.seed, work)
+            for acc, r in zip(per_rule, compare_many(f"session {index}", tlog, lives), strict=True):
+                acc.append(r)
+            if (k + 1) % 10 == 0:
+                print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    bodies = [_body(r, acc, args) for r, acc in zip(rules, per_rule, strict=True)]
+    for r, body in zip(rules, bodies, strict=True):
+        if len(rules) > 1:
+            sys.stdout.write(f"\n=== {r}\n")
+        sys.stdout.write(body)
+    body = bodies[args.report_rule if args.sweep else 0]
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     if args.write_docs:
         doc = ROOT / "docs" / "watch.md"

@@ -45,11 +45,22 @@ import numpy as np
 from parsers import LogRecord, Signal
 from parsers.record import FloatArray
 
-from ..detect import DetectConfig, Episode, SampledSignal, detect_in_record, estimate_stick_sign
+from ..detect import (
+    DetectConfig,
+    Episode,
+    Features,
+    SampledSignal,
+    detect_in_record,
+    estimate_stick_sign,
+)
+from ..identify.saturation import SaturationReport, saturation_report
+from .early import EarlyRule, early_episodes
 from .events import WatchEvent
-from .vehicle import VehicleStream
+from .vehicle import VehicleStream, extra_source
 
 __all__ = ["FlightEventHook", "LiveConfig", "LiveDetector", "LiveEpisode"]
+
+_FLIGHT_EVENTS_KEPT = 256  # flight events remembered (for the summary and to report each once)
 
 
 @dataclass(frozen=True)
@@ -74,9 +85,15 @@ class LiveConfig:
         How much is kept for the measurement of an episode when it ends (an episode longer
         than this is measured on its latest part). [s]
     flight_events_every_s
-        How often the flight-event hook runs on the window. [s]
+        How often the flight-event hook runs on the data kept. [s]
+    saturation_every_s
+        How often the surface's rate saturation is measured on the data kept (and always when
+        an episode ends). [s]
     detect
         The offline detector's thresholds.
+    early
+        The early-warning rule (:mod:`.early`; ``EarlyRule(half_cycles=0)``: none, onsets on the
+        offline rules only).
     """
 
     window_s: float = 30.0
@@ -87,7 +104,9 @@ class LiveConfig:
     sign_every_s: float = 10.0
     summary_window_s: float = 120.0
     flight_events_every_s: float = 1.0
+    saturation_every_s: float = 5.0
     detect: DetectConfig = field(default_factory=DetectConfig)
+    early: EarlyRule = field(default_factory=EarlyRule)
 
     def close_delay_s(self, frequency_rad_s: float) -> float:
         """How far an episode's end must lie behind the newest sample before it is over. [s]"""
@@ -98,14 +117,23 @@ class LiveConfig:
 
 
 class FlightEventHook(Protocol):
-    """Finds flight events (loss of control, control saturation) in a window of the stream.
+    """Finds flight events (loss of control, control saturation) in the data kept of the stream.
 
-    Called after every analysis with the window's record and the newest stream time; returns
-    events as ``{"kind", "start_s", "end_s", "severity", "text", "evidence"}`` (the ``analyse
-    --json`` ``flight_events`` form), times on the stream clock.
+    Called every ``flight_events_every_s`` with the record of the data kept (the last
+    ``summary_window_s``), the newest stream time, the surface's rate-saturation analysis on
+    that data (None without a surface command) and the confirmed PIO episodes so far (for a
+    departure the detector can no longer follow); returns events as ``{"kind", "start_s",
+    "end_s", "severity", "text", "evidence"}`` (the ``analyse --json`` ``flight_events`` form),
+    times on the stream clock.
     """
 
-    def __call__(self, window: LogRecord, now_s: float) -> Sequence[Mapping[str, object]]: ...
+    def __call__(
+        self,
+        window: LogRecord,
+        now_s: float,
+        surface: SaturationReport | None = None,
+        episodes: Sequence[Episode] = (),
+    ) -> Sequence[Mapping[str, object]]: ...
 
 
 @dataclass
@@ -133,6 +161,12 @@ class LiveEpisode:
     floor_s
         For a continuation, the end of the episode it continues: its start never goes earlier.
         [s]
+    confirmed
+        False for an early onset (:mod:`.early`) the offline rules have not found yet; an
+        episode that ends unconfirmed was retracted.
+    confirmed_at_s
+        Stream time at which the offline rules confirmed it (its onset time when they made
+        it). [s]
     """
 
     number: int
@@ -145,10 +179,17 @@ class LiveEpisode:
     last_update_s: float = -math.inf
     onset_start_s: float = math.nan
     floor_s: float = -math.inf
+    confirmed: bool = True
+    confirmed_at_s: float = math.nan
 
     @property
     def open(self) -> bool:
         return math.isnan(self.ended_at_s)
+
+    @property
+    def retracted(self) -> bool:
+        """An early onset that ended without the offline rules confirming it."""
+        return not self.open and not self.confirmed
 
     def to_dict(self) -> dict[str, object]:
         out = self.latest.to_dict()
@@ -162,8 +203,10 @@ class LiveEpisode:
                 "onset_start_s": None
                 if math.isnan(self.onset_start_s)
                 else round(self.onset_start_s, 2),
-                "rate_saturated_fraction": None,
-                "category": None,
+                "confirmed": self.confirmed,
+                "confirmed_at_s": None
+                if math.isnan(self.confirmed_at_s)
+                else round(self.confirmed_at_s, 2),
             }
         )
         if self.truncated:
@@ -248,6 +291,11 @@ class LiveDetector:
         self._att = _Ring(cap)
         self._stick = _Ring(cap)
         self._surface = _Ring(cap)
+        self._extra: dict[str, _Ring] = {}
+        self._cap = cap
+        #: The surface's rate saturation on the data kept (None: no surface command yet).
+        self.saturation: SaturationReport | None = None
+        self._next_saturation_s = -math.inf
         self._hist_att = _Ring(int(self.config.sign_history_s * 10) + 16)
         self._hist_stick = _Ring(int(self.config.sign_history_s * 10) + 16)
         self._decimate = 0
@@ -256,7 +304,8 @@ class LiveDetector:
         self._next_flight_s = -math.inf
         self.stick_sign: float | None = None
         self.episodes: list[LiveEpisode] = []
-        self._seen_flight_events: set[tuple[str, float]] = set()
+        #: Each flight event reported, as last seen (its end follows the newest window's view).
+        self.flight_events_seen: dict[tuple[str, float], dict[str, object]] = {}
         self.analyses = 0
         self.now_s = math.nan
         self.state = "waiting"
@@ -269,8 +318,11 @@ class LiveDetector:
         attitude: list[tuple[float, float]],
         stick_pwm: list[tuple[float, float]],
         surface_pwm: list[tuple[float, float]] | None = None,
+        extra: Mapping[str, list[tuple[float, float]]] | None = None,
     ) -> None:
         """Add the samples the stream decoded (times on the stream clock)."""
+        for name, samples in (extra or {}).items():
+            self._extra.setdefault(name, _Ring(self._cap)).extend(samples)
         self._att.extend(attitude)
         self._stick.extend(stick_pwm)
         self._surface.extend(surface_pwm or [])
@@ -281,10 +333,10 @@ class LiveDetector:
         if attitude:
             self.now_s = attitude[-1][0]
 
-    def window_record(self, start_s: float = -math.inf) -> LogRecord:
-        """The samples from ``start_s`` on as a log record (stick normalised, attitude in rad)."""
+    def window_record(self, start_s: float = -math.inf, extras: bool = True) -> LogRecord:
+        """The samples from ``start_s`` on as a log record (stick normalised, attitude in rad);
+        ``extras=False`` leaves out the flight-event series (the detector does not read them)."""
         axis = self.stream.axis
-        ch = self.stream.channels.pitch_rc if axis == "pitch" else self.stream.channels.roll_rc
         ta, va = self._att.time_s, self._att.values
         ts, vs = self._stick.time_s, self._stick.values
         a = int(np.searchsorted(ta, start_s))
@@ -295,12 +347,12 @@ class LiveDetector:
                 f"stick_{axis}",
                 ts[b:].copy(),
                 self.stream.normalise(vs[b:]),
-                "1",
-                f"RC_CHANNELS.chan{ch}_raw",
+                self.stream.stick_unit,
+                self.stream.stick_source,
             ),
         }
-        servo = self.stream.surface_servo()
-        if len(self._surface) >= 8 and servo is not None:
+        surface_source = self.stream.surface_source
+        if len(self._surface) >= 8 and surface_source is not None:
             tu, vu = self._surface.time_s, self._surface.values
             c = int(np.searchsorted(tu, start_s))
             name = "elevator_cmd" if axis == "pitch" else "aileron_cmd"
@@ -308,9 +360,15 @@ class LiveDetector:
                 name,
                 tu[c:].copy(),
                 self.stream.normalise_surface(vu[c:]),
-                "1",
-                f"SERVO_OUTPUT_RAW.servo{servo}_raw",
+                self.stream.surface_unit,
+                surface_source,
             )
+        for name, ring in self._extra.items() if extras else ():
+            if len(ring) < 2:
+                continue
+            d = int(np.searchsorted(ring.time_s, start_s))
+            unit, source = extra_source(name)
+            signals[name] = Signal(name, ring.time_s[d:].copy(), ring.values[d:].copy(), unit, source)
         arms = self.stream.arm_changes
         if arms and ta.size:
             t0 = float(ta[a]) if a < ta.size else float(ta[-1])
@@ -337,7 +395,7 @@ class LiveDetector:
         self._next_sign_s = now + self.config.sign_every_s
         if len(self._hist_att) < 16 or len(self._hist_stick) < 16:
             return
-        full = self.config.detect.stick_full_scale_rad
+        full = self.config.detect.stick_full_scale_rad if self.stream.stick_unit == "1" else 1.0
         stick = SampledSignal(
             self._hist_stick.time_s.copy(), self.stream.normalise(self._hist_stick.values) * full
         )
@@ -365,7 +423,7 @@ class LiveDetector:
         self._next_step_s = (math.floor(now / self.config.hop_s) + 1) * self.config.hop_s
         lo = now - self.config.window_s
         keep = now - self._keep_s
-        for ring in (self._att, self._stick, self._surface):
+        for ring in (self._att, self._stick, self._surface, *self._extra.values()):
             ring.drop_before(keep)
             ring.compact(int(self._keep_s * 200))
         hist_lo = now - self.config.sign_history_s
@@ -378,12 +436,18 @@ class LiveDetector:
             self.state = "waiting"
             self.reason = "waiting for ATTITUDE and RC_CHANNELS samples"
             return self._close(now, ())
-        window = self.window_record(lo)
+        kept: LogRecord | None = None
+        if now >= self._next_saturation_s:
+            self._next_saturation_s = now + self.config.saturation_every_s
+            kept = self.window_record()
+            self.saturation = self._measure_saturation(kept)
+        window = self.window_record(lo, extras=False)
         result = detect_in_record(
             window,
             axis=self.stream.axis,
             config=self.config.detect,
             stick_sign=1.0 if self.stick_sign is None else self.stick_sign,
+            saturation_intervals_s=self._saturation_intervals(),
         )
         self.analyses += 1
         events: list[WatchEvent] = []
@@ -396,26 +460,74 @@ class LiveDetector:
             self.reason = result.reason
             self.last_result_episodes = result.episodes
             events += self._track(now, lo, result.episodes)
+            if result.features is not None:
+                events += self._early(now, result.features)
             self.state = "pio" if any(e.open for e in self.episodes) else "calm"
         if self.flight_events is not None and now >= self._next_flight_s:
             self._next_flight_s = now + self.config.flight_events_every_s
-            events += self._flight_events(window, now)
+            events += self._flight_events(kept or self.window_record(), now)
         return events
+
+    def _measure_saturation(self, kept: LogRecord) -> SaturationReport | None:
+        """The surface command's rate saturation on the data kept, as the offline check makes it."""
+        name = "elevator_cmd" if self.stream.axis == "pitch" else "aileron_cmd"
+        surface = kept.signals.get(name)
+        if surface is None or surface.time_s.size < 16:
+            return None
+        return saturation_report(surface)
+
+    def _saturation_intervals(self) -> tuple[tuple[float, float], ...] | None:
+        return None if self.saturation is None else self.saturation.intervals_s
 
     def _flight_events(self, window: LogRecord, now: float) -> list[WatchEvent]:
         out: list[WatchEvent] = []
         assert self.flight_events is not None
-        for fe in self.flight_events(window, now):
+        episodes = [tr.latest for tr in self.episodes if tr.confirmed]
+        for fe in self.flight_events(window, now, self.saturation, episodes):
             start = fe.get("start_s")
             key = (
                 str(fe.get("kind")),
                 round(float(start), 1) if isinstance(start, (int, float)) else math.nan,
             )
-            if key in self._seen_flight_events:
+            seen = self.flight_events_seen.get(key)
+            if seen is not None:
+                seen.update(fe)  # the same event, seen again: its latest extent
                 continue
-            self._seen_flight_events.add(key)
+            self.flight_events_seen[key] = dict(fe)
+            while len(self.flight_events_seen) > _FLIGHT_EVENTS_KEPT:  # bounded: the oldest go
+                del self.flight_events_seen[next(iter(self.flight_events_seen))]
             out.append(WatchEvent("flight_event", now, dict(fe)))
         return out
+
+    def _early(self, now: float, features: Features) -> list[WatchEvent]:
+        """Provisional onsets of the early rule; an open one's end follows its run."""
+        events: list[WatchEvent] = []
+        gap = self.config.detect.merge_gap_s
+        # reported episodes, except the open early ones (whose runs the rule still follows)
+        known = [(tr.start_s, tr.end_s) for tr in self.episodes if tr.confirmed or not tr.open]
+        for ep in early_episodes(features, self.config.detect, self.config.early, now, known):
+            near = [
+                tr
+                for tr in self.episodes
+                if ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap
+            ]
+            if near:
+                for tr in near:
+                    if tr.open and not tr.confirmed:
+                        tr.end_s = max(tr.end_s, ep.end_s)
+                continue
+            tr = LiveEpisode(
+                len(self.episodes) + 1,
+                ep.start_s,
+                now,
+                ep,
+                ep.end_s,
+                last_update_s=now,
+                confirmed=False,
+            )
+            self.episodes.append(tr)
+            events.append(WatchEvent("pio_onset", now, self._fields(tr)))
+        return events
 
     def _track(self, now: float, window_start: float, found: tuple[Episode, ...]) -> list[WatchEvent]:
         cfg = self.config
@@ -426,7 +538,7 @@ class LiveDetector:
             near = [
                 tr
                 for tr in self.episodes
-                if ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap
+                if not tr.retracted and ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap
             ]
             owner = next((tr for tr in near if tr.open), near[0] if near else None)
             floor = -math.inf
@@ -448,6 +560,7 @@ class LiveDetector:
                     ep.end_s,
                     last_update_s=now,
                     floor_s=floor,
+                    confirmed_at_s=now,
                 )
                 self.episodes.append(tr)
                 matched.add(tr.number)
@@ -459,6 +572,13 @@ class LiveDetector:
             owner.latest = replace(ep, start_s=max(min(ep.start_s, owner.start_s), owner.floor_s))
             # the newest window's view of the end: an end the window's edge had stretched retracts
             owner.end_s = ep.end_s
+            if not owner.confirmed:
+                # an early onset the offline rules now find: confirmed, said at once
+                owner.confirmed = True
+                owner.confirmed_at_s = now
+                owner.last_update_s = now
+                events.append(WatchEvent("pio_update", now, self._fields(owner)))
+                continue
             if (
                 now - owner.last_update_s >= cfg.update_interval_s
                 and owner.end_s >= now - cfg.close_delay_s(owner.latest.frequency_rad_s)
@@ -472,21 +592,43 @@ class LiveDetector:
         for tr in self.episodes:
             if not tr.open:
                 continue
-            if tr.end_s < now - self.config.close_delay_s(tr.latest.frequency_rad_s):
+            delay = self.config.close_delay_s(tr.latest.frequency_rad_s)
+            if not tr.confirmed and now > tr.detected_at_s + delay:
+                # the offline rules had the time they need, and did not find it: retracted
                 tr.ended_at_s = now
+                events.append(WatchEvent("pio_end", now, self._retraction(tr)))
+                continue
+            if tr.end_s < now - delay:
+                tr.ended_at_s = now
+                if not tr.confirmed:
+                    events.append(WatchEvent("pio_end", now, self._retraction(tr)))
+                    continue
                 self._measure(tr)
                 events.append(WatchEvent("pio_end", now, tr.to_dict()))
         return events
+
+    def _retraction(self, tr: LiveEpisode, why: str = "") -> dict[str, object]:
+        d = self._fields(tr)
+        d["end_s"] = tr.end_s
+        d["notes"] = [
+            why
+            or "retracted: an early warning the offline rules did not confirm (the oscillation "
+            "did not go on for the half-cycles they need)"
+        ]
+        return d
 
     def _measure(self, tr: LiveEpisode) -> None:
         """Measure an ended episode on all the data kept (one more offline run, bounded)."""
         if len(self._att) < 4 or len(self._stick) < 4:
             return
+        kept = self.window_record()
+        self.saturation = self._measure_saturation(kept)
         result = detect_in_record(
-            self.window_record(),
+            kept,
             axis=self.stream.axis,
             config=self.config.detect,
             stick_sign=1.0 if self.stick_sign is None else self.stick_sign,
+            saturation_intervals_s=self._saturation_intervals(),
         )
         kept_from = float(self._att.time_s[0])
         for ep in result.episodes:
@@ -504,7 +646,11 @@ class LiveDetector:
         events: list[WatchEvent] = self.step(force=True) if self.analyses else []
         now = self.now_s
         for tr in self.episodes:
-            if tr.open:
+            if tr.open and not tr.confirmed:
+                tr.ended_at_s = now
+                why = "retracted: an early warning not confirmed when the stream ended"
+                events.append(WatchEvent("pio_end", now, self._retraction(tr, why)))
+            elif tr.open:
                 tr.ended_at_s = now
                 self._measure(tr)
                 d = tr.to_dict()
@@ -525,5 +671,10 @@ class LiveDetector:
             "phase_deg": ep.phase_deg,
             "severity": ep.severity,
             "detectors": list(ep.detectors),
-            "rate_saturated_fraction": None,
+            "rate_saturated_fraction": None
+            if math.isnan(ep.rate_saturated_fraction)
+            else round(ep.rate_saturated_fraction, 3),
+            "confirmed": tr.confirmed,
+            "confirmed_at_s": None if math.isnan(tr.confirmed_at_s) else tr.confirmed_at_s,
+            "rule": "offline" if tr.confirmed and tr.confirmed_at_s <= tr.detected_at_s else "early",
         }
