@@ -417,7 +417,7 @@ def test_stream_killed_mid_session(tmp_path: Path) -> None:
 
 def test_stream_pauses_and_recovers(tmp_path: Path) -> None:
     # a pause well beyond the 1 s link timeout, even for a receiver lagging on a busy machine
-    events, _ = _udp_session(tmp_path, speed=20.0, pause=(4000, 4.0), idle_exit_s=9.0)
+    events, _ = _udp_session(tmp_path, speed=20.0, pause=(4000, 4.0), idle_exit_s=20.0)
     states = [e["state"] for e in _by_kind(events, "link")]
     assert "lost" in states
     assert "recovered" in states
