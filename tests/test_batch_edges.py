@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
+from deadline_helpers import deadline as bounded
 
 from parsers.errors import LogNotFoundError
 from parsers.writers import FlightHistory
@@ -26,17 +26,8 @@ _OPTIONS = AnalyseOptions(whatif=False, sliding_window_s=0.0)
 @pytest.fixture
 def deadline() -> Iterator[None]:
     """Fail, instead of hanging the suite, when the test blocks for 120 s (an open() on a FIFO)."""
-
-    def _expired(signum: int, frame: object) -> None:
-        raise TimeoutError("blocked for 120 s (an open() on a FIFO?)")
-
-    old = signal.signal(signal.SIGALRM, _expired)
-    signal.alarm(120)
-    try:
+    with bounded(120, "an open() on a FIFO?"):
         yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def _short_csv(path: Path) -> None:

@@ -16,10 +16,12 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
+from deadline_helpers import deadline
 
 from parsers import read_log
 from parsers._mavlink_dialect import dialect
@@ -49,18 +51,10 @@ TEST_TIMEOUT_S = 240
 
 
 @pytest.fixture(autouse=True)
-def _time_limit():  # type: ignore[no-untyped-def]
+def _time_limit() -> Iterator[None]:
     """Every test here is bounded: SIGALRM fails it after TEST_TIMEOUT_S."""
-    import signal
-
-    def expired(signum: int, frame: object) -> None:
-        raise TimeoutError(f"test exceeded {TEST_TIMEOUT_S} s")
-
-    old = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(TEST_TIMEOUT_S)
-    yield
-    signal.alarm(0)
-    signal.signal(signal.SIGALRM, old)
+    with deadline(TEST_TIMEOUT_S):
+        yield
 
 
 class ListLink:

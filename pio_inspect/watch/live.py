@@ -499,6 +499,16 @@ class LiveDetector:
             out.append(WatchEvent("flight_event", now, dict(fe)))
         return out
 
+    def _near(self, ep: Episode, gap_s: float, retracted: bool) -> list[LiveEpisode]:
+        """The reported episodes within ``gap_s`` [s] of ``ep`` (the retracted ones too if asked)."""
+        return [
+            tr
+            for tr in self.episodes
+            if (retracted or not tr.retracted)
+            and ep.start_s <= tr.end_s + gap_s
+            and ep.end_s >= tr.start_s - gap_s
+        ]
+
     def _early(self, now: float, features: Features) -> list[WatchEvent]:
         """Provisional onsets of the early rule; an open one's end follows its run."""
         events: list[WatchEvent] = []
@@ -506,11 +516,7 @@ class LiveDetector:
         # reported episodes, except the open early ones (whose runs the rule still follows)
         known = [(tr.start_s, tr.end_s) for tr in self.episodes if tr.confirmed or not tr.open]
         for ep in early_episodes(features, self.config.detect, self.config.early, now, known):
-            near = [
-                tr
-                for tr in self.episodes
-                if ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap
-            ]
+            near = self._near(ep, gap, retracted=True)
             if near:
                 for tr in near:
                     if tr.open and not tr.confirmed:
@@ -535,11 +541,7 @@ class LiveDetector:
         events: list[WatchEvent] = []
         matched: set[int] = set()
         for ep in found:
-            near = [
-                tr
-                for tr in self.episodes
-                if not tr.retracted and ep.start_s <= tr.end_s + gap and ep.end_s >= tr.start_s - gap
-            ]
+            near = self._near(ep, gap, retracted=False)
             owner = next((tr for tr in near if tr.open), near[0] if near else None)
             floor = -math.inf
             if owner is not None and not owner.open:
