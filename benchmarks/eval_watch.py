@@ -17,6 +17,13 @@ latency (the live onset's ``detected_at_s`` minus the offline start) in seconds 
 the episode's frequency, and the difference of the ended episode's start; live episodes without
 an offline one (false warnings against the offline reference); warnings in sessions offline calls
 calm. ``--write-docs`` puts the table into docs/watch.md between its ``eval-watch`` markers.
+
+    python benchmarks/eval_watch.py --jsbsim tuning|held-out [--jobs 2] [--sweep ...] [--write-docs]
+
+instead takes the sessions flown in JSBSim by ``benchmarks/eval_jsbsim.py`` (its tuning set of 27
+or its held-out set of 102, from its cache), written as tlogs the same way, and scores the live
+warnings against the flight's own truth as well (``benchmarks/watch_jsbsim.py``); ``--write-docs``
+(held-out only) fills the ``eval-watch-jsbsim`` markers.
 """
 
 from __future__ import annotations
@@ -80,6 +87,22 @@ class Match:
 
 
 @dataclass(frozen=True)
+class LiveWarning:
+    """One live onset as the watcher reported it, with its end (``end_s`` inf: still open)."""
+
+    start_s: float
+    end_s: float
+    detected_at_s: float
+    frequency_rad_s: float
+    amplitude_deg: float
+    early: bool  # made by the early rule
+    retracted: bool  # an early warning the offline rules did not confirm
+
+    def overlaps(self, start_s: float, end_s: float) -> bool:
+        return self.start_s <= end_s and self.end_s >= start_s
+
+
+@dataclass(frozen=True)
 class Compared:
     name: str
     matches: tuple[Match, ...]
@@ -90,6 +113,8 @@ class Compared:
     early: int  # onsets decided before the offline start (must be 0)
     retracted: int  # early warnings the offline rules did not confirm
     outside: int  # warnings (any onset, retracted included) overlapping no offline episode
+    warnings: tuple[LiveWarning, ...] = ()  # every live onset, in order
+    offline: tuple[tuple[float, float, float], ...] = ()  # offline (start, end [s], frequency)
 
 
 def _interval(on: WatchEvent, end: WatchEvent | None) -> tuple[float, float]:
@@ -180,6 +205,21 @@ def compare(name: str, tlog: Path, live: LiveConfig) -> Compared:
             continue
         split += overlaps
     confirmed = len(onsets) - len(retracted)
+    warnings = []
+    for on in onsets:
+        n = int(on.data["episode"])  # type: ignore[call-overload]
+        a, b = _interval(on, ends.get(n))
+        warnings.append(
+            LiveWarning(
+                a,
+                b,
+                float(on.detected_at_s),  # type: ignore[arg-type]
+                float(on.data["frequency_rad_s"]),  # type: ignore[arg-type]
+                float(on.data["amplitude_deg"]),  # type: ignore[arg-type]
+                on.data.get("rule") == "early",
+                n in retracted,
+            )
+        )
     return Compared(
         name,
         tuple(matches),
@@ -190,6 +230,8 @@ def compare(name: str, tlog: Path, live: LiveConfig) -> Compared:
         early,
         len(retracted),
         outside,
+        tuple(warnings),
+        tuple((e.start_s, e.end_s, e.frequency_rad_s) for e in offline),
     )
 
 
@@ -333,6 +375,15 @@ def main(argv: list[str] | None = None) -> int:
         help="with --sweep on the held-out set: the rule (0-based, the one the tuning set chose) "
         "whose table --write-docs writes",
     )
+    ap.add_argument(
+        "--jsbsim",
+        choices=("tuning", "held-out"),
+        default=None,
+        help="instead: the sessions flown in JSBSim (eval_jsbsim.py's tuning set of 27 or held-out "
+        "set of 102, read from its cache), scored against the flight's truth; --sweep and the rule "
+        "options apply; --write-docs (held-out only) fills the eval-watch-jsbsim section",
+    )
+    ap.add_argument("--jobs", type=int, default=1, help="processes for --jsbsim (default %(default)s)")
     ap.add_argument("--write-docs", action="store_true")
     args = ap.parse_args(argv)
     base = EarlyRule()
@@ -344,6 +395,8 @@ def main(argv: list[str] | None = None) -> int:
         lag_margin_deg=base.lag_margin_deg if args.lag_margin is None else args.lag_margin,
     )
     live = LiveConfig(early=rule)
+    if args.jsbsim:
+        return _main_jsbsim(args, [_rule(spec, base) for spec in args.sweep] if args.sweep else [rule])
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -407,6 +460,37 @@ def main(argv: list[str] | None = None) -> int:
         head, rest = page.split(a, 1)
         _, tail = rest.split(b, 1)
         doc.write_text(f"{head}{a}\n{body}{b}{tail}", encoding="utf-8")
+    return 0
+
+
+def _main_jsbsim(args: argparse.Namespace, rules: list[EarlyRule]) -> int:
+    import watch_jsbsim
+
+    if args.write_docs and args.jsbsim != "held-out":
+        print("eval_watch: --write-docs takes the held-out set only", file=sys.stderr)
+        return 2
+    gone = watch_jsbsim.missing(watch_jsbsim.cases(args.jsbsim))
+    if gone:
+        print(
+            f"eval_watch: {len(gone)} {args.jsbsim} sessions are not in {watch_jsbsim.jsb.CACHE} "
+            f"(first: {gone[0].key}); fly them with benchmarks/eval_jsbsim.py --set {args.jsbsim}",
+            file=sys.stderr,
+        )
+        return 2
+    t0 = time.perf_counter()
+    sessions = watch_jsbsim.run(args.jsbsim, [LiveConfig(early=r) for r in rules], args.jobs)
+    bodies = []
+    for k, r in enumerate(rules):
+        bodies.append(
+            f"JSBSim {args.jsbsim} set ({len(sessions)} sessions), early rule {r.half_cycles} "
+            f"half-cycles, growth {r.growth_min:g}, amplitude x{r.amplitude_factor:g}, lag margin "
+            f"{r.lag_margin_deg:g} deg ({r}):\n\n{watch_jsbsim.table(sessions, k)}"
+        )
+        sys.stdout.write(f"\n{bodies[-1]}")
+    print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    if args.write_docs:
+        body = bodies[args.report_rule if args.sweep else 0]
+        watch_jsbsim.jsb.write_section(body, "eval-watch-jsbsim", ROOT / "docs" / "watch.md")
     return 0
 
 
