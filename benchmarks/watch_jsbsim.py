@@ -288,6 +288,12 @@ def table(sessions: Sequence[JsbSession], k: int = 0) -> str:
                     f"at {m.frequency_rad_s:.2f} rad/s"
                 )
         for w in r.warnings:
+            if w.retracted and s.label != "calm":
+                notes.append(
+                    f"warning retracted: {s.name} ({s.label}): at {w.detected_at_s:.1f} s, "
+                    f"{w.start_s:.1f}-{w.end_s:.1f} s at {w.frequency_rad_s:.2f} rad/s, "
+                    f"{w.amplitude_deg:.2f} deg"
+                )
             if not any(w.overlaps(e0, e1) for e0, e1, _ in r.offline):
                 notes.append(
                     f"warning outside every offline episode: {s.name} ({s.label}): "
