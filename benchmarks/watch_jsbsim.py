@@ -48,6 +48,8 @@ from parsers.writers.tlog import write_tlog  # noqa: E402
 from pio_inspect.watch import LiveConfig  # noqa: E402
 
 SETS = ("tuning", "held-out")
+#: An ended live episode starting more than this before the offline start is listed. [s]
+EARLIER_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -226,14 +228,17 @@ def table(sessions: Sequence[JsbSession], k: int = 0) -> str:
         "| sessions | PIO / calm / marginal (truth) | offline episodes | matched live | "
         "PIO sessions warned live | calm sessions with a live warning | early warnings retracted | "
         "warnings outside every offline episode | warnings before the offline start | "
-        "PIO sessions found offline (the tlog) | calm sessions with an offline episode |\n"
+        "ended live episodes starting before the offline start | further live episodes inside an "
+        "offline one (a split) | PIO sessions found offline (the tlog) | calm sessions with an "
+        "offline episode |\n"
     )
-    p("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n")
+    p("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n")
     p(
         f"| {len(sessions)} | {len(pio)} / {len(calm)} / {marg} | {len(ms)} | {len(hit)} | "
         f"{jsb._rate(len(pio_warned), len(pio))} | {jsb._rate(len(calm_warned), len(calm))} | "
         f"{sum(r.retracted for _, r in rs)} | {sum(r.outside for _, r in rs)} | "
-        f"{sum(r.early for _, r in rs)} | {pio_offline}/{len(pio)} | "
+        f"{sum(r.early for _, r in rs)} | {sum(m.start_shift_s < -EARLIER_S for m in hit)} | "
+        f"{sum(r.split for _, r in rs)} | {pio_offline}/{len(pio)} | "
         f"{sum(r.offline_episodes > 0 for _, r in calm)}/{len(calm)} |\n\n"
     )
     after_truth_s: list[float] = []
@@ -282,11 +287,28 @@ def table(sessions: Sequence[JsbSession], k: int = 0) -> str:
                     f"warned before the offline start: {s.name}: {-m.latency_s:.2f} s before "
                     f"{m.offline_start_s:.2f} s"
                 )
-            elif not m.matched:
+            if m.matched and m.start_shift_s < -EARLIER_S:
+                notes.append(
+                    f"ended live episode starts before the offline start: {s.name}: "
+                    f"{-m.start_shift_s:.2f} s before {m.offline_start_s:.2f} s "
+                    f"(offline {m.frequency_rad_s:.2f} rad/s)"
+                )
+            if not m.matched:
                 notes.append(
                     f"offline episode not matched live: {s.name}: from {m.offline_start_s:.2f} s "
                     f"at {m.frequency_rad_s:.2f} rad/s"
                 )
+        if r.split:
+            notes.append(
+                f"split: {s.name}: {len(r.warnings)} live episodes, {r.offline_episodes} offline ("
+                + "; ".join(
+                    f"{w.start_s:.1f}-{w.end_s:.1f} s at {w.frequency_rad_s:.2f} rad/s"
+                    for w in r.warnings
+                )
+                + " live; "
+                + "; ".join(f"{a:.1f}-{b:.1f} s at {f:.2f} rad/s" for a, b, f in r.offline)
+                + " offline)"
+            )
         for w in r.warnings:
             if w.retracted and s.label != "calm":
                 notes.append(

@@ -91,7 +91,8 @@ def test_rates_leave_marginal_out_and_count_retracted_warnings_on_calm_only() ->
     assert cells[:4] == ["5", "2 / 2 / 1", "1", "1"]
     # 1 of 2 both ways; 95% Clopper-Pearson of 1/2: 1.26% .. 98.74%
     assert cells[4] == cells[5] == "1/2 (50.0%; 95% CI 1.3-98.7%)"
-    assert cells[6:] == ["2", "3", "0", "1/2", "0/2"]
+    # retracted, outside, before the offline start, ended earlier, splits, found offline, calm offline
+    assert cells[6:] == ["2", "3", "0", "0", "0", "1/2", "0/2"]
     assert "calm session warned: calm warned" in text
     assert "offline rules, retracted" not in text  # the warning was the early rule's
     assert "early rule, retracted" in text
