@@ -205,3 +205,18 @@ def test_simulator_kernels_import_numba_on_first_use() -> None:
         "assert abs(y[-1] - 0.49) < 1e-9, y[-1]"  # from rest, the 1 rad/s rate limit binds for 0.49 s
     )
     assert "numba" in loaded
+
+
+def test_describing_functions_import_numba_on_first_use() -> None:
+    """Importing the describing functions does not import numba; a rate-limited one compiles its
+    kernel on first use, and the kernel agrees with the vectorised numpy engine beside it."""
+    assert "numba" not in _loaded_after("import pio_inspect.freq.describing\nimport pio_inspect.freq")
+    loaded = _loaded_after(
+        "import numpy as np\nfrom pio_inspect.freq.describing import actuator_df\n"
+        "a, w = np.array([0.05, 0.2]), np.array([2.0, 3.0])\n"
+        "fast = actuator_df(a, w, 0.05, rate_limit_rad_s=0.3)\n"
+        "ref = actuator_df(a, w, 0.05, rate_limit_rad_s=0.3, engine='numpy')\n"
+        "assert np.allclose(fast, ref, atol=1e-9), (fast, ref)\n"
+        "assert abs(ref[1]) < 0.9 * abs(ref[0]), ref"  # the larger sine is rate limited
+    )
+    assert "numba" in loaded

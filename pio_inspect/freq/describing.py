@@ -21,10 +21,10 @@ Fourier coefficients over one period of the periodic steady state.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any, Literal
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -260,7 +260,6 @@ def actuator_df(
     return first_harmonic(np.concatenate([half, -half], axis=0), A, axis=0)
 
 
-@numba.njit(cache=True)
 def _command(a: float, th: float, phi: float, k: float, use_pcd: bool) -> float:
     """The actuator command at phase ``th``: ``a sin th``, or the PCD's output for it."""
     if use_pcd:
@@ -355,25 +354,36 @@ def _df_pair(
     return complex(4.0 / n * b1, 4.0 / n * a1) / a
 
 
-_df_pair_numba: Any = numba.njit(cache=True)(_df_pair)
+@functools.cache
+def _compiled_kernel() -> Any:
+    """The compiled kernel (numba, imported and compiled on first use, cached on disk).
 
+    numba is imported here, not at the module's top, so that commands which never compute a
+    rate-limited describing function do not pay for importing it.
+    """
+    global _command
+    import numba
 
-@numba.njit(cache=True)
-def _df_kernel_impl(
-    a: NDArray[np.float64],
-    w: NDArray[np.float64],
-    phi: NDArray[np.float64],
-    tc: float,
-    rate: float,
-    k: float,
-    use_pcd: bool,
-    n: int,
-    iterations: int,
-) -> NDArray[np.complex128]:  # pragma: no cover - compiled
-    out = np.empty(a.size, dtype=np.complex128)
-    for i in range(a.size):
-        out[i] = _df_pair_numba(a[i], w[i], phi[i], tc, rate, k, use_pcd, n, iterations)
-    return out
+    _command = numba.njit(cache=True)(_command)
+    pair = numba.njit(cache=True)(_df_pair)
+
+    def kernel(
+        a: NDArray[np.float64],
+        w: NDArray[np.float64],
+        phi: NDArray[np.float64],
+        tc: float,
+        rate: float,
+        k: float,
+        use_pcd: bool,
+        n: int,
+        iterations: int,
+    ) -> NDArray[np.complex128]:  # pragma: no cover - compiled
+        out = np.empty(a.size, dtype=np.complex128)
+        for i in range(a.size):
+            out[i] = pair(a[i], w[i], phi[i], tc, rate, k, use_pcd, n, iterations)
+        return out
+
+    return numba.njit(cache=True)(kernel)
 
 
 def _df_kernel(
@@ -387,7 +397,8 @@ def _df_kernel(
     n: int,
     iterations: int,
 ) -> NDArray[np.complex128]:
-    return np.asarray(_df_kernel_impl(a, w, phi, tc, rate, k, use_pcd, n, iterations), dtype=complex)
+    out = _compiled_kernel()(a, w, phi, tc, rate, k, use_pcd, n, iterations)
+    return np.asarray(out, dtype=complex)
 
 
 def rate_limiter_df_triangle(
