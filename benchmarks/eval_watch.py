@@ -464,6 +464,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main_jsbsim(args: argparse.Namespace, rules: list[EarlyRule]) -> int:
+    import eval_jsbsim
     import watch_jsbsim
 
     if args.write_docs and args.jsbsim != "held-out":
@@ -472,7 +473,7 @@ def _main_jsbsim(args: argparse.Namespace, rules: list[EarlyRule]) -> int:
     gone = watch_jsbsim.missing(watch_jsbsim.cases(args.jsbsim))
     if gone:
         print(
-            f"eval_watch: {len(gone)} {args.jsbsim} sessions are not in {watch_jsbsim.jsb.CACHE} "
+            f"eval_watch: {len(gone)} {args.jsbsim} sessions are not in {eval_jsbsim.CACHE} "
             f"(first: {gone[0].key}); fly them with benchmarks/eval_jsbsim.py --set {args.jsbsim}",
             file=sys.stderr,
         )
@@ -490,7 +491,7 @@ def _main_jsbsim(args: argparse.Namespace, rules: list[EarlyRule]) -> int:
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     if args.write_docs:
         body = bodies[args.report_rule if args.sweep else 0]
-        watch_jsbsim.jsb.write_section(body, "eval-watch-jsbsim", ROOT / "docs" / "watch.md")
+        eval_jsbsim.write_section(body, "eval-watch-jsbsim", ROOT / "docs" / "watch.md")
     return 0
 
 
