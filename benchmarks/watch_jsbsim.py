@@ -205,6 +205,11 @@ def _confirmed_in_window(s: JsbSession, r: Compared) -> list[Any]:
     return [w for w in r.warnings if not w.retracted and w.overlaps(a, b)]
 
 
+def before_onset(s: JsbSession, r: Compared) -> list[Any]:
+    """The warnings decided before the session's truth onset (on its calm stretch)."""
+    return [w for w in r.warnings if w.detected_at_s < s.truth_onset_s]
+
+
 def table(sessions: Sequence[JsbSession], k: int = 0) -> str:
     """The tables and the notable sessions of live setting ``k`` (markdown)."""
     rs = [(s, s.results[k]) for s in sessions]
@@ -226,17 +231,18 @@ def table(sessions: Sequence[JsbSession], k: int = 0) -> str:
     p = out.write
     p(
         "| sessions | PIO / calm / marginal (truth) | offline episodes | matched live | "
-        "PIO sessions warned live | calm sessions with a live warning | early warnings retracted | "
+        "PIO sessions warned live | calm sessions with a live warning | warnings in a PIO session "
+        "before its truth onset (its calm stretch) | early warnings retracted | "
         "warnings outside every offline episode | warnings before the offline start | "
         "ended live episodes starting before the offline start | further live episodes inside an "
         "offline one (a split) | PIO sessions found offline (the tlog) | calm sessions with an "
         "offline episode |\n"
     )
-    p("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n")
+    p("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n")
     p(
         f"| {len(sessions)} | {len(pio)} / {len(calm)} / {marg} | {len(ms)} | {len(hit)} | "
         f"{jsb._rate(len(pio_warned), len(pio))} | {jsb._rate(len(calm_warned), len(calm))} | "
-        f"{sum(r.retracted for _, r in rs)} | {sum(r.outside for _, r in rs)} | "
+        f"{sum(len(before_onset(s, r)) for s, r in pio)} | {sum(r.retracted for _, r in rs)} | {sum(r.outside for _, r in rs)} | "
         f"{sum(r.early for _, r in rs)} | {sum(m.start_shift_s < -EARLIER_S for m in hit)} | "
         f"{sum(r.split for _, r in rs)} | {pio_offline}/{len(pio)} | "
         f"{sum(r.offline_episodes > 0 for _, r in calm)}/{len(calm)} |\n\n"
@@ -273,6 +279,11 @@ def table(sessions: Sequence[JsbSession], k: int = 0) -> str:
                 f"{'retracted' if w.retracted else 'confirmed'}"
             )
     for s, r in pio:
+        for w in before_onset(s, r):
+            notes.append(
+                f"warned before the truth onset: {s.name}: at {w.detected_at_s:.1f} s, "
+                f"{w.frequency_rad_s:.2f} rad/s, {w.amplitude_deg:.2f} deg"
+            )
         if s.name in warned_names:
             continue
         found = "found offline" if offline_in_window(s, r) else "not found offline either"

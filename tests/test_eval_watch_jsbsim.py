@@ -91,13 +91,24 @@ def test_rates_leave_marginal_out_and_count_retracted_warnings_on_calm_only() ->
     assert cells[:4] == ["5", "2 / 2 / 1", "1", "1"]
     # 1 of 2 both ways; 95% Clopper-Pearson of 1/2: 1.26% .. 98.74%
     assert cells[4] == cells[5] == "1/2 (50.0%; 95% CI 1.3-98.7%)"
-    # retracted, outside, before the offline start, ended earlier, splits, found offline, calm offline
-    assert cells[6:] == ["2", "3", "0", "0", "0", "1/2", "0/2"]
+    # before the truth onset, retracted, outside, before the offline start, ended earlier, splits,
+    # found offline, calm with an offline episode
+    assert cells[6:] == ["0", "2", "3", "0", "0", "0", "1/2", "0/2"]
     assert "calm session warned: calm warned" in text
     assert "offline rules, retracted" not in text  # the warning was the early rule's
     assert "early rule, retracted" in text
     assert "PIO not warned live: pio missed" in text
     assert "not found offline either" in text
+
+
+def test_a_warning_on_the_calm_stretch_of_a_pio_session_is_counted() -> None:
+    # warned at 30 s, before the gain starts rising at 40 s, and not inside the 40-95 s window
+    early = _session("pio early", "pio", _compared("pio early", (_warning(28, 33, 30),), ()), 40.0)
+    text = wj.table([*_rows(), early])
+    cells = [c.strip() for c in text.splitlines()[2].strip("|").split("|")]
+    assert cells[4].startswith("1/3 ")
+    assert cells[6] == "1"
+    assert "warned before the truth onset: pio early: at 30.0 s" in text
 
 
 def test_latency_after_the_truth_onset_and_after_the_offline_start() -> None:
