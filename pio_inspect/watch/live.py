@@ -89,6 +89,10 @@ class LiveConfig:
     saturation_every_s
         How often the surface's rate saturation is measured on the data kept (and always when
         an episode ends). [s]
+    slow_hop_s
+        Stream time between two analyses of the slow pass, the longer window
+        (:meth:`slow_window_s`) whose episodes below ``detect.low_channel_below_rad_s`` are
+        tracked as the others (a sixth of a cycle at 0.5 rad/s by default). [s]
     detect
         The offline detector's thresholds.
     early
@@ -105,8 +109,20 @@ class LiveConfig:
     summary_window_s: float = 120.0
     flight_events_every_s: float = 1.0
     saturation_every_s: float = 5.0
+    slow_hop_s: float = 2.0
     detect: DetectConfig = field(default_factory=DetectConfig)
     early: EarlyRule = field(default_factory=EarlyRule)
+
+    def slow_window_s(self) -> float:
+        """The slow pass's window: three cycles at the band's lower edge plus the low channel's
+        scalogram window (54 s for 0.5 rad/s), so that the window holds what the offline rules
+        need to find an oscillation at that edge. No slow pass when it is not longer than
+        ``window_s`` (the band's lower edge at or above the low channel's). [s]"""
+        det = self.detect
+        lo = det.band_rad_s[0]
+        if lo >= det.low_channel_below_rad_s:
+            return self.window_s
+        return 3 * 2 * math.pi / lo + det.scalogram_window_s((lo, det.low_channel_below_rad_s))
 
     def close_delay_s(self, frequency_rad_s: float) -> float:
         """How far an episode's end must lie behind the newest sample before it is over. [s]"""
@@ -286,7 +302,10 @@ class LiveDetector:
         self.stream = stream
         self.config = LiveConfig() if config is None else config
         self.flight_events = flight_events
-        self._keep_s = max(self.config.window_s, self.config.summary_window_s)
+        self._keep_s = max(
+            self.config.window_s, self.config.summary_window_s, self.config.slow_window_s()
+        )
+        self._next_slow_s = -math.inf
         cap = int(self._keep_s * 200) + 16
         self._att = _Ring(cap)
         self._stick = _Ring(cap)
@@ -307,6 +326,7 @@ class LiveDetector:
         #: Each flight event reported, as last seen (its end follows the newest window's view).
         self.flight_events_seen: dict[tuple[str, float], dict[str, object]] = {}
         self.analyses = 0
+        self.slow_analyses = 0
         self.now_s = math.nan
         self.state = "waiting"
         self.reason = ""
@@ -462,11 +482,35 @@ class LiveDetector:
             events += self._track(now, lo, result.episodes)
             if result.features is not None:
                 events += self._early(now, result.features)
+            events += self._slow(now)
             self.state = "pio" if any(e.open for e in self.episodes) else "calm"
         if self.flight_events is not None and now >= self._next_flight_s:
             self._next_flight_s = now + self.config.flight_events_every_s
             events += self._flight_events(kept or self.window_record(), now)
         return events
+
+    def _slow(self, now: float) -> list[WatchEvent]:
+        """The slow pass: every ``slow_hop_s``, the offline detector on the longer window
+        (``slow_window_s``); its episodes below the low channel's edge are tracked as the main
+        window's are (the main window is too short to hold three of their cycles)."""
+        cfg = self.config
+        span = cfg.slow_window_s()
+        if span <= cfg.window_s or now < self._next_slow_s:
+            return []
+        self._next_slow_s = now + cfg.slow_hop_s
+        if not self._att.time_s.size or now - float(self._att.time_s[0]) < cfg.window_s:
+            return []  # no more data than the main window has: nothing it has not seen
+        result = detect_in_record(
+            self.window_record(now - span, extras=False),
+            axis=self.stream.axis,
+            config=cfg.detect,
+            stick_sign=1.0 if self.stick_sign is None else self.stick_sign,
+            saturation_intervals_s=self._saturation_intervals(),
+        )
+        self.slow_analyses += 1
+        split = cfg.detect.low_channel_below_rad_s
+        slow = tuple(e for e in result.episodes if e.frequency_rad_s < split)
+        return self._track(now, now - span, slow) if result.supported and slow else []
 
     def _measure_saturation(self, kept: LogRecord) -> SaturationReport | None:
         """The surface command's rate saturation on the data kept, as the offline check makes it."""
@@ -571,7 +615,7 @@ class LiveDetector:
             if owner.number in matched:
                 continue  # a second piece of one the window has split
             matched.add(owner.number)
-            owner.latest = replace(ep, start_s=max(min(ep.start_s, owner.start_s), owner.floor_s))
+            owner.latest = replace(ep, start_s=max(min(ep.start_s, owner.start_s), self._floor(owner)))
             # the newest window's view of the end: an end the window's edge had stretched retracts
             owner.end_s = ep.end_s
             if not owner.confirmed:
@@ -588,6 +632,14 @@ class LiveDetector:
                 owner.last_update_s = now
                 events.append(WatchEvent("pio_update", now, self._fields(owner)))
         return events + self._close(now, tuple(matched))
+
+    def _floor(self, tr: LiveEpisode) -> float:
+        """The earliest start ``tr`` may be given [s]: its own floor (a continuation's) and the
+        end of every episode reported before it (not retracted), so that a later view of the
+        oscillation never makes it overlap one already reported: it is the same oscillation,
+        and the earlier episode holds its first part."""
+        ends = [o.end_s for o in self.episodes if o.number < tr.number and not o.retracted]
+        return max([tr.floor_s, *ends])
 
     def _close(self, now: float, matched: tuple[int, ...] | set[int]) -> list[WatchEvent]:
         events: list[WatchEvent] = []
@@ -635,7 +687,7 @@ class LiveDetector:
         kept_from = float(self._att.time_s[0])
         for ep in result.episodes:
             if ep.start_s <= tr.end_s and ep.end_s >= tr.start_s:
-                start = max(ep.start_s, tr.floor_s)
+                start = max(ep.start_s, self._floor(tr))
                 tr.onset_start_s = tr.start_s
                 tr.latest = replace(ep, start_s=start)
                 tr.start_s = start
