@@ -161,6 +161,55 @@ def test_the_early_rule_reads_the_detector_config(tmp_path: Path) -> None:
     assert not _kind(events, "pio_onset")
 
 
+# ----------------------------------------------------------------------------- slow PIOs
+def _slow_history(freq: float = 0.55) -> FlightHistory:
+    """Calm, then an attitude oscillation at ``freq`` [rad/s] growing from nothing over 40-115 s
+    (3.5 to 6 deg), the stick leading it by 120 deg as a pilot's would, then calm to 150 s."""
+    rng = np.random.default_rng(7)
+    t = np.arange(0.0, 150.0, 0.02)
+    stick = 0.01 * rng.standard_normal(t.size)
+    pitch = np.radians(0.1) * rng.standard_normal(t.size)
+    start, stop = 40.0, 115.0
+    inside = (t >= start) & (t < stop)
+    grow = np.clip((t - start) / 15.0, 0.0, 1.0) * (1.0 + 0.7 * np.clip((t - start) / (stop - start), 0, 1))
+    phase = freq * (t - start)
+    stick = stick + np.where(inside, 0.25 * grow * np.sin(phase), 0.0)
+    pitch = pitch + np.where(inside, np.radians(3.5) * grow * np.sin(phase - 2 * math.pi / 3), 0.0)
+    return FlightHistory(t, {"pitch": pitch, "stick_pitch": stick})
+
+
+def test_a_slow_pio_is_reported_once_as_offline(tmp_path: Path) -> None:
+    """A 0.55 rad/s PIO (the band's low channel; three of its cycles, 34 s, do not fit the 30 s
+    main window): the offline analysis finds one episode; the watcher (its slow pass) reports it
+    once, confirmed, starting no earlier than the offline start, ending where it ends."""
+    path = tmp_path / "slow.tlog"
+    write_tlog(path, _slow_history(), rc_every=1)
+    (offline,) = detect_in_record(read_log(path)).episodes
+    assert 0.5 < offline.frequency_rad_s < 0.6
+    events = _replay(path)
+    summary = events[-1].data
+    (live,) = summary["episodes"]  # type: ignore[misc]
+    assert live["start_s"] >= round(offline.start_s, 2)  # the summary rounds to 0.01 s
+    assert live["start_s"] < offline.end_s and live["end_s"] > offline.start_s
+    assert abs(live["end_s"] - offline.end_s) <= 0.5
+    assert live["frequency_rad_s"] < 1.0
+    onsets = [e for e in _kind(events, "pio_onset") if e.data["episode"] == live["episode"]]
+    assert len(onsets) == 1 and onsets[0].detected_at_s > offline.start_s
+
+
+def test_without_the_slow_pass_the_slow_pio_is_missed(tmp_path: Path) -> None:
+    """The same session with the slow pass off (its window no longer than the main one): the
+    30 s window alone does not report the slow PIO, so the test above tests the slow pass."""
+    path = tmp_path / "slow.tlog"
+    write_tlog(path, _slow_history(), rc_every=1)
+    base = DetectConfig()
+    upper = DetectConfig(band_rad_s=(base.low_channel_below_rad_s, base.band_rad_s[1]))
+    assert LiveConfig(detect=upper).slow_window_s() == LiveConfig().window_s
+    slow_less = LiveConfig(slow_hop_s=math.inf)
+    events = _replay(path, live=slow_less)
+    assert [e for e in events[-1].data["episodes"] if e["frequency_rad_s"] < 1.0] == []  # type: ignore[attr-defined]
+
+
 # ----------------------------------------------------------------------------- rate saturation
 def _offline_episodes_with_saturation(path: Path) -> tuple[object, tuple[object, ...]]:
     """The offline analysis's two steps: the saturation check on the whole log, then the

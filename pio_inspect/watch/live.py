@@ -6,7 +6,10 @@ function the offline analysis uses: the same features, the same two detectors, t
 rules and screens. Nothing is re-implemented, so a live episode is an offline episode of the data
 received so far. Memory is bounded (the window, plus a decimated stick/attitude history of
 ``sign_history_s`` for the stick's sense); the work per hop is bounded by the window, so the work
-per sample is constant.
+per sample is constant. The band's low channel (below ``detect.low_channel_below_rad_s``)
+needs more than the window holds (three cycles at 0.5 rad/s): a slow pass runs the same function
+every ``slow_hop_s`` on a longer window (:meth:`LiveConfig.slow_window_s`), and its episodes in
+that channel are tracked as the window's.
 
 Tracking turns the windows' episodes into decisions:
 
@@ -16,7 +19,8 @@ Tracking turns the windows' episodes into decisions:
   ``pio_update`` at most every ``update_interval_s``;
 - **a continuation**: a window's episode that overlaps an episode already ended but goes on
   beyond it (the window saw a gap that the merge rule no longer bridges, where the whole log's
-  analysis may still merge the two) is a new episode, starting where the ended one ended;
+  analysis may still merge the two) is a new episode, starting where the ended one ended; no
+  later view moves an episode's start before the end of one reported before it;
 - **end**: when its end has stayed more than ``close_delay`` behind the newest sample (long enough
   that no later detection could still merge into it: the merge gap plus the time the rule detector
   needs to declare a new run at the episode's frequency), ``pio_end`` with the episode measured on
@@ -92,7 +96,8 @@ class LiveConfig:
     slow_hop_s
         Stream time between two analyses of the slow pass, the longer window
         (:meth:`slow_window_s`) whose episodes below ``detect.low_channel_below_rad_s`` are
-        tracked as the others (a sixth of a cycle at 0.5 rad/s by default). [s]
+        tracked as the others (a sixth of a cycle at 0.5 rad/s by default; ``math.inf``: no
+        slow pass). [s]
     detect
         The offline detector's thresholds.
     early
@@ -482,20 +487,28 @@ class LiveDetector:
             events += self._track(now, lo, result.episodes)
             if result.features is not None:
                 events += self._early(now, result.features)
-            events += self._slow(now)
+            events += self._slow(now, result.low_features)
             self.state = "pio" if any(e.open for e in self.episodes) else "calm"
         if self.flight_events is not None and now >= self._next_flight_s:
             self._next_flight_s = now + self.config.flight_events_every_s
             events += self._flight_events(kept or self.window_record(), now)
         return events
 
-    def _slow(self, now: float) -> list[WatchEvent]:
+    def _slow(self, now: float, low: Features | None) -> list[WatchEvent]:
         """The slow pass: every ``slow_hop_s``, the offline detector on the longer window
         (``slow_window_s``); its episodes below the low channel's edge are tracked as the main
-        window's are (the main window is too short to hold three of their cycles)."""
+        window's are (the main window is too short to hold three of their cycles).
+
+        It is skipped while the main window's own low channel (``low``, its features) shows an
+        attitude under half the half-cycle detector's amplitude threshold: a low-channel episode
+        needs that detector, so none can be found (the half leaves room for the main window's
+        filter, whose band starts a little above 0.5 rad/s / ``filter_margin``)."""
         cfg = self.config
         span = cfg.slow_window_s()
         if span <= cfg.window_s or now < self._next_slow_s:
+            return []
+        floor = 0.5 * cfg.detect.rover.response_amplitude_min_rad
+        if low is not None and not float(np.max(low.response_amplitude_rad, initial=0.0)) >= floor:
             return []
         self._next_slow_s = now + cfg.slow_hop_s
         if not self._att.time_s.size or now - float(self._att.time_s[0]) < cfg.window_s:
