@@ -14,7 +14,8 @@ is the elevator (19) or the aileron (4), normalised with its SERVOn_ calibration
 events; its 32-bit microsecond clock is unwrapped against the attitude's.
 
 For the flight events, as the tlog reader names them: the other axis's attitude and both body
-rates (ATTITUDE ``pitchspeed`` / ``rollspeed`` as ``pitch_rate`` / ``roll_rate``), ``pitch_desired`` / ``roll_desired`` [rad]
+rates (ATTITUDE ``pitchspeed`` / ``rollspeed`` as ``pitch_rate`` / ``roll_rate``, from the first
+frame where either is not exactly zero: Betaflight sends zeros, it does not report its rates), ``pitch_desired`` / ``roll_desired`` [rad]
 from ATTITUDE_TARGET's quaternion (time_boot_ms), ``motor_<n>`` [us] from SERVO_OUTPUT_RAW (port
 0) of the servos whose SERVOn_FUNCTION is a motor (33-40), and ``landed`` (1 on the ground, 0 in
 the air) from EXTENDED_SYS_STATE ``landed_state`` (at the newest attitude's time; an unknown
@@ -34,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from parsers import Event
-from parsers._mavlink_dialect import dialect, mode_name
+from parsers._mavlink_dialect import dialect, message_name, mode_name
 from parsers.mapping import ArduPilotChannels, ardupilot_channels, motor_channels, normalise_pwm
 from parsers.px4_ulog import quaternion_to_pitch_roll
 from parsers.record import FloatArray
@@ -138,6 +139,7 @@ class VehicleStream:
         self._have_rc_channels = False
         self._unwrap = 0.0
         self._last_att_raw = math.nan
+        self._rates_sent = False
         self._ids = watched_ids()
         self.attitude: list[tuple[float, float]] = []
         self.stick_pwm: list[tuple[float, float]] = []
@@ -258,7 +260,7 @@ class VehicleStream:
                     self.channels = ardupilot_channels(store)
                     self._motors = motor_channels(store)
         if self.system_id is None:
-            label = f"{name or frame.msgid} from system {frame.sysid}"
+            label = f"{name or message_name(frame.msgid)} from system {frame.sysid}"
             self.pre_vehicle[label] = self.pre_vehicle.get(label, 0) + 1
             return
         if frame.sysid != self.system_id:
@@ -267,7 +269,7 @@ class VehicleStream:
                 return
             self.counts.other_systems[frame.sysid] = self.counts.other_systems.get(frame.sysid, 0) + 1
             return
-        label = name or str(frame.msgid)
+        label = name or message_name(frame.msgid)
         self.counts.messages[label] = self.counts.messages.get(label, 0) + 1
         if mapped:
             self._read_mapped(frame, mapped)
@@ -360,8 +362,13 @@ class VehicleStream:
             other = "roll" if self.axis == "pitch" else "pitch"
             # for the flight events: both axes' attitude and body rates
             self._add(other, t, float(fields[other]))
-            self._add("pitch_rate", t, float(fields["pitchspeed"]))
-            self._add("roll_rate", t, float(fields["rollspeed"]))
+            rates = float(fields["pitchspeed"]), float(fields["rollspeed"])
+            # a sender that does not measure the body rates sends exact zeros (Betaflight):
+            # no rate series until one is not
+            self._rates_sent = self._rates_sent or rates != (0.0, 0.0)
+            if self._rates_sent:
+                self._add("pitch_rate", t, rates[0])
+                self._add("roll_rate", t, rates[1])
             raw = float(fields[self.axis])
         else:
             raw = float(src.convert(np.array([float(fields[src.field])]), self.channels)[0])

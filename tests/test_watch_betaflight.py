@@ -1,0 +1,240 @@
+"""pio-inspect watch against a real flight controller's firmware: Betaflight 4.6's SITL.
+
+Betaflight's own MAVLink telemetry (its firmware, not ours, built by scripts/betaflight_sitl.py
+with that telemetry compiled in) sends HEARTBEAT, ATTITUDE, RC_CHANNELS_RAW, SYS_STATUS and
+VFR_HUD on its UART2, a TCP server on port 5762; the watcher connects with ``tcp:``. The SITL
+flies the script's rigid-body attitude model with a pilot model on the sticks, in ACRO.
+
+References known independently of the watcher: the attitude the physics fed the SITL (the
+firmware reports it back in ATTITUDE), pymavlink's own parser of the recording, and the truth's
+own oscillation (its frequency from the fed pitch). Runs where the SITL binary is built: the
+path in ``PIO_INSPECT_BETAFLIGHT_SITL``, else the script's cache (``build`` makes it); skipped
+otherwise. One SITL at a time per machine (its UDP ports are fixed).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+from deadline_helpers import deadline
+
+from parsers import read_log
+from pio_inspect.detect import detect_in_record
+from pio_inspect.watch import FrameSplitter
+from pio_inspect.watch.vehicle import VehicleStream
+
+ROOT = Path(__file__).resolve().parents[1]
+FLIGHT_S = 40.0
+TEST_TIMEOUT_S = 200
+
+
+def _script() -> ModuleType:
+    spec = importlib.util.spec_from_file_location(
+        "betaflight_sitl", ROOT / "scripts" / "betaflight_sitl.py"
+    )
+    assert spec is not None
+    assert spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["betaflight_sitl"] = mod  # its dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
+
+
+BF = _script()
+
+
+def _binary() -> Path | None:
+    env = os.environ.get("PIO_INSPECT_BETAFLIGHT_SITL")
+    if env:
+        return Path(env) if Path(env).is_file() else None
+    found: Path | None = BF.find_binary(BF.DEFAULT_CACHE)
+    return found
+
+
+BINARY = _binary()
+needs_sitl = pytest.mark.skipif(
+    BINARY is None,
+    reason="no Betaflight SITL binary: run `python3 scripts/betaflight_sitl.py build` "
+    "(or set PIO_INSPECT_BETAFLIGHT_SITL to its path)",
+)
+
+
+@pytest.fixture(autouse=True)
+def _time_limit() -> Iterator[None]:
+    with deadline(TEST_TIMEOUT_S):
+        yield
+
+
+def _fly(tmp_path: Path, pilot: str) -> tuple[list[dict[str, object]], Path, object]:
+    """Configure and fly the SITL for FLIGHT_S with the named pilot while the watcher reads its
+    MAVLink; the watcher's events, its recording and what the bridge fed the SITL."""
+    assert BINARY is not None
+    work = tmp_path / "sitl"
+    BF.configure(BINARY, work)
+    rec, events = tmp_path / "rec.tlog", tmp_path / "events.jsonl"
+    cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", f"tcp:{BF.HOST}:{BF.MAVLINK_PORT}"]
+    cmd += ["--json", str(events), "--record", str(rec), "--idle-exit", "5", "--quiet"]
+    with BF.flight(BINARY, work, BF.PILOTS[pilot]) as bridge:  # armed, about to fly
+        watch = subprocess.Popen(
+            cmd,
+            cwd=ROOT,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(FLIGHT_S)
+    # the SITL is gone: the watcher sees the connection close and ends
+    try:
+        _, err = watch.communicate(timeout=60)
+    finally:
+        if watch.poll() is None:
+            watch.kill()
+    assert watch.returncode == 0, err
+    lines = [json.loads(x) for x in events.read_text().splitlines()]
+    return lines, rec, bridge.truth
+
+
+def _pymavlink_frames(rec: Path) -> dict[str, list[tuple[float, object]]]:
+    """The recording's messages by type, (receive time [s], message), as pymavlink reads them,
+    and under ``"system 0"`` how many come from system 0."""
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(rec))
+    out: dict[str, list[tuple[float, object]]] = {"system 0": []}
+    while (msg := log.recv_match()) is not None:
+        if msg.get_type() == "BAD_DATA":
+            continue
+        out.setdefault(msg.get_type(), []).append((msg._timestamp, msg))
+        if msg.get_srcSystem() == 0:
+            out["system 0"].append((msg._timestamp, msg))
+    return out
+
+
+def _reported_as_fed(
+    t_rx: np.ndarray, value: np.ndarray, truth_t: np.ndarray, truth_v: np.ndarray, tol: float
+) -> np.ndarray:
+    """Per sample: does its value lie within what the bridge fed the SITL during the 0.5 s
+    before it was received (+- ``tol``)?"""
+    ok = np.zeros(t_rx.size, dtype=bool)
+    for i, (t, v) in enumerate(zip(t_rx, value, strict=True)):
+        sel = (truth_t >= t - 0.5) & (truth_t <= t)
+        if sel.any():
+            ok[i] = truth_v[sel].min() - tol <= v <= truth_v[sel].max() + tol
+    return ok
+
+
+@needs_sitl
+def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) -> None:
+    lines, rec, truth = _fly(tmp_path, "calm")
+    assert not math.isnan(truth.armed_at_s), "the SITL never armed"
+    assert math.isinf(truth.disarmed_at_s), "the SITL disarmed in flight"
+    summary = lines[-1]
+    assert summary["event"] == "summary"
+    # Betaflight's telemetry: MAVLink 1 from system 0; every frame checks
+    vehicle = next(e for e in lines if e["event"] == "link" and e.get("state") == "vehicle")
+    assert vehicle["system_id"] == 0 == summary["system_id"]
+    assert summary["frames"]["bad_checksum"] == 0
+    assert summary["frames"]["truncated"] == 0
+    messages = summary["messages"]
+    assert {"ATTITUDE", "HEARTBEAT", "RC_CHANNELS_RAW", "SYS_STATUS", "VFR_HUD"} <= set(messages)
+    # the recording holds what was received, frame for frame, as pymavlink reads it
+    frames = _pymavlink_frames(rec)
+    assert summary["recorded_frames"] == summary["frames"]["frames"] == len(frames["system 0"])
+    att = frames["ATTITUDE"]
+    assert len(att) == messages["ATTITUDE"] >= 2.0 * FLIGHT_S * 0.8  # >= 2 Hz on a busy host
+    assert all(m.get_srcComponent() == 200 for _, m in att)  # Betaflight's component id
+
+    # the firmware reports the attitude the physics fed it (to its 0.1 deg resolution) ...
+    tt = np.array(truth.t_s)
+    t_rx = np.array([t for t, _ in att])
+    for axis in ("pitch", "roll"):
+        value = np.array([getattr(m, axis) for _, m in att])
+        fed = np.array(getattr(truth, f"{axis}_rad"))
+        ok = _reported_as_fed(t_rx, value, tt, fed, math.radians(0.15))
+        assert ok.mean() > 0.95, (axis, ok.mean())
+    flying = tt > tt[0] + truth.armed_at_s + 1.0
+    assert np.ptp(np.array(truth.pitch_rad)[flying]) > math.radians(8.0)  # the pilot's steps
+    # ... and the sticks it was given: pitch on channel 2, roll (centred) on channel 1 (AETR)
+    rc = frames["RC_CHANNELS_RAW"]
+    armed = [(t, m) for t, m in rc if m.chan5_raw > 1700]
+    assert len(armed) > 10
+    ok = _reported_as_fed(
+        np.array([t for t, _ in armed]),
+        np.array([float(m.chan2_raw) for _, m in armed]),
+        tt,
+        np.array(truth.stick_us),
+        1.0,
+    )
+    assert ok.mean() > 0.9, ok.mean()
+    assert all(m.chan1_raw == 1500 for _, m in armed)
+    # the stream clock (time_boot_ms) keeps the host's time
+    boot = np.array([m.time_boot_ms for _, m in att]) / 1000.0
+    late = t_rx > t_rx[0] + 5.0  # past the backlog the SITL sends on connection
+    rate = np.polyfit(t_rx[late] - t_rx[0], boot[late], 1)[0]
+    assert rate == pytest.approx(1.0, abs=0.05)
+
+    # a calm flight is not warned of, live or offline
+    assert not [e for e in lines if e["event"] in ("pio_onset", "pio_update", "pio_end")]
+    assert summary["pio"] is False
+    assert not detect_in_record(read_log(rec)).episodes
+
+
+# --------------------------------------------------------------- what Betaflight's telemetry is like
+def _betaflight_like(rates: tuple[float, float]) -> list[bytes]:
+    """MAVLink 1 frames as Betaflight's telemetry packs them (system 0, component 200): HEARTBEAT,
+    VFR_HUD, SYS_STATUS and ATTITUDE at 10 Hz with the given (pitchspeed, rollspeed) [rad/s]."""
+    from pymavlink.dialects.v10 import common as v10
+
+    mav = v10.MAVLink(None, srcSystem=0, srcComponent=200)
+    out = []
+    for i in range(30):
+        ms = 500 + 100 * i
+        pitch = 0.1 * math.sin(0.2 * i)
+        out.append(mav.heartbeat_encode(2, 0, 208, 0, 4).pack(mav))
+        out.append(mav.vfr_hud_encode(0.0, 0.0, 0, 50, 0.0, 0.0).pack(mav))
+        out.append(mav.sys_status_encode(0, 0, 0, 0, 0, -1, 100, 0, 0, 0, 0, 0, 0).pack(mav))
+        out.append(mav.attitude_encode(ms, 0.0, pitch, 0.0, rates[1], rates[0], 0.0).pack(mav))
+    return out
+
+
+def _stream(frames: list[bytes]) -> VehicleStream:
+    stream = VehicleStream()
+    for f in FrameSplitter().feed(b"".join(frames)):
+        stream.handle(f)
+    return stream
+
+
+def test_every_message_of_the_vehicle_is_tallied_by_name() -> None:
+    """Betaflight's VFR_HUD and SYS_STATUS are not messages the watcher reads; the tally names
+    them (as pymavlink does) instead of by number."""
+    stream = _stream(_betaflight_like((0.0, 0.0)))
+    assert stream.system_id == 0
+    # (the first of each, before the first ATTITUDE, are counted before the vehicle is known)
+    assert stream.counts.messages == {"HEARTBEAT": 29, "VFR_HUD": 29, "SYS_STATUS": 29, "ATTITUDE": 30}
+    assert stream.pre_vehicle == {
+        f"{m} from system 0": 1 for m in ("HEARTBEAT", "VFR_HUD", "SYS_STATUS")
+    }
+
+
+def test_body_rates_that_are_never_sent_are_not_a_series() -> None:
+    """Betaflight fills ATTITUDE's rates with zeros: no pitch_rate / roll_rate series (a rate
+    envelope check would read zeros as a calm vehicle); a sender with rates keeps them."""
+    silent = _stream(_betaflight_like((0.0, 0.0))).take_extra()
+    assert "pitch_rate" not in silent
+    assert "roll_rate" not in silent
+    assert len(silent["roll"]) == 30  # the attitude is still read
+    sent = _stream(_betaflight_like((0.25, -0.5))).take_extra()
+    assert [v for _, v in sent["pitch_rate"]] == [0.25] * 30
+    assert [v for _, v in sent["roll_rate"]] == [-0.5] * 30
