@@ -137,8 +137,10 @@ def sitl_process(binary: Path, workdir: Path) -> Iterator[subprocess.Popen[bytes
     the group on exit."""
     workdir.mkdir(parents=True, exist_ok=True)
     log_path = workdir / "sitl.log"
-    log_path.write_bytes(b"")
     with log_path.open("ab") as log:
+        log.write(f"--- pio-inspect: starting {binary} ---\n".encode())
+        log.flush()
+        start = log.tell()
         proc = subprocess.Popen(
             [*_line_buffered(), str(binary)],
             cwd=workdir,
@@ -147,7 +149,7 @@ def sitl_process(binary: Path, workdir: Path) -> Iterator[subprocess.Popen[bytes
             start_new_session=True,
         )
     try:
-        wait_for_port(CLI_PORT, 10.0, proc, log_path)
+        wait_for_port(CLI_PORT, 10.0, proc, log_path, start)
         yield proc
     finally:
         with contextlib.suppress(ProcessLookupError):
@@ -161,19 +163,32 @@ def _line_buffered() -> list[str]:
     return [found, "-oL"] if found else []
 
 
-def wait_for_port(port: int, timeout_s: float, proc: subprocess.Popen[bytes], log: Path) -> None:
-    """Wait until the SITL's log says it listens on TCP ``port`` (its ``bind port`` line; a
-    probing connection would be a client of the port)."""
+def wait_for_port(
+    port: int, timeout_s: float, proc: subprocess.Popen[bytes], log: Path, start: int = 0
+) -> None:
+    """Wait until the SITL's log (from byte ``start``) says it listens on TCP ``port`` (its
+    ``bind port`` line; a probing connection would be a client of the port)."""
     end = time.monotonic() + timeout_s
     line = f"bind port {port} for".encode()
     while time.monotonic() < end:
         if proc.poll() is not None:
             raise RuntimeError(f"the SITL exited (code {proc.returncode}) before opening {port}")
-        if line in log.read_bytes():
+        if line in log.read_bytes()[start:]:
             time.sleep(0.2)
             return
         time.sleep(0.1)
     raise RuntimeError(f"the SITL opened no TCP port {port} in {timeout_s:.0f} s (see {log})")
+
+
+def accepting(port: int, timeout_s: float) -> bool:
+    """Whether the SITL accepts a TCP connection on ``port`` within ``timeout_s`` [s] (the probe
+    connects and closes: to a telemetry port it is a client that reads nothing)."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        with contextlib.suppress(OSError), socket.create_connection((HOST, port), timeout=1.0):
+            return True
+        time.sleep(0.2)
+    return False
 
 
 def cli(commands: Sequence[str], port: int = CLI_PORT) -> str:
@@ -211,14 +226,22 @@ def cli(commands: Sequence[str], port: int = CLI_PORT) -> str:
     return "".join(out)
 
 
-def configure(binary: Path, workdir: Path) -> str:
-    """Write ``workdir/eeprom.bin`` with :data:`CONFIG_COMMANDS`; the CLI transcript."""
-    with sitl_process(binary, workdir) as proc:
-        text = cli([*CONFIG_COMMANDS, "serial", "aux", "save"])
-        proc.wait(10.0)
-    if "serial UART2 512" not in text or "aux 0 0 0 1700 2100" not in text:
-        raise RuntimeError("the SITL did not take the configuration:\n" + text)
-    return text
+def configure(binary: Path, workdir: Path, extra: Sequence[str] = (), attempts: int = 3) -> str:
+    """Write ``workdir/eeprom.bin`` with :data:`CONFIG_COMMANDS` and ``extra``; the CLI
+    transcript. A start whose CLI does not answer is retried, up to ``attempts`` times."""
+    for attempt in range(1, attempts + 1):
+        try:
+            with sitl_process(binary, workdir) as proc:
+                text = cli([*CONFIG_COMMANDS, *extra, "serial", "aux", "save"])
+                proc.wait(10.0)
+        except (RuntimeError, OSError, subprocess.TimeoutExpired):
+            if attempt == attempts:
+                raise
+            continue
+        if "serial UART2 512" not in text or "aux 0 0 0 1700 2100" not in text:
+            raise RuntimeError("the SITL did not take the configuration:\n" + text)
+        return text
+    raise AssertionError("unreachable")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -307,6 +330,18 @@ class Pilot:
 PILOTS = {
     "delayed": Pilot(gain=4.0, delay_s=0.7, max_deflection=0.08),
     "calm": Pilot(gain=0.6, delay_s=0.3),
+    "pio": Pilot(gain=4.0, delay_s=0.6, max_deflection=0.1),
+}
+#: Firmware settings a pilot's session adds to :data:`CONFIG_COMMANDS`. ``pio`` flies a
+#: sluggish command path: Betaflight's RC smoothing at a 1 Hz cutoff (its setpoint filter, a
+#: third-order low-pass) and no feedforward, so the rate the stick commands lags it, and the
+#: attitude lags the stick by more than a quarter cycle.
+PILOT_SETTINGS: dict[str, tuple[str, ...]] = {
+    "pio": (
+        "set rc_smoothing_setpoint_cutoff = 1",
+        "set rc_smoothing_feedforward_cutoff = 1",
+        "set f_pitch = 0",
+    ),
 }
 
 
@@ -415,12 +450,13 @@ def flight(
     """The SITL running and armed, flown by ``pilot``; the bridge (its ``truth``).
 
     Now and then a SITL takes the RC packets (its log says ``new rc``) but its receiver keeps
-    reporting signal loss, and it never arms; such a start is stopped and the SITL started
-    again, up to ``attempts`` times.
+    reporting signal loss, and it never arms, or it logs that it listens on its MAVLink port but
+    refuses connections to it; such a start is stopped and the SITL started again, up to
+    ``attempts`` times.
     """
     for attempt in range(1, attempts + 1):
         with sitl_process(binary, workdir), Bridge(pilot) as bridge:
-            if bridge.armed.wait(arm_within_s):
+            if bridge.armed.wait(arm_within_s) and accepting(MAVLINK_PORT, 5.0):
                 yield bridge
                 return
         if attempt == attempts:
@@ -444,7 +480,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(build(args.cache))
         return 0
     binary = args.binary or build(args.cache)
-    configure(binary, args.workdir)
+    configure(binary, args.workdir, PILOT_SETTINGS.get(args.pilot, ()))
     with flight(binary, args.workdir, PILOTS[args.pilot]) as bridge:
         print(f"flying: MAVLink on tcp:{HOST}:{MAVLINK_PORT}", flush=True)
         time.sleep(args.seconds)

@@ -76,12 +76,14 @@ def _time_limit() -> Iterator[None]:
         yield
 
 
-def _fly(tmp_path: Path, pilot: str) -> tuple[list[dict[str, object]], Path, object]:
+def _fly(
+    tmp_path: Path, pilot: str, flight_s: float = FLIGHT_S
+) -> tuple[list[dict[str, object]], Path, object]:
     """Configure and fly the SITL for FLIGHT_S with the named pilot while the watcher reads its
     MAVLink; the watcher's events, its recording and what the bridge fed the SITL."""
     assert BINARY is not None
     work = tmp_path / "sitl"
-    BF.configure(BINARY, work)
+    BF.configure(BINARY, work, BF.PILOT_SETTINGS.get(pilot, ()))
     rec, events = tmp_path / "rec.tlog", tmp_path / "events.jsonl"
     cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", f"tcp:{BF.HOST}:{BF.MAVLINK_PORT}"]
     cmd += ["--json", str(events), "--record", str(rec), "--idle-exit", "5", "--quiet"]
@@ -94,7 +96,7 @@ def _fly(tmp_path: Path, pilot: str) -> tuple[list[dict[str, object]], Path, obj
             stderr=subprocess.PIPE,
             text=True,
         )
-        time.sleep(FLIGHT_S)
+        time.sleep(flight_s)
     # the SITL is gone: the watcher sees the connection close and ends
     try:
         _, err = watch.communicate(timeout=60)
@@ -189,6 +191,48 @@ def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) ->
     assert not [e for e in lines if e["event"] in ("pio_onset", "pio_update", "pio_end")]
     assert summary["pio"] is False
     assert not detect_in_record(read_log(rec)).episodes
+
+
+def _truth_oscillation(truth: object) -> tuple[float, float]:
+    """The fed flight's oscillation: the stick's strongest frequency above 1 rad/s [rad/s] (the
+    target's 8 s steps lie below) and the pitch's phase against the stick there [deg], the
+    stick taken nose-up positive; from 5 s after the pilot took over."""
+    t = np.array(truth.t_s)  # type: ignore[attr-defined]
+    t = t - t[0]
+    sel = t > truth.armed_at_s + 6.0  # type: ignore[attr-defined]
+    grid = np.arange(t[sel][0], t[sel][-1], 0.02)
+    pitch = np.interp(grid, t, np.array(truth.pitch_rad))  # type: ignore[attr-defined]
+    stick = -np.interp(grid, t, np.array(truth.stick_us))  # type: ignore[attr-defined]
+    window = np.hanning(grid.size)
+    fp = np.fft.rfft((pitch - pitch.mean()) * window)
+    fs = np.fft.rfft((stick - stick.mean()) * window)
+    w = np.fft.rfftfreq(grid.size, 0.02) * 2 * math.pi
+    k = int(np.argmax(np.abs(fs) * ((w > 1.0) & (w < 10.0))))
+    return float(w[k]), float(np.degrees(np.angle(fp[k] / fs[k])))
+
+
+@needs_sitl
+def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_path: Path) -> None:
+    """The ``pio`` pilot (high gain, 0.6 s delay) on Betaflight with its RC smoothing at 1 Hz:
+    the attitude lags the stick by more than 100 deg (measured on what the bridge fed the SITL)
+    and the loop oscillates; the watcher warns of it at that frequency and phase, and the
+    recording analyses to the same episode."""
+    lines, rec, truth = _fly(tmp_path, "pio", 45.0)
+    assert not math.isnan(truth.armed_at_s), "the SITL never armed"
+    truth_w, truth_phase = _truth_oscillation(truth)
+    assert -180.0 < truth_phase < -100.0  # a PIO by the detector's own phase rule, in the truth
+    onsets = [e for e in lines if e["event"] == "pio_onset"]
+    assert onsets, [e["event"] for e in lines]
+    summary = lines[-1]
+    assert summary["pio"] is True
+    (live,) = summary["episodes"]
+    assert live["frequency_rad_s"] == pytest.approx(truth_w, rel=0.25)
+    assert live["phase_deg"] == pytest.approx(truth_phase, abs=30.0)
+    assert onsets[0]["detected_at_s"] < live["end_s"]  # warned while it lasted
+    offline = detect_in_record(read_log(rec)).episodes
+    assert len(offline) == 1
+    assert offline[0].start_s == pytest.approx(live["start_s"], abs=1.0)
+    assert offline[0].end_s == pytest.approx(live["end_s"], abs=1.0)
 
 
 # --------------------------------------------------------------- what Betaflight's telemetry is like
