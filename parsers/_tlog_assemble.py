@@ -180,9 +180,22 @@ def _default_signals(b: _Builder) -> None:
     if b.has("ATTITUDE"):
         att = b.tables["ATTITUDE"]
         every = np.ones(att.size, dtype=bool)
+        # a sender that does not report its body rates sends exact zeros (Betaflight): no rates
+        sent = bool(np.any(att.fields["pitchspeed"] != 0) or np.any(att.fields["rollspeed"] != 0))
         for canonical, (fld, unit) in ATTITUDE_SIGNALS.items():
+            if unit == "rad/s" and not sent:
+                continue
             b.add(
                 canonical, "ATTITUDE", every, att.fields[fld].astype(np.float64), unit, f"ATTITUDE.{fld}"
+            )
+        if att.size and not sent:
+            b.diagnostics.append(
+                Diagnostic(
+                    "no-signal",
+                    "ATTITUDE's pitchspeed and rollspeed are 0 in every frame (the sender does not "
+                    "report its body rates): no pitch_rate or roll_rate.",
+                    damage=False,
+                )
             )
     if b.has("VFR_HUD") and "airspeed" in b.tables["VFR_HUD"].fields:
         # the autopilot's airspeed (true or indicated per its sensor), m/s

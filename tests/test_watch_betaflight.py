@@ -282,3 +282,27 @@ def test_body_rates_that_are_never_sent_are_not_a_series() -> None:
     sent = _stream(_betaflight_like((0.25, -0.5))).take_extra()
     assert [v for _, v in sent["pitch_rate"]] == [0.25] * 30
     assert [v for _, v in sent["roll_rate"]] == [-0.5] * 30
+
+
+def test_the_tlog_reader_takes_no_body_rates_from_a_sender_that_sends_only_zeros(
+    tmp_path: Path,
+) -> None:
+    """Offline as live: the recording of a Betaflight-like stream has no pitch_rate / roll_rate
+    (and says why); one with rates has them."""
+    for rates, name in (((0.0, 0.0), "zeros.tlog"), ((0.25, -0.5), "rates.tlog")):
+        path = tmp_path / name
+        stamp = 1_700_000_000_000_000
+        path.write_bytes(
+            b"".join(
+                (stamp + 25_000 * i).to_bytes(8, "big") + f
+                for i, f in enumerate(_betaflight_like(rates))
+            )
+        )
+        rec = read_log(path)
+        if rates == (0.0, 0.0):
+            assert "pitch_rate" not in rec.signals
+            assert "roll_rate" not in rec.signals
+            assert any("pitchspeed and rollspeed are 0" in d.message for d in rec.diagnostics)
+        else:
+            assert rec.signals["pitch_rate"].values.tolist() == [0.25] * 30
+        assert rec.signals["pitch"].values.size == 30
