@@ -10,6 +10,7 @@ the repository.
 Commands::
 
     python3 scripts/betaflight_sitl.py build [--cache DIR]       # prints the binary's path
+    python3 scripts/betaflight_sitl.py find [--cache DIR]        # the same, without building
     python3 scripts/betaflight_sitl.py fly [--seconds 30] [--pilot calm|delayed|pio] [--truth CSV]
 
 ``fly`` starts the SITL in a scratch directory, configures it over its CLI (UART1, TCP 5761):
@@ -473,6 +474,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="fetch, patch and build the SITL; print its path")
     b.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    fd = sub.add_parser("find", help="print the built SITL's path (exit 1 when it is not built)")
+    fd.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     f = sub.add_parser("fly", help="configure the SITL and fly it with a pilot model")
     f.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     f.add_argument("--binary", type=Path, help="the SITL binary (default: built in --cache)")
@@ -491,6 +494,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run(args: argparse.Namespace) -> int:
     if args.command == "build":
         print(build(args.cache))
+        return 0
+    if args.command == "find":
+        found = find_binary(args.cache)
+        if found is None:
+            print(f"betaflight_sitl: no SITL built under {args.cache}", file=sys.stderr)
+            return 1
+        print(found)
         return 0
     binary = args.binary or build(args.cache)
     configure(binary, args.workdir, PILOT_SETTINGS.get(args.pilot, ()))

@@ -57,6 +57,8 @@ BF = _script()
 
 
 def _binary() -> Path | None:
+    if os.environ.get("PIO_INSPECT_NO_SITL") == "1":
+        return None
     env = os.environ.get("PIO_INSPECT_BETAFLIGHT_SITL")
     if env:
         return Path(env) if Path(env).is_file() else None
@@ -68,7 +70,7 @@ BINARY = _binary()
 needs_sitl = pytest.mark.skipif(
     BINARY is None,
     reason="no Betaflight SITL binary: run `python3 scripts/betaflight_sitl.py build` "
-    "(or set PIO_INSPECT_BETAFLIGHT_SITL to its path)",
+    "(or set PIO_INSPECT_BETAFLIGHT_SITL to its path), or PIO_INSPECT_NO_SITL=1 is set",
 )
 
 
