@@ -171,7 +171,9 @@ def _slow_history(freq: float = 0.55) -> FlightHistory:
     pitch = np.radians(0.1) * rng.standard_normal(t.size)
     start, stop = 40.0, 115.0
     inside = (t >= start) & (t < stop)
-    grow = np.clip((t - start) / 15.0, 0.0, 1.0) * (1.0 + 0.7 * np.clip((t - start) / (stop - start), 0, 1))
+    grow = np.clip((t - start) / 15.0, 0.0, 1.0) * (
+        1.0 + 0.7 * np.clip((t - start) / (stop - start), 0, 1)
+    )
     phase = freq * (t - start)
     stick = stick + np.where(inside, 0.25 * grow * np.sin(phase), 0.0)
     pitch = pitch + np.where(inside, np.radians(3.5) * grow * np.sin(phase - 2 * math.pi / 3), 0.0)
@@ -190,11 +192,13 @@ def test_a_slow_pio_is_reported_once_as_offline(tmp_path: Path) -> None:
     summary = events[-1].data
     (live,) = summary["episodes"]  # type: ignore[misc]
     assert live["start_s"] >= round(offline.start_s, 2)  # the summary rounds to 0.01 s
-    assert live["start_s"] < offline.end_s and live["end_s"] > offline.start_s
+    assert live["start_s"] < offline.end_s
+    assert live["end_s"] > offline.start_s
     assert abs(live["end_s"] - offline.end_s) <= 0.5
     assert live["frequency_rad_s"] < 1.0
     onsets = [e for e in _kind(events, "pio_onset") if e.data["episode"] == live["episode"]]
-    assert len(onsets) == 1 and onsets[0].detected_at_s > offline.start_s
+    assert len(onsets) == 1
+    assert onsets[0].detected_at_s > offline.start_s
 
 
 def test_without_the_slow_pass_the_slow_pio_is_missed(tmp_path: Path) -> None:
