@@ -499,16 +499,14 @@ class LiveDetector:
         (``slow_window_s``); its episodes below the low channel's edge are tracked as the main
         window's are (the main window is too short to hold three of their cycles).
 
-        It is skipped while the main window's own low channel (``low``, its features) shows an
-        attitude under half the half-cycle detector's amplitude threshold: a low-channel episode
-        needs that detector, so none can be found (the half leaves room for the main window's
-        filter, whose band starts a little above 0.5 rad/s / ``filter_margin``)."""
+        It runs only while the main window's own low channel (``low``, its features) holds a
+        run a slow episode could grow from (:meth:`_slow_candidate`), and while nothing says
+        otherwise (no low channel there)."""
         cfg = self.config
         span = cfg.slow_window_s()
         if span <= cfg.window_s or now < self._next_slow_s:
             return []
-        floor = 0.5 * cfg.detect.rover.response_amplitude_min_rad
-        if low is not None and not float(np.max(low.response_amplitude_rad, initial=0.0)) >= floor:
+        if low is not None and not self._slow_candidate(low):
             return []
         self._next_slow_s = now + cfg.slow_hop_s
         if not self._att.time_s.size or now - float(self._att.time_s[0]) < cfg.window_s:
@@ -524,6 +522,31 @@ class LiveDetector:
         split = cfg.detect.low_channel_below_rad_s
         slow = tuple(e for e in result.episodes if e.frequency_rad_s < split)
         return self._track(now, now - span, slow) if result.supported and slow else []
+
+    def _slow_candidate(self, low: Features) -> bool:
+        """Whether the main window's low channel holds consecutive half-cycles below the
+        channel's edge, each with at least half the half-cycle detector's stick and attitude
+        thresholds, as many as the window holds at the band's lower edge (4 of the 6 a run
+        needs, at 0.5 rad/s in 30 s): a low-channel episode needs that detector's run, whose
+        newest part the main window sees too (the half leaves room for its filter, which
+        starts a little higher)."""
+        det = self.config.detect
+        need = min(
+            det.rover.min_half_cycles,
+            max(1, math.floor(self.config.window_s * det.band_rad_s[0] / math.pi)),
+        )
+        hc = low.half_cycles
+        ok = (
+            (hc.frequency_rad_s < det.low_channel_below_rad_s)
+            & (hc.stick_peak_rad >= 0.5 * det.rover.stick_amplitude_min_rad)
+            & (hc.response_amplitude_rad >= 0.5 * det.rover.response_amplitude_min_rad)
+        )
+        run = 0
+        for passed in ok.tolist():
+            run = run + 1 if passed else 0
+            if run >= need:
+                return True
+        return False
 
     def _measure_saturation(self, kept: LogRecord) -> SaturationReport | None:
         """The surface command's rate saturation on the data kept, as the offline check makes it."""
