@@ -96,7 +96,7 @@ class LiveConfig:
     slow_hop_s
         Stream time between two analyses of the slow pass, the longer window
         (:meth:`slow_window_s`) whose episodes below ``detect.low_channel_below_rad_s`` are
-        tracked as the others (a sixth of a cycle at 0.5 rad/s by default; ``math.inf``: no
+        tracked as the others (a third of a cycle at 0.5 rad/s by default; ``math.inf``: no
         slow pass). [s]
     detect
         The offline detector's thresholds.
@@ -114,7 +114,7 @@ class LiveConfig:
     summary_window_s: float = 120.0
     flight_events_every_s: float = 1.0
     saturation_every_s: float = 5.0
-    slow_hop_s: float = 2.0
+    slow_hop_s: float = 4.0
     detect: DetectConfig = field(default_factory=DetectConfig)
     early: EarlyRule = field(default_factory=EarlyRule)
 
