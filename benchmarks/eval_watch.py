@@ -32,7 +32,7 @@ import math  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
+from dataclasses import dataclass, replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
@@ -58,7 +58,8 @@ from pio_inspect.watch import (  # noqa: E402
 )
 from pio_inspect.watch import live as live_module  # noqa: E402
 
-#: Sessions the early rule was tuned on: even indices of this seed.
+#: Sessions the early rule is tuned on: every index of this seed (``--tune --sessions N``), plus
+#: the even indices of the held-out seed (the detection benchmark's tuning half, ``--tune-even M``).
 TUNING_SEED = 2025
 #: Sessions reported: odd indices of this seed (the detection benchmark's held-out half).
 HELD_OUT_SEED = 2026
@@ -275,8 +276,35 @@ def run_sessions(indices: list[int], seed: int, live: LiveConfig, work: Path) ->
 
 
 def _rule(spec: str, base: EarlyRule) -> EarlyRule:
-    k, g, amp, lag = spec.split(",")
-    return EarlyRule(int(k), float(g), base.recent_half_cycles, float(amp), float(lag))
+    """``K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S]]]`` (PEAK 1 or 0: ``at_peak``)."""
+    parts = spec.split(",")
+    if not 4 <= len(parts) <= 7:
+        raise SystemExit(
+            f"eval_watch: a rule is K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S]]], got {spec!r}"
+        )
+    k, g, amp, lag = parts[:4]
+    return replace(
+        base,
+        half_cycles=int(k),
+        growth_min=float(g),
+        amplitude_factor=float(amp),
+        lag_margin_deg=float(lag),
+        at_peak=bool(int(parts[4])) if len(parts) > 4 else base.at_peak,
+        novelty_factor=float(parts[5]) if len(parts) > 5 else base.novelty_factor,
+        baseline_s=float(parts[6]) if len(parts) > 6 else base.baseline_s,
+    )
+
+
+def _describe(rule: EarlyRule) -> str:
+    text = (
+        f"{rule.half_cycles} half-cycles, growth {rule.growth_min:g}, "
+        f"amplitude x{rule.amplitude_factor:g}, lag margin {rule.lag_margin_deg:g} deg"
+    )
+    if rule.at_peak:
+        text += ", the open half-cycle at its peak"
+    if rule.novelty_factor > 0:
+        text += f", novelty x{rule.novelty_factor:g} over {rule.baseline_s:g} s"
+    return text
 
 
 def _body(rule: EarlyRule, results: list[Compared], args: argparse.Namespace) -> str:
@@ -296,11 +324,24 @@ def _body(rule: EarlyRule, results: list[Compared], args: argparse.Namespace) ->
         )
     text.write(
         f"\nSimulated held-out sessions ({len(sessions)}, odd indices, seed {args.seed}) and the "
-        f"two samples, early rule {rule.half_cycles} half-cycles, growth {rule.growth_min:g}, "
-        f"amplitude x{rule.amplitude_factor:g}, lag margin {rule.lag_margin_deg:g} deg:\n\n"
+        f"two samples, early rule {_describe(rule)}:\n\n"
     )
     text.write(table(results))
     return text.getvalue()
+
+
+def _tuning_plan(seed: int, args: argparse.Namespace) -> list[tuple[int, int]]:
+    """The tuning sessions as (seed, index): every index of ``seed``, then the even ones of the
+    held-out seed (never its odd ones)."""
+    plan = [(seed, k) for k in range(args.sessions)]
+    return plan + [(HELD_OUT_SEED, 2 * k) for k in range(args.tune_even)]
+
+
+def _plan_text(seed: int, args: argparse.Namespace) -> str:
+    text = f"{args.sessions} sessions (indices 0-{args.sessions - 1}) of seed {seed}"
+    if args.tune_even:
+        text += f" and {args.tune_even} (even indices) of seed {HELD_OUT_SEED}"
+    return text
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -312,7 +353,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--tune",
         action="store_true",
-        help=f"the tuning set instead: even indices, seed {TUNING_SEED} (no samples, no docs)",
+        help=f"the tuning set instead: indices 0..N-1 of seed {TUNING_SEED} and the first "
+        f"--tune-even even indices of seed {HELD_OUT_SEED} (no samples, no docs)",
+    )
+    ap.add_argument(
+        "--tune-even",
+        type=int,
+        default=0,
+        metavar="M",
+        help=f"with --tune: also the even indices 0, 2, .. 2(M-1) of seed {HELD_OUT_SEED}",
     )
     ap.add_argument("--half-cycles", type=int, default=None, help="the early rule's half-cycles")
     ap.add_argument("--growth", type=float, default=None, help="the early rule's growth_min")
@@ -321,9 +370,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--sweep",
         nargs="+",
-        metavar="K,GROWTH,AMPLITUDE,LAG",
-        help="with --tune: several early rules at once (half-cycles, growth_min, amplitude_factor, "
-        "lag_margin_deg), one table each",
+        metavar="K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S]]]",
+        help="several early rules at once (half-cycles, growth_min, amplitude_factor, "
+        "lag_margin_deg, at_peak 0/1, novelty_factor, baseline_s), one table each",
     )
     ap.add_argument(
         "--report-rule",
@@ -336,10 +385,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--write-docs", action="store_true")
     args = ap.parse_args(argv)
     base = EarlyRule()
-    rule = EarlyRule(
+    rule = replace(
+        base,
         half_cycles=base.half_cycles if args.half_cycles is None else args.half_cycles,
         growth_min=base.growth_min if args.growth is None else args.growth,
-        recent_half_cycles=base.recent_half_cycles,
         amplitude_factor=base.amplitude_factor if args.amplitude is None else args.amplitude,
         lag_margin_deg=base.lag_margin_deg if args.lag_margin is None else args.lag_margin,
     )
@@ -352,23 +401,24 @@ def main(argv: list[str] | None = None) -> int:
             rules = [_rule(spec, base) for spec in args.sweep]
             lives = [LiveConfig(early=r) for r in rules]
             tuned: list[list[Compared]] = [[] for _ in rules]
-            for k in range(args.sessions):
-                index = 2 * k
-                tlog = session_tlog(index, seed, work)
-                for acc, r in zip(tuned, compare_many(f"session {index}", tlog, lives), strict=True):
+            plan = _tuning_plan(seed, args)
+            for k, (s_seed, index) in enumerate(plan):
+                tlog = session_tlog(index, s_seed, work)
+                name = f"session {s_seed}/{index}"
+                for acc, r in zip(tuned, compare_many(name, tlog, lives), strict=True):
                     acc.append(r)
                 if (k + 1) % 10 == 0:
                     print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
             for rule_k, acc in zip(rules, tuned, strict=True):
-                sys.stdout.write(
-                    f"\ntuning set: {args.sessions} sessions (even), seed {seed}, {rule_k}\n\n"
-                )
+                sys.stdout.write(f"\ntuning set: {_plan_text(seed, args)}; {_describe(rule_k)}\n\n")
                 sys.stdout.write(table(acc))
             return 0
         if args.tune:
             seed = TUNING_SEED if args.seed == HELD_OUT_SEED else args.seed
-            results = run_sessions([2 * k for k in range(args.sessions)], seed, live, work)
-            sys.stdout.write(f"tuning set: {args.sessions} sessions (even), seed {seed}, {rule}\n\n")
+            results = []
+            for s_seed, index in _tuning_plan(seed, args):
+                results += run_sessions([index], s_seed, live, work)
+            sys.stdout.write(f"tuning set: {_plan_text(seed, args)}; {_describe(rule)}\n\n")
             sys.stdout.write(table(results))
             return 0
         if args.sweep:

@@ -14,7 +14,25 @@ because a short run is weaker evidence:
   onset);
 - the run is **current**: it ends within :attr:`EarlyRule.recent_half_cycles` of its own
   half-cycle lengths of the newest sample (an old run that the full rules did not confirm is not
-  warned of again).
+  warned of again);
+- it is **large**: its last half-cycle's attitude amplitude reaches
+  :attr:`EarlyRule.amplitude_factor` times the detector's half-cycle threshold;
+- optionally (:attr:`EarlyRule.novelty_factor`) it is **new**: that amplitude reaches a multiple
+  of the band-passed attitude's mean amplitude over the :attr:`EarlyRule.baseline_s` before the
+  run (an onset, not more of the same activity).
+
+With :attr:`EarlyRule.at_peak`, the newest half-cycle counts before it has closed: a half-cycle's
+amplitude is known at its peak, a quarter cycle before its closing zero crossing. Once the
+band-passed stick has turned in the half-cycle still open (its largest magnitude since the last
+zero crossing lies behind the newest sample, at least half the previous half-cycle's length
+over the detector's ``max_period_ratio`` after the crossing, and the newest sample is at least
+half the previous half-cycle's length after it), that half-cycle is measured on the part seen
+with the previous half-cycle's length, and goes through the same half-cycle tests as a closed
+one. Its attitude amplitude is the largest magnitude of the band-passed attitude seen in it, not
+the mean of the analytic signal's magnitude as for a closed half-cycle: at the window's newest
+edge both the zero-phase filter and the analytic signal shrink the oscillation, so it is a lower
+bound, and the growth, amplitude and novelty conditions read it as the run's last half-cycle. A
+run needs at least two closed half-cycles besides the open one.
 
 The run then goes through the offline episode screens (:func:`pio_inspect.detect.build_episodes`:
 the least number of cycles, a stick that oscillates at the run's frequency above its noise), so
@@ -34,14 +52,19 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..detect import DetectConfig, Episode, Features, build_episodes, rover_detect
+from ..detect import DetectConfig, Episode, Features, HalfCycles, build_episodes, rover_detect
+from ..detect.features import FloatArray, circular_mean_deg
 
-__all__ = ["EarlyRule", "early_episodes"]
+__all__ = ["EarlyRule", "baseline_amplitude_rad", "early_episodes", "with_open_half_cycle"]
 
 
 @dataclass(frozen=True)
 class EarlyRule:
-    """The early-warning rule's own three settings (all others are the detector's).
+    """The early-warning rule's own settings (all others are the detector's).
+
+    The defaults (3 half-cycles, the third counted at its peak, growth 1, amplitude x2.5, no
+    novelty condition) were chosen on the tuning set of ``benchmarks/eval_watch.py --tune``
+    (docs/watch.md, "How the rule was chosen").
 
     Attributes
     ----------
@@ -59,13 +82,25 @@ class EarlyRule:
         Every half-cycle of the run must lag inside the detector's lag range
         (``rover.phase_lag_min_deg`` .. ``phase_lag_max_deg``) narrowed by this at both ends,
         closer to 180 deg. [deg]
+    at_peak
+        Count the newest, still open half-cycle once the band-passed stick has peaked in it
+        (module docstring). [-]
+    novelty_factor
+        The run's last half-cycle attitude amplitude must reach this multiple of the band-passed
+        attitude's mean instantaneous amplitude over the ``baseline_s`` before the run's start
+        (0: no such condition). [-]
+    baseline_s
+        Length of that baseline, ending at the run's start. [s]
     """
 
     half_cycles: int = 3
     growth_min: float = 1.0
     recent_half_cycles: float = 2.0
-    amplitude_factor: float = 1.5
+    amplitude_factor: float = 2.5
     lag_margin_deg: float = 0.0
+    at_peak: bool = True
+    novelty_factor: float = 0.0
+    baseline_s: float = 15.0
 
     def __post_init__(self) -> None:
         if self.half_cycles < 0:
@@ -80,6 +115,73 @@ class EarlyRule:
             raise ValueError(f"lag_margin_deg must be in [0, 90), got {self.lag_margin_deg!r}")
         if not self.recent_half_cycles > 0:
             raise ValueError(f"recent_half_cycles must be positive, got {self.recent_half_cycles!r}")
+        if not (self.novelty_factor >= 0 and math.isfinite(self.novelty_factor)):
+            raise ValueError(f"novelty_factor must be >= 0, got {self.novelty_factor!r}")
+        if not (self.baseline_s > 0 and math.isfinite(self.baseline_s)):
+            raise ValueError(f"baseline_s must be a positive number, got {self.baseline_s!r}")
+
+
+def with_open_half_cycle(features: Features, config: DetectConfig) -> Features:
+    """The features with the newest, still open half-cycle appended once the band-passed stick
+    has peaked in it (see the module docstring); unchanged when it has not.
+
+    Parameters
+    ----------
+    features
+        A window's features (the newest sample last).
+    config
+        The detector's thresholds (``rover.max_period_ratio`` bounds where the peak may lie).
+    """
+    hc = features.half_cycles
+    if hc.count == 0:
+        return features
+    t = features.time_s
+    crossing = float(hc.end_s[-1])
+    length = float(hc.end_s[-1] - hc.start_s[-1])
+    first = int(np.searchsorted(t, crossing, side="right"))
+    x = np.abs(features.stick_bp[first:])
+    if x.size < 3 or not length > 0:
+        return features
+    k = int(np.argmax(x))
+    since_peak = float(t[-1] - t[first + k])
+    into = float(t[first + k]) - crossing
+    if not (
+        since_peak > 0
+        and into >= 0.5 * length / config.rover.max_period_ratio
+        and float(t[-1]) - crossing >= 0.5 * length
+    ):
+        return features
+    seg = slice(first, None)
+    lag = circular_mean_deg(features.lag_deg[seg])
+    target = math.nan
+    if features.target_amplitude_rad is not None:
+        target = float(np.mean(features.target_amplitude_rad[seg]))
+
+    def more(a: FloatArray, v: float) -> FloatArray:
+        return np.append(a, v)
+
+    grown = HalfCycles(
+        start_s=more(hc.start_s, crossing),
+        end_s=more(hc.end_s, crossing + length),
+        frequency_rad_s=more(hc.frequency_rad_s, math.pi / length),
+        stick_peak_rad=more(hc.stick_peak_rad, float(x[k])),
+        response_amplitude_rad=more(
+            hc.response_amplitude_rad, float(np.max(np.abs(features.response_bp[seg])))
+        ),
+        lag_deg=more(hc.lag_deg, lag),
+        target_amplitude_rad=more(hc.target_amplitude_rad, target),
+    )
+    return replace(features, half_cycles=grown)
+
+
+def baseline_amplitude_rad(features: Features, start_s: float, length_s: float) -> float:
+    """Mean instantaneous amplitude of the band-passed attitude over ``length_s`` before
+    ``start_s`` (NaN when the window holds none of it). [rad]"""
+    t = features.time_s
+    sel = (t >= start_s - length_s) & (t < start_s)
+    if not np.any(sel):
+        return math.nan
+    return float(np.mean(features.response_amplitude_rad[sel]))
 
 
 def early_episodes(
@@ -108,6 +210,9 @@ def early_episodes(
     if rule.half_cycles < 1 or rule.half_cycles >= config.rover.min_half_cycles:
         return ()
     short = replace(config, rover=replace(config.rover, min_half_cycles=rule.half_cycles))
+    closed = features.half_cycles.count
+    if rule.at_peak:
+        features = with_open_half_cycle(features, config)
     hc = features.half_cycles
     kept = []
     for det in rover_detect(features, short):
@@ -121,10 +226,16 @@ def early_episodes(
         if any(det.start_s <= b + gap and det.end_s >= a - gap for a, b in known_s):
             continue
         amp = hc.response_amplitude_rad[inside]
+        if np.count_nonzero(inside < closed) < 2:
+            continue  # at least two closed half-cycles: the open one is measured on its part seen
         if not amp[-1] >= rule.growth_min * amp[0]:
             continue
         if not amp[-1] >= rule.amplitude_factor * config.rover.response_amplitude_min_rad:
             continue
+        if rule.novelty_factor > 0:
+            base = baseline_amplitude_rad(features, det.start_s, rule.baseline_s)
+            if not amp[-1] >= rule.novelty_factor * base:
+                continue
         lag = hc.lag_deg[inside]
         lo = config.rover.phase_lag_min_deg + rule.lag_margin_deg
         hi = config.rover.phase_lag_max_deg - rule.lag_margin_deg

@@ -1,0 +1,182 @@
+"""The live watcher's early warning (pio_inspect/watch/early.py) against signals whose onset is
+known by construction.
+
+An attitude oscillation 180 deg behind the stick is switched on at a known time from calm; the
+early rule must warn after it (never before two closed half-cycles and the peak of the third
+have been seen, 1.25 cycles) and within 1.75 cycles of it (that floor, one 0.5 s hop, and the
+zero-phase filter's lag at the window's newest edge). The same oscillation in phase with the
+stick (a tracking response, not a PIO) must not be warned of, and a stationary oscillation is no
+onset for the novelty condition.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from deadline_helpers import deadline
+
+from parsers import LogRecord, read_log
+from parsers.writers import FlightHistory
+from parsers.writers.tlog import write_tlog
+from pio_inspect.detect import DetectConfig, Features, detect_in_record
+from pio_inspect.watch import EarlyRule, LiveConfig, ReplayLink, WatchEvent, WatchOptions, WatchSession
+from pio_inspect.watch.early import early_episodes, with_open_half_cycle
+
+ONSET_S = 40.0
+W_RAD_S = 2.5
+CYCLE_S = 2 * math.pi / W_RAD_S
+TEST_TIMEOUT_S = 300
+
+
+@pytest.fixture(autouse=True)
+def _time_limit() -> Iterator[None]:
+    with deadline(TEST_TIMEOUT_S):
+        yield
+
+
+def _history(lag_deg: float, onset_s: float = ONSET_S, amplitude_deg: float = 4.0) -> FlightHistory:
+    """Calm (noise) until ``onset_s``, then a sinusoid of constant amplitude: the stick at 25% of
+    travel, the attitude ``lag_deg`` behind it. A slow 0.3 rad/s tracking motion (the attitude
+    rising with the stick) tells the stick's sense."""
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 90.0, 0.02)
+    on = t >= onset_s
+    phase = W_RAD_S * (t - onset_s)
+    slow = 0.1 * np.sin(0.3 * t)
+    stick = slow + 0.01 * rng.standard_normal(t.size) + np.where(on, 0.25 * np.sin(phase), 0.0)
+    pitch = (
+        np.radians(2.0) * -np.cos(0.3 * t)
+        + np.radians(0.1) * rng.standard_normal(t.size)
+        + np.where(on, np.radians(amplitude_deg) * np.sin(phase - math.radians(lag_deg)), 0.0)
+    )
+    return FlightHistory(t, {"pitch": pitch, "stick_pitch": stick})
+
+
+_ONSETS: dict[tuple[Path, EarlyRule], list[WatchEvent]] = {}
+
+
+def _onsets(path: Path, rule: EarlyRule) -> list[WatchEvent]:
+    """The onsets of a replay of ``path`` with ``rule`` (each replay made once per module)."""
+    if (path, rule) not in _ONSETS:
+        _ONSETS[(path, rule)] = _replay_onsets(path, rule)
+    return _ONSETS[(path, rule)]
+
+
+def _replay_onsets(path: Path, rule: EarlyRule) -> list[WatchEvent]:
+    link = ReplayLink(path, speed=0)
+    events: list[WatchEvent] = []
+    WatchSession(link, WatchOptions(live=LiveConfig(early=rule)), on_event=events.append).run()
+    link.close()
+    return [e for e in events if e.event == "pio_onset"]
+
+
+@pytest.fixture(scope="module")
+def pio_tlog(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("early") / "onset.tlog"
+    write_tlog(path, _history(180.0), rc_every=1)
+    return path
+
+
+def test_the_onset_is_warned_within_one_and_three_quarter_cycles(pio_tlog: Path) -> None:
+    """The default rule (the open half-cycle counted at its peak) warns between its floor (1.25
+    cycles after the onset) and 1.75 cycles after it, of the oscillation that started there."""
+    assert EarlyRule().at_peak
+    (onset,) = _onsets(pio_tlog, EarlyRule())
+    cycles = (onset.detected_at_s - ONSET_S) / CYCLE_S
+    assert 1.25 <= cycles <= 1.75, cycles
+    assert onset.data["rule"] == "early"
+    assert abs(float(onset.data["start_s"]) - ONSET_S) < 0.5  # type: ignore[arg-type]
+    assert abs(float(onset.data["frequency_rad_s"]) - W_RAD_S) < 0.3 * W_RAD_S  # type: ignore[arg-type]
+
+
+def test_counting_the_open_half_cycle_at_its_peak_warns_sooner(pio_tlog: Path) -> None:
+    """The same rule waiting for the third half-cycle's closing zero crossing warns later (at
+    least 1.5 cycles after the onset: three half-cycles), and the offline rules alone later still."""
+    at_peak = _onsets(pio_tlog, EarlyRule())[0].detected_at_s
+    closed = _onsets(pio_tlog, replace(EarlyRule(), at_peak=False))
+    assert closed[0].detected_at_s >= ONSET_S + 1.5 * CYCLE_S
+    assert at_peak < closed[0].detected_at_s
+    offline = _onsets(pio_tlog, EarlyRule(half_cycles=0))
+    assert offline[0].detected_at_s > closed[0].detected_at_s
+    assert offline[0].data["rule"] == "offline"
+
+
+def test_no_warning_on_a_tracking_oscillation_of_the_same_size(tmp_path: Path) -> None:
+    """The same oscillation with the attitude in phase with the stick (tracking, not a PIO):
+    neither the early rule nor the offline rules warn."""
+    path = tmp_path / "tracking.tlog"
+    write_tlog(path, _history(0.0), rc_every=1)
+    assert _onsets(path, EarlyRule()) == []
+    assert detect_in_record(read_log(path)).episodes == ()
+
+
+def _record(history: FlightHistory, tmp_path: Path) -> LogRecord:
+    path = tmp_path / "f.tlog"
+    write_tlog(path, history, rc_every=1)
+    return read_log(path)
+
+
+def _features(record: LogRecord, now_s: float) -> Features:
+    result = detect_in_record(record, start_s=now_s - 30.0, end_s=now_s, stick_sign=1.0)
+    assert result.features is not None
+    return result.features
+
+
+def test_the_open_half_cycle_is_counted_only_once_it_has_peaked(tmp_path: Path) -> None:
+    """A stationary oscillation seen up to each 0.1 s over two half-cycles: less than half a
+    half-cycle after the window's last stick zero crossing, or while the band-passed stick still
+    rises, nothing is appended; otherwise one half-cycle from that crossing, of the previous one's length, with
+    the stick's peak behind the newest sample, its attitude amplitude at most the true 4 deg and
+    at least half of it, its lag near 180 deg. Both cases occur."""
+    cfg = DetectConfig()
+    half = math.pi / W_RAD_S
+    record = _record(_history(180.0, onset_s=0.0), tmp_path)
+    seen = {"appended": 0, "not yet": 0}
+    for now in np.arange(40 * half, 42 * half, 0.1):
+        features = _features(record, float(now))
+        grown = with_open_half_cycle(features, cfg)
+        last = float(features.half_cycles.end_s[-1])
+        prev = float(features.half_cycles.end_s[-1] - features.half_cycles.start_s[-1])
+        x = np.abs(features.stick_bp[features.time_s > last])
+        if grown is features:
+            # not yet: too soon after the crossing, or the stick still rising at the newest sample
+            assert now - last < 0.5 * prev or int(np.argmax(x)) == x.size - 1
+            seen["not yet"] += 1
+            continue
+        assert int(np.argmax(x)) < x.size - 1  # peaked
+        assert now - last >= 0.5 * prev
+        assert grown.half_cycles.count == features.half_cycles.count + 1
+        hc = grown.half_cycles
+        assert float(hc.start_s[-1]) == last
+        assert float(hc.end_s[-1] - hc.start_s[-1]) == pytest.approx(prev)
+        assert math.radians(2.0) <= float(hc.response_amplitude_rad[-1]) <= math.radians(4.2)
+        assert abs(float(hc.lag_deg[-1]) - 180.0) < 30.0
+        seen["appended"] += 1
+    assert seen["appended"], seen
+    assert seen["not yet"], seen
+
+
+def test_novelty_sets_a_stationary_oscillation_aside_and_keeps_an_onset(tmp_path: Path) -> None:
+    """With the novelty condition, an oscillation that has gone on for the whole window (its
+    baseline as large as itself) is no onset, and the same oscillation just switched on is."""
+    cfg = DetectConfig()
+    rule = EarlyRule(novelty_factor=2.0)
+    now = 60.0
+    steady = _features(_record(_history(180.0, onset_s=0.0), tmp_path), now)
+    assert early_episodes(steady, cfg, EarlyRule(novelty_factor=0.0), now)  # a run is there
+    assert early_episodes(steady, cfg, rule, now) == ()
+    now = ONSET_S + 1.75 * CYCLE_S
+    fresh = _features(_record(_history(180.0), tmp_path), now)
+    assert early_episodes(fresh, cfg, rule, now)
+
+
+def test_the_rule_checks_its_settings() -> None:
+    with pytest.raises(ValueError, match="novelty_factor"):
+        EarlyRule(novelty_factor=-1.0)
+    with pytest.raises(ValueError, match="baseline_s"):
+        EarlyRule(baseline_s=0.0)
