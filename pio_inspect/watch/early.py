@@ -30,14 +30,15 @@ half the previous half-cycle's length after it), that half-cycle is measured on 
 with the previous half-cycle's length, and goes through the same half-cycle tests as a closed
 one. Its attitude amplitude is the largest magnitude of the band-passed attitude seen in it, not
 the mean of the analytic signal's magnitude as for a closed half-cycle: at the window's newest
-edge both the zero-phase filter and the analytic signal shrink the oscillation, so it is a lower
-bound, and the growth, amplitude and novelty conditions read it as the run's last half-cycle. A
-run needs at least two closed half-cycles besides the open one.
+edge the zero-phase filter shrinks the oscillation and the analytic signal's magnitude is
+distorted, so it reads low until the peak is well behind the newest sample. The growth,
+amplitude and novelty conditions read it as the run's last half-cycle. A run needs at least two
+closed half-cycles besides the open one.
 
 The run then goes through the offline episode screens (:func:`pio_inspect.detect.build_episodes`:
 the least number of cycles, a stick that oscillates at the run's frequency above its noise), so
-what is warned of is measured as an offline episode is. Every threshold except the three above is
-read from the detector's :class:`~pio_inspect.detect.DetectConfig`; nothing is copied.
+what is warned of is measured as an offline episode is. Every threshold except the rule's own
+(:class:`EarlyRule`) is read from the detector's :class:`~pio_inspect.detect.DetectConfig`; nothing is copied.
 
 An early onset is provisional: :class:`~.live.LiveDetector` confirms it when the offline rules
 find an episode overlapping it, and retracts it (``pio_end`` with ``confirmed: false``) when they
