@@ -29,9 +29,10 @@ over the detector's ``max_period_ratio`` after the crossing, and the newest samp
 half the previous half-cycle's length after it), that half-cycle is measured on the part seen
 with the previous half-cycle's length, and goes through the same half-cycle tests as a closed
 one. Its attitude amplitude is the largest magnitude of the band-passed attitude seen in it, not
-the mean of the analytic signal's magnitude as for a closed half-cycle: at the window's newest
-edge the zero-phase filter shrinks the oscillation and the analytic signal's magnitude is
-distorted, so it reads low until the peak is well behind the newest sample. The growth,
+the mean of the analytic signal's magnitude as for a closed half-cycle, which falls off at the
+window's newest edge; the zero-phase filter shrinks that edge too, so just after the peak it
+reads low (about half the oscillation's size) and reaches the closed half-cycles' reading by
+about 0.85 of the half-cycle (docs/watch.md). The growth,
 amplitude and novelty conditions read it as the run's last half-cycle. A run needs at least two
 closed half-cycles besides the open one.
 
@@ -89,7 +90,7 @@ class EarlyRule:
     novelty_factor
         The run's last half-cycle attitude amplitude must reach this multiple of the band-passed
         attitude's mean instantaneous amplitude over the ``baseline_s`` before the run's start
-        (0: no such condition). [-]
+        (0: no such condition; a run whose baseline the window does not hold is not new). [-]
     baseline_s
         Length of that baseline, ending at the run's start. [s]
     """
@@ -177,8 +178,11 @@ def with_open_half_cycle(features: Features, config: DetectConfig) -> Features:
 
 def baseline_amplitude_rad(features: Features, start_s: float, length_s: float) -> float:
     """Mean instantaneous amplitude of the band-passed attitude over ``length_s`` before
-    ``start_s`` (NaN when the window holds none of it). [rad]"""
+    ``start_s``; NaN when the window does not hold all of it (a run that began with the window
+    has no baseline to be new against). [rad]"""
     t = features.time_s
+    if start_s - length_s < float(t[0]):
+        return math.nan
     sel = (t >= start_s - length_s) & (t < start_s)
     if not np.any(sel):
         return math.nan
