@@ -1,0 +1,331 @@
+"""pio-inspect watch against a real flight controller's firmware: Betaflight 4.6's SITL.
+
+Betaflight's own MAVLink telemetry (its firmware, not ours, built by scripts/betaflight_sitl.py
+with that telemetry compiled in) sends HEARTBEAT, ATTITUDE, RC_CHANNELS_RAW, SYS_STATUS and
+VFR_HUD on its UART2, a TCP server on port 5762; the watcher connects with ``tcp:``. The SITL
+flies the script's rigid-body attitude model with a pilot model on the sticks, in ACRO.
+
+References known independently of the watcher: the attitude the physics fed the SITL (the
+firmware reports it back in ATTITUDE), pymavlink's own parser of the recording, and the truth's
+own oscillation (its frequency from the fed pitch). Runs where the SITL binary is built: the
+path in ``PIO_INSPECT_BETAFLIGHT_SITL``, else the script's cache (``build`` makes it); skipped
+otherwise. One SITL at a time per machine (its UDP ports are fixed).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import importlib.util
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+from deadline_helpers import deadline
+
+from parsers import read_log
+from pio_inspect.detect import detect_in_record
+from pio_inspect.watch import FrameSplitter
+from pio_inspect.watch.vehicle import VehicleStream
+
+ROOT = Path(__file__).resolve().parents[1]
+FLIGHT_S = 40.0
+TEST_TIMEOUT_S = 200
+
+
+def _script() -> ModuleType:
+    spec = importlib.util.spec_from_file_location(
+        "betaflight_sitl", ROOT / "scripts" / "betaflight_sitl.py"
+    )
+    assert spec is not None
+    assert spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["betaflight_sitl"] = mod  # its dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
+
+
+BF = _script()
+
+
+def _binary() -> Path | None:
+    if os.environ.get("PIO_INSPECT_NO_SITL") == "1":
+        return None
+    env = os.environ.get("PIO_INSPECT_BETAFLIGHT_SITL")
+    if env:
+        return Path(env) if Path(env).is_file() else None
+    found: Path | None = BF.find_binary(BF.DEFAULT_CACHE)
+    return found
+
+
+BINARY = _binary()
+needs_sitl = pytest.mark.skipif(
+    BINARY is None,
+    reason="no Betaflight SITL binary: run `python3 scripts/betaflight_sitl.py build` "
+    "(or set PIO_INSPECT_BETAFLIGHT_SITL to its path), or PIO_INSPECT_NO_SITL=1 is set",
+)
+
+
+@pytest.fixture(autouse=True)
+def _time_limit() -> Iterator[None]:
+    with deadline(TEST_TIMEOUT_S):
+        yield
+
+
+def _fly(
+    tmp_path: Path, pilot: str, flight_s: float = FLIGHT_S
+) -> tuple[list[dict[str, object]], Path, object]:
+    """Configure and fly the SITL for FLIGHT_S with the named pilot while the watcher reads its
+    MAVLink; the watcher's events, its recording and what the bridge fed the SITL."""
+    assert BINARY is not None
+    with _one_sitl_at_a_time():
+        return _fly_locked(tmp_path, pilot, flight_s)
+
+
+@contextlib.contextmanager
+def _one_sitl_at_a_time() -> Iterator[None]:
+    """An exclusive lock (the SITL's ports are fixed): parallel test runs take turns."""
+    BF.DEFAULT_CACHE.mkdir(parents=True, exist_ok=True)
+    with (BF.DEFAULT_CACHE / "sitl.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+
+
+def _fly_locked(
+    tmp_path: Path, pilot: str, flight_s: float
+) -> tuple[list[dict[str, object]], Path, object]:
+    assert BINARY is not None
+    work = tmp_path / "sitl"
+    BF.configure(BINARY, work, BF.PILOT_SETTINGS.get(pilot, ()))
+    rec, events = tmp_path / "rec.tlog", tmp_path / "events.jsonl"
+    cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", f"tcp:{BF.HOST}:{BF.MAVLINK_PORT}"]
+    cmd += ["--json", str(events), "--record", str(rec), "--idle-exit", "5", "--quiet"]
+    with BF.flight(BINARY, work, BF.PILOTS[pilot]) as bridge:  # armed, about to fly
+        watch = subprocess.Popen(
+            cmd,
+            cwd=ROOT,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(flight_s)
+    # the SITL is gone: the watcher sees the connection close and ends
+    try:
+        _, err = watch.communicate(timeout=60)
+    finally:
+        if watch.poll() is None:
+            watch.kill()
+    assert watch.returncode == 0, err
+    lines = [json.loads(x) for x in events.read_text().splitlines()]
+    return lines, rec, bridge.truth
+
+
+def _pymavlink_frames(rec: Path) -> dict[str, list[tuple[float, object]]]:
+    """The recording's messages by type, (receive time [s], message), as pymavlink reads them,
+    and under ``"system 0"`` how many come from system 0."""
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(rec))
+    out: dict[str, list[tuple[float, object]]] = {"system 0": []}
+    while (msg := log.recv_match()) is not None:
+        if msg.get_type() == "BAD_DATA":
+            continue
+        out.setdefault(msg.get_type(), []).append((msg._timestamp, msg))
+        if msg.get_srcSystem() == 0:
+            out["system 0"].append((msg._timestamp, msg))
+    return out
+
+
+def _reported_as_fed(
+    t_rx: np.ndarray, value: np.ndarray, truth_t: np.ndarray, truth_v: np.ndarray, tol: float
+) -> np.ndarray:
+    """Per sample: does its value lie within what the bridge fed the SITL during the 0.5 s
+    before it was received (+- ``tol``)?"""
+    ok = np.zeros(t_rx.size, dtype=bool)
+    for i, (t, v) in enumerate(zip(t_rx, value, strict=True)):
+        sel = (truth_t >= t - 0.5) & (truth_t <= t)
+        if sel.any():
+            ok[i] = truth_v[sel].min() - tol <= v <= truth_v[sel].max() + tol
+    return ok
+
+
+@needs_sitl
+def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) -> None:
+    lines, rec, truth = _fly(tmp_path, "calm")
+    assert not math.isnan(truth.armed_at_s), "the SITL never armed"
+    assert math.isinf(truth.disarmed_at_s), "the SITL disarmed in flight"
+    summary = lines[-1]
+    assert summary["event"] == "summary"
+    # Betaflight's telemetry: MAVLink 1 from system 0; every frame checks
+    vehicle = next(e for e in lines if e["event"] == "link" and e.get("state") == "vehicle")
+    assert vehicle["system_id"] == 0 == summary["system_id"]
+    assert summary["frames"]["bad_checksum"] == 0
+    assert summary["frames"]["truncated"] == 0
+    messages = summary["messages"]
+    assert {"ATTITUDE", "HEARTBEAT", "RC_CHANNELS_RAW", "SYS_STATUS", "VFR_HUD"} <= set(messages)
+    # the recording holds what was received, frame for frame, as pymavlink reads it
+    frames = _pymavlink_frames(rec)
+    assert summary["recorded_frames"] == summary["frames"]["frames"] == len(frames["system 0"])
+    att = frames["ATTITUDE"]
+    assert len(att) == messages["ATTITUDE"] >= 2.0 * FLIGHT_S * 0.8  # >= 2 Hz on a busy host
+    assert all(m.get_srcComponent() == 200 for _, m in att)  # Betaflight's component id
+
+    # the firmware reports the attitude the physics fed it (to its 0.1 deg resolution) ...
+    tt = np.array(truth.t_s)
+    t_rx = np.array([t for t, _ in att])
+    for axis in ("pitch", "roll"):
+        value = np.array([getattr(m, axis) for _, m in att])
+        fed = np.array(getattr(truth, f"{axis}_rad"))
+        ok = _reported_as_fed(t_rx, value, tt, fed, math.radians(0.15))
+        assert ok.mean() > 0.95, (axis, ok.mean())
+    flying = tt > tt[0] + truth.armed_at_s + 1.0
+    assert np.ptp(np.array(truth.pitch_rad)[flying]) > math.radians(8.0)  # the pilot's steps
+    # ... and the sticks it was given: pitch on channel 2, roll (centred) on channel 1 (AETR)
+    rc = frames["RC_CHANNELS_RAW"]
+    armed = [(t, m) for t, m in rc if m.chan5_raw > 1700]
+    assert len(armed) > 10
+    ok = _reported_as_fed(
+        np.array([t for t, _ in armed]),
+        np.array([float(m.chan2_raw) for _, m in armed]),
+        tt,
+        np.array(truth.stick_us),
+        1.0,
+    )
+    assert ok.mean() > 0.9, ok.mean()
+    assert all(m.chan1_raw == 1500 for _, m in armed)
+    # the stream clock (time_boot_ms) keeps the host's time
+    boot = np.array([m.time_boot_ms for _, m in att]) / 1000.0
+    late = t_rx > t_rx[0] + 5.0  # past the backlog the SITL sends on connection
+    rate = np.polyfit(t_rx[late] - t_rx[0], boot[late], 1)[0]
+    assert rate == pytest.approx(1.0, abs=0.05)
+
+    # a calm flight is not warned of, live or offline
+    assert not [e for e in lines if e["event"] in ("pio_onset", "pio_update", "pio_end")]
+    assert summary["pio"] is False
+    assert not detect_in_record(read_log(rec)).episodes
+
+
+def _truth_oscillation(truth: object, t0: float, t1: float) -> tuple[float, float]:
+    """The fed flight's oscillation between host times ``t0`` and ``t1`` [s]: the pitch's
+    strongest frequency from 1 to 10 rad/s [rad/s] (the target's 8 s steps lie below 1) and the
+    pitch's phase against the stick there [deg], the stick taken nose-up positive."""
+    t = np.array(truth.t_s)  # type: ignore[attr-defined]
+    grid = np.arange(max(t0, t[0]), min(t1, t[-1]), 0.02)
+    pitch = np.interp(grid, t, np.array(truth.pitch_rad))  # type: ignore[attr-defined]
+    stick = -np.interp(grid, t, np.array(truth.stick_us))  # type: ignore[attr-defined]
+    window = np.hanning(grid.size)
+    fp = np.fft.rfft((pitch - pitch.mean()) * window)
+    fs = np.fft.rfft((stick - stick.mean()) * window)
+    w = np.fft.rfftfreq(grid.size, 0.02) * 2 * math.pi
+    k = int(np.argmax(np.abs(fp) * ((w > 1.0) & (w < 10.0))))
+    return float(w[k]), float(np.degrees(np.angle(fp[k] / fs[k])))
+
+
+@needs_sitl
+def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_path: Path) -> None:
+    """The ``pio`` pilot (high gain, 0.6 s delay) on Betaflight with its RC smoothing at 1 Hz:
+    the attitude lags the stick by more than 100 deg (measured on what the bridge fed the SITL)
+    and the loop oscillates; the watcher warns of it at that frequency and phase, and the
+    recording analyses to the same episode."""
+    lines, rec, truth = _fly(tmp_path, "pio", 45.0)
+    assert not math.isnan(truth.armed_at_s), "the SITL never armed"
+    onsets = [e for e in lines if e["event"] == "pio_onset"]
+    assert onsets, [e["event"] for e in lines]
+    summary = lines[-1]
+    assert summary["pio"] is True
+    episodes = summary["episodes"]
+    live = max(episodes, key=lambda e: e["end_s"] - e["start_s"])
+    # the fed flight over the live episode (the stream clock's 0 is the first ATTITUDE's arrival)
+    t_first = _pymavlink_frames(rec)["ATTITUDE"][0][0]
+    truth_w, truth_phase = _truth_oscillation(truth, t_first + live["start_s"], t_first + live["end_s"])
+    assert -180.0 < truth_phase < -100.0, truth_phase  # a PIO by the detector's phase rule
+    assert live["frequency_rad_s"] == pytest.approx(truth_w, rel=0.3), (truth_w, live)
+    assert live["phase_deg"] == pytest.approx(truth_phase, abs=30.0), (truth_phase, live)
+    assert onsets[0]["detected_at_s"] < live["end_s"]  # warned while it lasted
+    offline = detect_in_record(read_log(rec)).episodes
+    assert len(offline) == len(episodes), (offline, episodes)
+    for off, ep in zip(offline, episodes, strict=True):
+        assert off.start_s == pytest.approx(ep["start_s"], abs=1.0)
+        assert off.end_s == pytest.approx(ep["end_s"], abs=1.0)
+
+
+# --------------------------------------------------------------- what Betaflight's telemetry is like
+def _betaflight_like(rates: tuple[float, float]) -> list[bytes]:
+    """MAVLink 1 frames as Betaflight's telemetry packs them (system 0, component 200): HEARTBEAT,
+    VFR_HUD, SYS_STATUS and ATTITUDE at 10 Hz with the given (pitchspeed, rollspeed) [rad/s]."""
+    from pymavlink.dialects.v10 import common as v10
+
+    mav = v10.MAVLink(None, srcSystem=0, srcComponent=200)
+    out = []
+    for i in range(30):
+        ms = 500 + 100 * i
+        pitch = 0.1 * math.sin(0.2 * i)
+        out.append(mav.heartbeat_encode(2, 0, 208, 0, 4).pack(mav))
+        out.append(mav.vfr_hud_encode(0.0, 0.0, 0, 50, 0.0, 0.0).pack(mav))
+        out.append(mav.sys_status_encode(0, 0, 0, 0, 0, -1, 100, 0, 0, 0, 0, 0, 0).pack(mav))
+        out.append(mav.attitude_encode(ms, 0.0, pitch, 0.0, rates[1], rates[0], 0.0).pack(mav))
+    return out
+
+
+def _stream(frames: list[bytes]) -> VehicleStream:
+    stream = VehicleStream()
+    for f in FrameSplitter().feed(b"".join(frames)):
+        stream.handle(f)
+    return stream
+
+
+def test_every_message_of_the_vehicle_is_tallied_by_name() -> None:
+    """Betaflight's VFR_HUD and SYS_STATUS are not messages the watcher reads; the tally names
+    them (as pymavlink does) instead of by number."""
+    stream = _stream(_betaflight_like((0.0, 0.0)))
+    assert stream.system_id == 0
+    # (the first of each, before the first ATTITUDE, are counted before the vehicle is known)
+    assert stream.counts.messages == {"HEARTBEAT": 29, "VFR_HUD": 29, "SYS_STATUS": 29, "ATTITUDE": 30}
+    assert stream.pre_vehicle == {
+        f"{m} from system 0": 1 for m in ("HEARTBEAT", "VFR_HUD", "SYS_STATUS")
+    }
+
+
+def test_body_rates_that_are_never_sent_are_not_a_series() -> None:
+    """Betaflight fills ATTITUDE's rates with zeros: no pitch_rate / roll_rate series (a rate
+    envelope check would read zeros as a calm vehicle); a sender with rates keeps them."""
+    silent = _stream(_betaflight_like((0.0, 0.0))).take_extra()
+    assert "pitch_rate" not in silent
+    assert "roll_rate" not in silent
+    assert len(silent["roll"]) == 30  # the attitude is still read
+    sent = _stream(_betaflight_like((0.25, -0.5))).take_extra()
+    assert [v for _, v in sent["pitch_rate"]] == [0.25] * 30
+    assert [v for _, v in sent["roll_rate"]] == [-0.5] * 30
+
+
+def test_the_tlog_reader_takes_no_body_rates_from_a_sender_that_sends_only_zeros(
+    tmp_path: Path,
+) -> None:
+    """Offline as live: the recording of a Betaflight-like stream has no pitch_rate / roll_rate
+    (and says why); one with rates has them."""
+    for rates, name in (((0.0, 0.0), "zeros.tlog"), ((0.25, -0.5), "rates.tlog")):
+        path = tmp_path / name
+        stamp = 1_700_000_000_000_000
+        path.write_bytes(
+            b"".join(
+                (stamp + 25_000 * i).to_bytes(8, "big") + f
+                for i, f in enumerate(_betaflight_like(rates))
+            )
+        )
+        rec = read_log(path)
+        if rates == (0.0, 0.0):
+            assert "pitch_rate" not in rec.signals
+            assert "roll_rate" not in rec.signals
+            assert any("pitchspeed and rollspeed are 0" in d.message for d in rec.diagnostics)
+        else:
+            assert rec.signals["pitch_rate"].values.tolist() == [0.25] * 30
+        assert rec.signals["pitch"].values.size == 30
