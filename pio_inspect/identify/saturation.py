@@ -36,6 +36,7 @@ __all__ = [
     "finite_rates",
     "rate_quantum",
     "saturation_report",
+    "sorted_quantiles",
 ]
 
 _DEG = math.pi / 180.0
@@ -193,6 +194,32 @@ def rate_quantum(sig: Signal, start_s: float = -math.inf, end_s: float = math.in
     return smallest / float(np.median(dt))
 
 
+def sorted_quantiles(sorted_values: FloatArray, q: FloatArray) -> FloatArray:
+    """``np.quantile(sorted_values, q)`` (its default, linear method), value for value, on values
+    already sorted: no partition (numpy's costs one selection per quantile).
+
+    Parameters
+    ----------
+    sorted_values
+        Values in ascending order, none NaN. [any unit]
+    q
+        Probabilities in [0, 1]. [-]
+    """
+    n = sorted_values.size
+    virtual = (n - 1) * np.asarray(q, dtype=float)
+    prev = np.floor(virtual).astype(np.intp)
+    nxt = prev + 1
+    top = virtual >= n - 1
+    prev[top] = nxt[top] = n - 1
+    gamma = virtual - prev
+    a, b = sorted_values[prev], sorted_values[nxt]
+    diff = b - a
+    out = a + diff * gamma
+    high = gamma >= 0.5
+    out[high] = (b - diff * (1 - gamma))[high]
+    return np.asarray(out, dtype=np.float64)
+
+
 def estimate_rate_limit(
     abs_rate: FloatArray,
     *,
@@ -221,44 +248,34 @@ def estimate_rate_limit(
     if n < 50 or a[-1] <= 0:
         return None
     upper = a[a > 0.2 * a[-1]]
-    cands = np.unique(np.quantile(upper, np.linspace(0.0, 1.0, 400)))
-    best: tuple[int, float] | None = None
-    for c in cands:
-        if c <= 0:
-            continue
-        lo = int(np.searchsorted(a, c * (1 - tolerance), side="left"))
-        hi = int(np.searchsorted(a, c * (1 + tolerance), side="right"))
-        n_in = hi - lo
-        below = lo - int(np.searchsorted(a, c * (1 - 3 * tolerance), side="left"))
-        above = n - hi
-        if n_in < max(10, min_share * n) or n_in < min_contrast * below or above > max_above * n_in:
-            continue
-        if best is None or n_in > best[0]:
-            best = (n_in, float(c))
-    if best is None:
+    cands = np.unique(sorted_quantiles(upper, np.linspace(0.0, 1.0, 400)))
+    cands = cands[cands > 0]
+    # every candidate at once (the work of one sort, not of a loop over 400 candidates)
+    lo = np.searchsorted(a, cands * (1 - tolerance), side="left")
+    hi = np.searchsorted(a, cands * (1 + tolerance), side="right")
+    n_in = hi - lo
+    below = lo - np.searchsorted(a, cands * (1 - 3 * tolerance), side="left")
+    above = n - hi
+    ok = (n_in >= max(10, min_share * n)) & (n_in >= min_contrast * below) & (above <= max_above * n_in)
+    if not ok.any():
         return None
-    c = best[1]
-    band = a[(a >= c * (1 - tolerance)) & (a <= c * (1 + tolerance))]
-    return float(np.median(band))
+    best = int(np.argmax(np.where(ok, n_in, -1)))  # the fullest band; the lowest such on a tie
+    return float(np.median(a[lo[best] : hi[best]]))
 
 
 def _intervals(
     time_s: FloatArray, saturated: np.ndarray, merge_s: float
 ) -> tuple[tuple[float, float], ...]:
-    idx = np.flatnonzero(saturated)
-    if idx.size == 0:
+    """Runs of saturated samples, merged across gaps of at most ``merge_s`` [s]; a run of a
+    single sample is left out."""
+    t = time_s[np.flatnonzero(saturated)]
+    if t.size == 0:
         return ()
-    out: list[list[float]] = []
-    counts: list[int] = []
-    for i in idx:
-        t = float(time_s[i])
-        if out and t - out[-1][1] <= merge_s:
-            out[-1][1] = t
-            counts[-1] += 1
-        else:
-            out.append([t, t])
-            counts.append(1)
-    return tuple((a, b) for (a, b), k in zip(out, counts, strict=True) if k >= 2)
+    cut = np.flatnonzero(np.diff(t) > merge_s) + 1
+    first = np.concatenate(([0], cut))
+    last = np.concatenate((cut - 1, [t.size - 1]))
+    keep = last > first
+    return tuple((float(t[a]), float(t[b])) for a, b in zip(first[keep], last[keep], strict=True))
 
 
 def autopilot_evidence(

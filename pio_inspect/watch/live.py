@@ -88,7 +88,7 @@ class LiveConfig:
         How often the flight-event hook runs on the data kept. [s]
     saturation_every_s
         How often the surface's rate saturation is measured on the data kept (and always when
-        an episode ends). [s]
+        an episode ends, and whenever the flight-event hook runs, on the data it is given). [s]
     detect
         The offline detector's thresholds.
     early
@@ -104,7 +104,7 @@ class LiveConfig:
     sign_every_s: float = 10.0
     summary_window_s: float = 120.0
     flight_events_every_s: float = 1.0
-    saturation_every_s: float = 5.0
+    saturation_every_s: float = 1.0
     detect: DetectConfig = field(default_factory=DetectConfig)
     early: EarlyRule = field(default_factory=EarlyRule)
 
@@ -437,7 +437,9 @@ class LiveDetector:
             self.reason = "waiting for ATTITUDE and RC_CHANNELS samples"
             return self._close(now, ())
         kept: LogRecord | None = None
-        if now >= self._next_saturation_s:
+        flight_due = self.flight_events is not None and now >= self._next_flight_s
+        if now >= self._next_saturation_s or flight_due:
+            # the flight-event finder always gets the check made on the data it is given
             self._next_saturation_s = now + self.config.saturation_every_s
             kept = self.window_record()
             self.saturation = self._measure_saturation(kept)
@@ -463,9 +465,9 @@ class LiveDetector:
             if result.features is not None:
                 events += self._early(now, result.features)
             self.state = "pio" if any(e.open for e in self.episodes) else "calm"
-        if self.flight_events is not None and now >= self._next_flight_s:
+        if flight_due and kept is not None:
             self._next_flight_s = now + self.config.flight_events_every_s
-            events += self._flight_events(kept or self.window_record(), now)
+            events += self._flight_events(kept, now)
         return events
 
     def _measure_saturation(self, kept: LogRecord) -> SaturationReport | None:
@@ -489,15 +491,41 @@ class LiveDetector:
                 str(fe.get("kind")),
                 round(float(start), 1) if isinstance(start, (int, float)) else math.nan,
             )
-            seen = self.flight_events_seen.get(key)
+            seen = self.flight_events_seen.get(key) or self._seen_flight_event(fe)
             if seen is not None:
-                seen.update(fe)  # the same event, seen again: its latest extent
+                # the same event, seen again: its latest extent, from its earliest start (a
+                # stretch leaving the data kept starts at the edge of what is kept, later each time)
+                first = seen.get("start_s")
+                seen.update(fe)
+                if isinstance(first, (int, float)) and isinstance(start, (int, float)):
+                    seen["start_s"] = min(first, start)
                 continue
             self.flight_events_seen[key] = dict(fe)
             while len(self.flight_events_seen) > _FLIGHT_EVENTS_KEPT:  # bounded: the oldest go
                 del self.flight_events_seen[next(iter(self.flight_events_seen))]
             out.append(WatchEvent("flight_event", now, dict(fe)))
         return out
+
+    def _seen_flight_event(self, fe: Mapping[str, object]) -> dict[str, object] | None:
+        """The event already reported that ``fe`` is a later view of: the same kind and source,
+        overlapping it in time (its start moved as the limit was refined or the data kept slid
+        past it)."""
+
+        def source(e: Mapping[str, object]) -> object:
+            ev = e.get("evidence")
+            return ev.get("source") if isinstance(ev, Mapping) else None
+
+        def span(e: Mapping[str, object]) -> tuple[float, float]:
+            a, b = e.get("start_s"), e.get("end_s")
+            ok = isinstance(a, (int, float)) and isinstance(b, (int, float))
+            return (float(a), float(b)) if ok else (math.nan, math.nan)  # type: ignore[arg-type]
+
+        a, b = span(fe)
+        for seen in reversed(self.flight_events_seen.values()):
+            sa, sb = span(seen)
+            if seen.get("kind") == fe.get("kind") and source(seen) == source(fe) and a <= sb and b >= sa:
+                return seen
+        return None
 
     def _near(self, ep: Episode, gap_s: float, retracted: bool) -> list[LiveEpisode]:
         """The reported episodes within ``gap_s`` [s] of ``ep`` (the retracted ones too if asked)."""
