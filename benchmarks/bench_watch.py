@@ -18,7 +18,10 @@ Then, in one process and on one core (BLAS limited to one thread), it times on t
    flight-event finder once a second, as ``pio-inspect watch`` runs it),
 
 and prints the stream time over the watcher's CPU time (the real-time factor; target >= 50x), the
-ratio to the baseline, the episodes found, and the peak resident memory.
+ratio to the baseline, the episodes found, and the resident memory: after the imports, after the
+baseline, at every tenth of the stream and the process's peak. The stream is written in a child
+process (writing it holds the whole hour in memory, about 300 MB, which would otherwise be this
+process's peak and say nothing about the watcher).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import resource  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -73,6 +77,21 @@ def generate(hours: float) -> Path:
     return path
 
 
+def resident_mb() -> tuple[float, float]:
+    """The process's resident memory now and at its peak (Linux; else the peak twice). [MB]"""
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    now = peak
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith(("VmRSS:", "VmHWM:")):
+                    mb = int(line.split()[1]) / 1024
+                    now, peak = (mb, peak) if line.startswith("VmRSS") else (now, mb)
+    except OSError:
+        pass
+    return now, peak
+
+
 def baseline(path: Path) -> tuple[float, int]:
     mav = dialect().MAVLink(None)
     mav.robust_parsing = True
@@ -84,26 +103,46 @@ def baseline(path: Path) -> tuple[float, int]:
     return time.process_time() - t0, frames
 
 
-def watch(path: Path) -> tuple[float, float, WatchEvent]:
+def watch(path: Path, hours: float) -> tuple[float, float, WatchEvent, list[float]]:
+    """The watcher's CPU and wall time [s], its summary, and the resident memory [MB] at every
+    tenth of the stream."""
     link = ReplayLink(path, speed=0)
-    session = WatchSession(link, flight_events=flight_event_hook("pitch"))  # as the command runs it
+    rss: list[float] = []
+    every_s = hours * 360.0
+
+    def sample() -> None:  # a view's refresh hook: the memory at every tenth of the stream
+        if session.stream.last_time_s >= (len(rss) + 1) * every_s:
+            rss.append(resident_mb()[0])
+
+    session = WatchSession(
+        link, flight_events=flight_event_hook("pitch"), on_tick=sample
+    )  # as the command runs it
     w0, c0 = time.perf_counter(), time.process_time()
     summary = session.run()
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     link.close()
-    return cpu, wall, summary
+    return cpu, wall, summary, rss
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=1.0)
+    ap.add_argument("--generate-only", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.generate_only:
+        generate(args.hours)
+        return 0
+    # written by a child process: see the module docstring
+    cmd = [sys.executable, __file__, "--hours", str(args.hours), "--generate-only"]
+    subprocess.run(cmd, check=True)
     path = generate(args.hours)
     size_mb = path.stat().st_size / 1e6
     print(f"stream: {path.name}, {size_mb:.0f} MB")
+    imports_mb = resident_mb()[0]
     base_cpu, frames = baseline(path)
+    base_mb = resident_mb()[0]
     print(f"pymavlink parse_buffer only:     {base_cpu:7.1f} s CPU  ({frames} frames)")
-    cpu, wall, summary = watch(path)
+    cpu, wall, summary, rss = watch(path, args.hours)
     d = summary.to_dict()
     stream_s = float(d["duration_s"])  # type: ignore[arg-type]
     print(f"pio-inspect watch (everything):  {cpu:7.1f} s CPU  ({wall:.1f} s wall)")
@@ -114,8 +153,11 @@ def main() -> int:
         f"real-time factor: {stream_s / cpu:.0f}x on the CPU clock ({stream_s / wall:.0f}x wall); target >= 50x"
     )
     print(f"watcher / pymavlink-parse-only CPU: {cpu / base_cpu:.2f}")
-    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"peak resident memory: {rss_mb:.0f} MB")
+    print(
+        f"resident memory: {imports_mb:.0f} MB after the imports, {base_mb:.0f} MB after the baseline; "
+        "the watcher at each tenth of the stream: " + ", ".join(f"{m:.0f}" for m in rss) + " MB"
+    )
+    print(f"peak resident memory of this process: {resident_mb()[1]:.0f} MB")
     return 0
 
 
