@@ -223,7 +223,7 @@ def test_the_samples_elevator_rate_limit_is_a_live_flight_event(
 ) -> None:
     """Offline: control saturation of the elevator at 53.0-73.3 s and 84.7-87.3 s. Live: the same
     two stretches are reported while they happen (each within seconds of its start, the live
-    check running every 5 s)."""
+    check running every second)."""
     rec = read_log(SAMPLE)
     offline = [
         e
@@ -235,8 +235,9 @@ def test_the_samples_elevator_rate_limit_is_a_live_flight_event(
     for off in offline:
         hits = [e for e in live if abs(float(e.data["start_s"]) - off.start_s) < 0.5]  # type: ignore[arg-type]
         assert hits, (off, [e.data for e in live])
-        # seen within the saturation check's period (5 s) and a little of its data
-        assert off.start_s < hits[0].detected_at_s < off.start_s + 9.0
+        # the check runs every second: the first stretch waits for its plateau to show a limit
+        # (57.0 s), the second comes within 2 s (tests/test_watch_saturation.py has the bounds)
+        assert off.start_s < hits[0].detected_at_s < off.start_s + 5.0
     summary = {(f["kind"], round(float(f["start_s"]))) for f in sample_events[-1].data["flight_events"]}  # type: ignore[index, union-attr]
     assert {("control_saturation", round(off.start_s)) for off in offline} <= summary
     end_of = {
