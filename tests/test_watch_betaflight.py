@@ -148,10 +148,12 @@ def _pymavlink_frames(rec: Path) -> dict[str, list[tuple[float, object]]]:
 def _reported_as_fed(
     t_rx: np.ndarray, value: np.ndarray, truth_t: np.ndarray, truth_v: np.ndarray, tol: float
 ) -> np.ndarray:
-    """Per sample: does its value lie within what the bridge fed the SITL during the 0.5 s
-    before it was received (+- ``tol``)?"""
-    ok = np.zeros(t_rx.size, dtype=bool)
-    for i, (t, v) in enumerate(zip(t_rx, value, strict=True)):
+    """Per sample received after the bridge began feeding the SITL (the frames before it carry
+    the firmware's attitude at rest, nothing to compare): does its value lie within what the
+    bridge fed during the 0.5 s before it was received (+- ``tol``)?"""
+    fed = t_rx >= truth_t[0] + 0.5
+    ok = np.zeros(int(fed.sum()), dtype=bool)
+    for i, (t, v) in enumerate(zip(t_rx[fed], value[fed], strict=True)):
         sel = (truth_t >= t - 0.5) & (truth_t <= t)
         if sel.any():
             ok[i] = truth_v[sel].min() - tol <= v <= truth_v[sel].max() + tol
@@ -186,6 +188,7 @@ def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) ->
         value = np.array([getattr(m, axis) for _, m in att])
         fed = np.array(getattr(truth, f"{axis}_rad"))
         ok = _reported_as_fed(t_rx, value, tt, fed, math.radians(0.15))
+        assert ok.size >= 0.8 * t_rx.size, (axis, ok.size, t_rx.size)  # nearly all compared
         assert ok.mean() > 0.95, (axis, ok.mean())
     flying = tt > tt[0] + truth.armed_at_s + 1.0
     assert np.ptp(np.array(truth.pitch_rad)[flying]) > math.radians(8.0)  # the pilot's steps
