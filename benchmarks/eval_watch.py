@@ -317,13 +317,15 @@ def run_sessions(indices: list[int], seed: int, live: LiveConfig, work: Path) ->
     return results
 
 
+RULE_SPEC = "K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S[,OPEN_PREV[,STICK_GROWTH]]]]]"
+
+
 def _rule(spec: str, base: EarlyRule) -> EarlyRule:
-    """``K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S]]]`` (PEAK 1 or 0: ``at_peak``)."""
+    """:data:`RULE_SPEC` (PEAK and OPEN_PREV 1 or 0: ``at_peak``, ``open_at_least_previous``);
+    the fields left out keep ``base``'s values."""
     parts = spec.split(",")
-    if not 4 <= len(parts) <= 7:
-        raise SystemExit(
-            f"eval_watch: a rule is K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S]]], got {spec!r}"
-        )
+    if not 4 <= len(parts) <= 9:
+        raise SystemExit(f"eval_watch: a rule is {RULE_SPEC}, got {spec!r}")
     k, g, amp, lag = parts[:4]
     return replace(
         base,
@@ -334,6 +336,8 @@ def _rule(spec: str, base: EarlyRule) -> EarlyRule:
         at_peak=bool(int(parts[4])) if len(parts) > 4 else base.at_peak,
         novelty_factor=float(parts[5]) if len(parts) > 5 else base.novelty_factor,
         baseline_s=float(parts[6]) if len(parts) > 6 else base.baseline_s,
+        open_at_least_previous=bool(int(parts[7])) if len(parts) > 7 else base.open_at_least_previous,
+        stick_growth_min=float(parts[8]) if len(parts) > 8 else base.stick_growth_min,
     )
 
 
@@ -346,6 +350,10 @@ def _describe(rule: EarlyRule) -> str:
         text += ", the open half-cycle at its peak"
     if rule.novelty_factor > 0:
         text += f", novelty x{rule.novelty_factor:g} over {rule.baseline_s:g} s"
+    if rule.at_peak and rule.open_at_least_previous:
+        text += ", the open half-cycle read at least as the one before it"
+    if rule.stick_growth_min > 0:
+        text += f", stick growth x{rule.stick_growth_min:g}"
     return text
 
 
@@ -412,9 +420,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--sweep",
         nargs="+",
-        metavar="K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S]]]",
+        metavar=RULE_SPEC,
         help="several early rules at once (half-cycles, growth_min, amplitude_factor, "
-        "lag_margin_deg, at_peak 0/1, novelty_factor, baseline_s), one table each",
+        "lag_margin_deg, at_peak 0/1, novelty_factor, baseline_s, open_at_least_previous 0/1, "
+        "stick_growth_min), one table each",
     )
     ap.add_argument(
         "--report-rule",

@@ -2,6 +2,10 @@
 
     python benchmarks/probe_watch_session.py --set held-out --aircraft c172p --seed 22 --kind slow
     python benchmarks/probe_watch_session.py --set tuning --aircraft J3Cub --seed 0 --kind slow --window 48
+    python benchmarks/probe_watch_session.py --simulated 2025/17
+
+``--simulated SEED/INDEX`` replays a session of our own simulator instead, written as
+``eval_watch.py`` writes it (``eval_watch.session_tlog``).
 
 Prints each ``pio_onset`` / ``pio_end`` of a replay of the session's tlog (written as
 ``eval_watch.py --jsbsim`` writes it, from ``eval_jsbsim.py``'s cache), the watcher's summary
@@ -31,12 +35,27 @@ from pio_inspect.watch import LiveConfig, ReplayLink, WatchEvent, WatchOptions, 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", choices=wj.SETS, default="held-out")
-    ap.add_argument("--aircraft", required=True)
-    ap.add_argument("--seed", type=int, required=True)
+    ap.add_argument("--aircraft", default="")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--simulated",
+        default="",
+        metavar="SEED/INDEX",
+        help="a session of our simulator (eval_watch.session_tlog) instead of a JSBSim one",
+    )
     ap.add_argument("--kind", default="", help="'' (plain), 'slow' or 'large sine'")
     ap.add_argument("--calm", action="store_true", help="the calm session (default: the PIO one)")
     ap.add_argument("--window", type=float, default=LiveConfig().window_s, help="live window [s]")
     args = ap.parse_args(argv)
+    live = LiveConfig(window_s=args.window)
+    if args.simulated:
+        import eval_watch
+
+        seed, _, index = args.simulated.partition("/")
+        print(f"simulated session {seed}/{index}")
+        with tempfile.TemporaryDirectory() as tmp:
+            tlog = eval_watch.session_tlog(int(index), int(seed), Path(tmp))
+            return _probe(tlog, live)
     todo = [
         c
         for c in wj.cases(args.set)
@@ -51,15 +70,17 @@ def main(argv: list[str] | None = None) -> int:
     case = todo[0]  # the first pilot of the set where there are two
     csv = eval_jsbsim.CACHE / f"{case.key}.csv"
     print(wj.session_name(case))
-    events: list[WatchEvent] = []
     with tempfile.TemporaryDirectory() as tmp:
-        tlog = wj.jsbsim_tlog(csv, Path(tmp) / "session.tlog")
-        link = ReplayLink(tlog, speed=0)
-        WatchSession(
-            link, WatchOptions(live=LiveConfig(window_s=args.window)), on_event=events.append
-        ).run()
-        link.close()
-        offline = detect_in_record(read_log(tlog)).episodes
+        return _probe(wj.jsbsim_tlog(csv, Path(tmp) / "session.tlog"), live)
+
+
+def _probe(tlog: Path, live: LiveConfig) -> int:
+    """Replay ``tlog`` and print the decisions, the live summary and the offline episodes."""
+    events: list[WatchEvent] = []
+    link = ReplayLink(tlog, speed=0)
+    WatchSession(link, WatchOptions(live=live), on_event=events.append).run()
+    link.close()
+    offline = detect_in_record(read_log(tlog)).episodes
     for e in events:
         d = e.data
         if e.event in ("pio_onset", "pio_end"):

@@ -93,6 +93,16 @@ class EarlyRule:
         (0: no such condition; a run whose baseline the window does not hold is not new). [-]
     baseline_s
         Length of that baseline, ending at the run's start. [s]
+    open_at_least_previous
+        For the growth and amplitude conditions, an open half-cycle (``at_peak``) reads at least
+        as large as the closed one before it: the zero-phase filter shrinks the newest
+        half-cycle at the window's edge (module docstring), so its own reading would veto a
+        growing oscillation. [-]
+    stick_growth_min
+        Pilot-vehicle coupling: the largest stick peak of the run's half-cycles after its first
+        must reach this multiple of the first's (the stick's oscillation holds or grows with
+        the attitude's; a wobble the pilot is already damping out is not an onset; 0: no such
+        condition). [-]
     """
 
     half_cycles: int = 3
@@ -103,6 +113,8 @@ class EarlyRule:
     at_peak: bool = True
     novelty_factor: float = 0.0
     baseline_s: float = 15.0
+    open_at_least_previous: bool = True
+    stick_growth_min: float = 1.0
 
     def __post_init__(self) -> None:
         if self.half_cycles < 0:
@@ -121,6 +133,8 @@ class EarlyRule:
             raise ValueError(f"novelty_factor must be >= 0, got {self.novelty_factor!r}")
         if not (self.baseline_s > 0 and math.isfinite(self.baseline_s)):
             raise ValueError(f"baseline_s must be a positive number, got {self.baseline_s!r}")
+        if not (self.stick_growth_min >= 0 and math.isfinite(self.stick_growth_min)):
+            raise ValueError(f"stick_growth_min must be >= 0, got {self.stick_growth_min!r}")
 
 
 def with_open_half_cycle(features: Features, config: DetectConfig) -> Features:
@@ -233,14 +247,20 @@ def early_episodes(
         amp = hc.response_amplitude_rad[inside]
         if np.count_nonzero(inside < closed) < 2:
             continue  # at least two closed half-cycles: the open one is measured on its part seen
-        if not amp[-1] >= rule.growth_min * amp[0]:
+        last = float(amp[-1])
+        if rule.open_at_least_previous and inside[-1] >= closed:
+            last = max(last, float(amp[-2]))  # the open one, shrunk by the filter's edge
+        if not last >= rule.growth_min * amp[0]:
             continue
-        if not amp[-1] >= rule.amplitude_factor * config.rover.response_amplitude_min_rad:
+        if not last >= rule.amplitude_factor * config.rover.response_amplitude_min_rad:
             continue
         if rule.novelty_factor > 0:
             base = baseline_amplitude_rad(features, det.start_s, rule.baseline_s)
-            if not amp[-1] >= rule.novelty_factor * base:
+            if not last >= rule.novelty_factor * base:
                 continue
+        stick = hc.stick_peak_rad[inside]
+        if rule.stick_growth_min > 0 and not np.max(stick[1:]) >= rule.stick_growth_min * stick[0]:
+            continue
         lag = hc.lag_deg[inside]
         lo = config.rover.phase_lag_min_deg + rule.lag_margin_deg
         hi = config.rover.phase_lag_max_deg - rule.lag_margin_deg
