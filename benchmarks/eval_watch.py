@@ -70,6 +70,11 @@ from pio_inspect.watch import live as live_module  # noqa: E402
 TUNING_SEED = 2025
 #: Sessions reported: odd indices of this seed (the detection benchmark's held-out half).
 HELD_OUT_SEED = 2026
+#: The stick's sense in our simulator's sessions: positive stick raises the attitude (every
+#: vehicle of ``eval_detection.make_session`` has a positive gain), so the offline reference
+#: may be told where its own estimate of the sense (:func:`pio_inspect.detect.estimate_stick_sign`
+#: on the whole log) is wrong.
+SIMULATED_SIGN = 1.0
 
 
 @dataclass(frozen=True)
@@ -116,6 +121,11 @@ class Compared:
     outside: int  # warnings (any onset, retracted included) overlapping no offline episode
     warnings: tuple[LiveWarning, ...] = ()  # every live onset, in order
     offline: tuple[tuple[float, float, float], ...] = ()  # offline (start, end [s], frequency)
+    #: Where the stick's sense is known (our simulator's: +1) and the whole log's estimate took
+    #: the opposite one: the live warnings (onsets, retracted included) that the offline
+    #: analysis with the known sense finds an episode at (None: the estimate was right, or the
+    #: sense is not known).
+    wrong_sense_found: int | None = None
 
 
 def _interval(on: WatchEvent, end: WatchEvent | None) -> tuple[float, float]:
@@ -146,19 +156,29 @@ class _Memo:
         return self.results[key]
 
 
-def compare_many(name: str, tlog: Path, lives: list[LiveConfig]) -> list[Compared]:
+def compare_many(
+    name: str, tlog: Path, lives: list[LiveConfig], known_sign: float | None = None
+) -> list[Compared]:
     """:func:`compare` for several live settings on one input, the window analyses shared."""
     memo = _Memo()
     saved = live_module.detect_in_record
     live_module.detect_in_record = memo  # type: ignore[assignment]
     try:
-        return [compare(name, tlog, live) for live in lives]
+        return [compare(name, tlog, live, known_sign) for live in lives]
     finally:
         live_module.detect_in_record = saved
 
 
-def compare(name: str, tlog: Path, live: LiveConfig) -> Compared:
-    offline = detect_in_record(read_log(tlog), config=live.detect).episodes
+def compare(name: str, tlog: Path, live: LiveConfig, known_sign: float | None = None) -> Compared:
+    """Live against offline on one input; ``known_sign`` is the stick's true sense where it is
+    known (our simulator's sessions: +1), to tell when the offline reference estimated it wrong."""
+    record = read_log(tlog)
+    reference = detect_in_record(record, config=live.detect)
+    offline = reference.episodes
+    known_episodes: tuple[tuple[float, float], ...] | None = None
+    if known_sign is not None and reference.stick_sign != known_sign:
+        redo = detect_in_record(record, config=live.detect, stick_sign=known_sign)
+        known_episodes = tuple((e.start_s, e.end_s) for e in redo.episodes)
     link = ReplayLink(tlog, speed=0)
     events: list[WatchEvent] = []
     WatchSession(link, WatchOptions(live=live), on_event=events.append).run()
@@ -221,6 +241,9 @@ def compare(name: str, tlog: Path, live: LiveConfig) -> Compared:
                 n in retracted,
             )
         )
+    wrong_sense_found = None
+    if known_episodes is not None:
+        wrong_sense_found = sum(any(w.overlaps(a, b) for a, b in known_episodes) for w in warnings)
     return Compared(
         name,
         tuple(matches),
@@ -233,6 +256,7 @@ def compare(name: str, tlog: Path, live: LiveConfig) -> Compared:
         outside,
         tuple(warnings),
         tuple((e.start_s, e.end_s, e.frequency_rad_s) for e in offline),
+        wrong_sense_found,
     )
 
 
@@ -296,6 +320,15 @@ def table(results: list[Compared]) -> str:
     p(
         f"| ended episode's start minus the offline start [s] | {_q(shift, 50)} | {_q(shift, 10)} | {_q(shift, 90)} | {_q(shift, 100)} |\n"
     )
+    wrong = [r for r in calm if r.live_episodes > 0 and r.wrong_sense_found is not None]
+    if wrong:
+        p(
+            f"\nOf the calm inputs with a live warning, {len(wrong)} were judged calm by an offline "
+            "analysis of the whole log that took the stick's sense opposite to the simulator's "
+            f"({', '.join(r.name for r in wrong)}); with the simulator's sense it finds an episode "
+            f"where the live warning is in {sum(int(r.wrong_sense_found or 0) > 0 for r in wrong)} "
+            "of them.\n"
+        )
     return out.getvalue()
 
 
@@ -303,7 +336,7 @@ def run_sessions(indices: list[int], seed: int, live: LiveConfig, work: Path) ->
     t0 = time.perf_counter()
     results: list[Compared] = []
     for k, index in enumerate(indices):
-        r = compare(f"session {index}", session_tlog(index, seed, work), live)
+        r = compare(f"session {index}", session_tlog(index, seed, work), live, SIMULATED_SIGN)
         results.append(r)
         if r.live_only or r.outside or any(not m.matched for m in r.matches):
             print(
@@ -467,7 +500,7 @@ def main(argv: list[str] | None = None) -> int:
             for k, (s_seed, index) in enumerate(plan):
                 tlog = session_tlog(index, s_seed, work)
                 name = f"session {s_seed}/{index}"
-                for acc, r in zip(tuned, compare_many(name, tlog, lives), strict=True):
+                for acc, r in zip(tuned, compare_many(name, tlog, lives, SIMULATED_SIGN), strict=True):
                     acc.append(r)
                 if (k + 1) % 10 == 0:
                     print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
@@ -501,7 +534,8 @@ def main(argv: list[str] | None = None) -> int:
         for k in range(args.sessions):
             index = 2 * k + 1
             tlog = session_tlog(index, args.seed, work)
-            for acc, r in zip(per_rule, compare_many(f"session {index}", tlog, lives), strict=True):
+            runs = compare_many(f"session {index}", tlog, lives, SIMULATED_SIGN)
+            for acc, r in zip(per_rule, runs, strict=True):
                 acc.append(r)
             if (k + 1) % 10 == 0:
                 print(f"  {k + 1} sessions ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
