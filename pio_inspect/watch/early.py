@@ -108,7 +108,7 @@ class EarlyRule:
     half_cycles: int = 3
     growth_min: float = 1.0
     recent_half_cycles: float = 2.0
-    amplitude_factor: float = 2.5
+    amplitude_factor: float = 3.0
     lag_margin_deg: float = 0.0
     at_peak: bool = True
     novelty_factor: float = 0.0
