@@ -189,7 +189,62 @@ def test_novelty_sets_a_stationary_oscillation_aside_and_keeps_an_onset(tmp_path
     assert any(early_episodes(_features(fresh, float(t)), cfg, novel, float(t)) for t in times)
 
 
+def test_the_open_half_cycle_does_not_veto_a_steady_oscillation(tmp_path: Path) -> None:
+    """A stationary oscillation, seen in windows over two half-cycles: where the open half-cycle
+    is appended it reads low at the window's edge (the zero-phase filter), and on its own reading
+    the growth condition sets the run aside in some of those windows; read at least as the
+    closed half-cycle before it (the default), the run is found in every one of them."""
+    cfg = DetectConfig()
+    half = math.pi / W_RAD_S
+    rule = EarlyRule(growth_min=0.8, amplitude_factor=1.0, stick_growth_min=0.0)
+    own = replace(rule, open_at_least_previous=False)
+    assert rule.open_at_least_previous
+    record = _record(_history(180.0, onset_s=0.0), tmp_path)
+    appended = vetoed = 0
+    for now in np.arange(40 * half, 42 * half, 0.1):
+        features = _features(record, float(now))
+        if with_open_half_cycle(features, cfg) is features:
+            continue
+        appended += 1
+        assert early_episodes(features, cfg, rule, float(now))
+        vetoed += not early_episodes(features, cfg, own, float(now))
+    assert appended
+    assert vetoed
+
+
+def _fading_stick(onset_s: float = ONSET_S) -> FlightHistory:
+    """From ``onset_s`` an attitude oscillation of a constant 5 deg, 180 deg behind a stick
+    whose oscillation fades by a factor 0.6 every half-cycle (the pilot damping it out)."""
+    history = _history(180.0, onset_s=onset_s, amplitude_deg=5.0)
+    t = history.time_s
+    on = t >= onset_s
+    decay = np.exp(math.log(0.6) * np.maximum(t - onset_s, 0.0) / (math.pi / W_RAD_S))
+    wave = 0.25 * np.sin(W_RAD_S * (t - onset_s))
+    stick = history.signals["stick_pitch"] - np.where(on, wave, 0.0) + np.where(on, wave * decay, 0.0)
+    return FlightHistory(t, {"pitch": history.signals["pitch"], "stick_pitch": stick})
+
+
+def test_a_stick_that_fades_is_no_onset(tmp_path: Path) -> None:
+    """Pilot-vehicle coupling: the same 5 deg attitude oscillation, with a stick whose own
+    oscillation fades from the onset on, is no early onset in any window of its second and
+    third cycles with the default stick-growth condition, and is one in some window without it."""
+    cfg = DetectConfig()
+    record = _record(_fading_stick(), tmp_path)
+    rule = EarlyRule()
+    assert rule.stick_growth_min == 1.0
+    loose = replace(rule, stick_growth_min=0.0)
+    times = np.arange(ONSET_S + 1.0 * CYCLE_S, ONSET_S + 3.0 * CYCLE_S, 0.1)
+    found = 0
+    for now in times:
+        features = _features(record, float(now))
+        assert early_episodes(features, cfg, rule, float(now)) == ()
+        found += bool(early_episodes(features, cfg, loose, float(now)))
+    assert found
+
+
 def test_the_rule_checks_its_settings() -> None:
+    with pytest.raises(ValueError, match="stick_growth_min"):
+        EarlyRule(stick_growth_min=-1.0)
     with pytest.raises(ValueError, match="novelty_factor"):
         EarlyRule(novelty_factor=-1.0)
     with pytest.raises(ValueError, match="baseline_s"):

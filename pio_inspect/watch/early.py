@@ -17,6 +17,10 @@ because a short run is weaker evidence:
   warned of again);
 - it is **large**: its last half-cycle's attitude amplitude reaches
   :attr:`EarlyRule.amplitude_factor` times the detector's half-cycle threshold;
+- the pilot is in the loop (:attr:`EarlyRule.stick_growth_min`, pilot-vehicle coupling): the
+  stick's oscillation holds or grows with the attitude's (the largest stick peak after the run's
+  first half-cycle reaches that first one's), where a wobble the pilot is already damping out
+  shows a fading stick;
 - optionally (:attr:`EarlyRule.novelty_factor`) it is **new**: that amplitude reaches a multiple
   of the band-passed attitude's mean amplitude over the :attr:`EarlyRule.baseline_s` before the
   run (an onset, not more of the same activity).
@@ -33,8 +37,10 @@ the mean of the analytic signal's magnitude as for a closed half-cycle, which fa
 window's newest edge; the zero-phase filter shrinks that edge too, so just after the peak it
 reads low (about half the oscillation's size) and reaches the closed half-cycles' reading by
 about 0.85 of the half-cycle (docs/watch.md). The growth,
-amplitude and novelty conditions read it as the run's last half-cycle. A run needs at least two
-closed half-cycles besides the open one.
+amplitude and novelty conditions read it as the run's last half-cycle, and (with
+:attr:`EarlyRule.open_at_least_previous`, the default) as at least as large as the closed
+half-cycle before it, so that the edge's shrinking does not veto a growing oscillation. A run
+needs at least two closed half-cycles besides the open one.
 
 The run then goes through the offline episode screens (:func:`pio_inspect.detect.build_episodes`:
 the least number of cycles, a stick that oscillates at the run's frequency above its noise), so
@@ -64,9 +70,10 @@ __all__ = ["EarlyRule", "baseline_amplitude_rad", "early_episodes", "with_open_h
 class EarlyRule:
     """The early-warning rule's own settings (all others are the detector's).
 
-    The defaults (3 half-cycles, the third counted at its peak, growth 1, amplitude x2.5, no
-    novelty condition) were chosen on the tuning set of ``benchmarks/eval_watch.py --tune``
-    (docs/watch.md, "How the rule was chosen").
+    The defaults (3 half-cycles, the third counted at its peak and read at least as the one
+    before it, growth 1, amplitude x3, the stick holding or growing, no novelty condition) were
+    chosen on the tuning set of ``benchmarks/eval_watch.py --tune`` (docs/watch.md, "How the
+    rule was chosen").
 
     Attributes
     ----------
