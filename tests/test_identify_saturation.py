@@ -151,3 +151,26 @@ def test_quantised_servo_output() -> None:
     # the same servo following a sinusoid within its limit: no plateau
     free = np.round(0.2 * np.sin(2.5 * ts) * 400) / 400
     assert saturation_report(_sig("elevator_cmd", ts, free, "1")).rate_limit_per_s is None
+
+
+def test_a_barely_moving_servo_has_no_limit() -> None:
+    """A PWM surface dithering by single 1 us steps (a 50 Hz servo output held near trim) piles its
+    rates up at one step per sample: a "plateau" at the resolution, which used to be taken for a
+    limit with every sample saturated. It is refused, with a note saying why."""
+    rng = np.random.default_rng(4)
+    ts = np.arange(0, 60, 0.02)
+    drift = 0.004 * np.sin(0.3 * ts) + rng.normal(0, 0.0015, ts.size)
+    quantised = np.round(drift * 400) / 400
+    rep = saturation_report(_sig("elevator_cmd", ts, quantised, "1"))
+    assert rep.rate_limit_per_s is None
+    assert rep.saturated_fraction == 0.0
+    assert rep.intervals_s == ()
+    assert any("resolution" in n for n in rep.notes)
+    # a real limit two steps per sample above it is still found: the refusal is of the resolution only
+    t = np.arange(0, 120, 0.001)
+    envelope = np.where((t % 40) < 15, 1.0, 0.15)
+    limit = 2 * 50 / 400  # two 1/400 steps per 20 ms sample [1/s]
+    pos, _flag = _actuator(envelope * 0.3 * np.sin(1.5 * t), 0.001, 0.05, limit)
+    slow = np.round(pos[::20] * 400) / 400
+    rep = saturation_report(_sig("elevator_cmd", t[::20], slow, "1"))
+    assert rep.rate_limit_per_s == pytest.approx(limit, rel=0.1)

@@ -331,7 +331,9 @@ def saturation_report(
         Analysis window. [s]
     tolerance
         A sample is saturated when its rate is within this share of the limit (widened to one
-        rate quantum for a quantised signal such as servo PWM). [-]
+        rate quantum for a quantised signal such as servo PWM). An estimated limit of a
+        quantised signal at or below one quantum (one step per sample interval, widened by this
+        share) is refused: it cannot be told from the quantisation. [-]
     merge_s
         Saturated runs closer than this are one interval. [s]
     autopilot
@@ -356,7 +358,17 @@ def saturation_report(
         )
     else:
         limit = estimate_rate_limit(a)
-    if limit is None:
+    if limit is not None and quantised and estimated and limit <= (1 + tolerance) * quantum:
+        # a "plateau" at or below one step per sample interval is the quantisation itself (a
+        # surface that barely moves, dithering by single steps): within one step of the limit
+        # every sample, motionless ones included, would count as saturated
+        notes.append(
+            f"{surface.name} shows a rate plateau at {limit:.3g} /s, not above one quantisation "
+            f"step per sample interval ({quantum:.3g} /s): that is the signal's resolution, not "
+            "an actuator limit; no limit is reported (pass --rate-limit if it is known)."
+        )
+        limit = None
+    elif limit is None:
         notes.append(
             "no rate plateau in the surface motion: the actuator did not visibly reach a rate limit "
             "(pass --rate-limit if it is known)."
