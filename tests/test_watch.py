@@ -338,15 +338,27 @@ def test_no_attitude_says_what_is_missing_and_keeps_waiting() -> None:
 
 
 # ----------------------------------------------------------------------------- over UDP
-def _send(frames: list[bytes], port: int, speed: float, pause: tuple[int, float] | None = None) -> None:
+def _send(
+    frames: list[bytes],
+    port: int,
+    speed: float,
+    pause: tuple[int, float] | None = None,
+    resume: threading.Event | None = None,
+) -> None:
+    """Send ``frames`` at ``speed`` times their log time; ``pause`` (frame index, seconds) stops
+    for that long, and with ``resume`` until that is set as well (the receiver saw the silence:
+    a receiver lagging behind the sender on a loaded machine sees a shorter pause than sent)."""
     stamps = [s for s, _ in tlog_entries(SAMPLE)]
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
         t0 = time.monotonic()
         shift = 0.0
         for k, f in enumerate(frames):
             if pause is not None and k == pause[0]:
+                paused = time.monotonic()
                 time.sleep(pause[1])
-                shift += pause[1]
+                if resume is not None:
+                    resume.wait(timeout=120.0)
+                shift += time.monotonic() - paused
             due = t0 + shift + (stamps[k] - stamps[0]) / 1e6 / speed
             while (wait := due - time.monotonic()) > 0:
                 time.sleep(min(wait, 0.05))
@@ -363,16 +375,23 @@ def _udp_session(  # type: ignore[no-untyped-def]
     port = _free_port()
     link = open_link(parse_connection(f"udpin:127.0.0.1:{port}"))
     events: list[dict[str, object]] = []
+    lost = threading.Event()
+
+    def on_event(e: WatchEvent) -> None:
+        events.append(e.to_dict())
+        if e.event == "link" and e.data.get("state") == "lost":
+            lost.set()
+
     rec = tmp_path / "rec.tlog"
     with rec.open("wb") as fh:
         session = WatchSession(
             link,
             WatchOptions(idle_exit_s=idle_exit_s, link_timeout_s=1.0),
-            on_event=lambda e: events.append(e.to_dict()),
+            on_event=on_event,
             record=fh,
         )
         frames = _frames(SAMPLE)[:count]
-        sender = threading.Thread(target=_send, args=(frames, port, speed, pause), daemon=True)
+        sender = threading.Thread(target=_send, args=(frames, port, speed, pause, lost), daemon=True)
         sender.start()
         session.run()
         sender.join(timeout=5)
