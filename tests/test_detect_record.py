@@ -13,11 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import signal as sps
 
 from parsers import LogRecord, Signal
 from pio_inspect.cli import main
 from pio_inspect.config import load_model_config
-from pio_inspect.detect import DetectConfig, detect_in_record
+from pio_inspect.detect import DetectConfig, detect_in_record, estimate_stick_sign
+from pio_inspect.detect.features import SampledSignal
 from pio_inspect.sim import GainSchedule, Remnant, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -190,3 +192,62 @@ def test_real_slow_telemetry_says_it_cannot_tell(capsys: pytest.CaptureFixture[s
     assert status in (0, 3)
     det = json.loads(capsys.readouterr().out)["detection"]
     assert not det["supported"]
+
+
+def _calm_then_diverging(sense: float, pio_s: float) -> tuple[SampledSignal, SampledSignal]:
+    """60 s of quiet tracking, then a PIO growing to 20 deg that the log ends in the middle of.
+
+    In the calm part the stick commands the attitude's rate (1 /s, in the stick's ``sense``);
+    in the PIO the pilot pushes in anti-phase with the attitude (at 3 rad/s, 1/3 of its swing).
+    """
+    t = np.arange(0.0, 60.0 + pio_s, 0.02)
+    cmd = 0.1 * DEG * (np.sin(0.31 * t) + 0.6 * np.sin(0.73 * t + 1.0) + 0.4 * np.sin(0.17 * t + 2))
+    tp = np.clip(t - 60.0, 0.0, None)
+    grow = np.where(t >= 60.0, 0.5 * DEG * np.exp(math.log(20.0 / 0.5) / pio_s * tp), 0.0)
+    att = np.cumsum(cmd) * 0.02 + grow * np.cos(3.0 * tp)
+    stick = sense * (cmd - grow / 3.0 * np.cos(3.0 * tp))
+    return SampledSignal(t, stick), SampledSignal(t, att)
+
+
+def _whole_log_correlation(stick: SampledSignal, att: SampledSignal) -> float:
+    """The low-passed (1 rad/s) stick's correlation with the attitude's rate over the whole log."""
+    t = np.arange(0.0, stick.time_s[-1], 0.05)
+    x = np.interp(t, stick.time_s, stick.values)
+    y = np.gradient(np.interp(t, att.time_s, att.values), t)
+    sos = sps.butter(2, 1.0 / (2 * math.pi), fs=20.0, output="sos")
+    xf = sps.sosfiltfilt(sos, x - x.mean())
+    yf = sps.sosfiltfilt(sos, y - y.mean())
+    return float(np.corrcoef(xf, yf)[0, 1])
+
+
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+@pytest.mark.parametrize("pio_s", [20.0, 20.2, 21.0])
+def test_stick_sense_survives_a_diverging_pio_at_the_end(sense: float, pio_s: float) -> None:
+    stick, att = _calm_then_diverging(sense, pio_s)
+    # the trap works: over the whole log the last swing outweighs the calm flight
+    assert _whole_log_correlation(stick, att) * sense < 0
+    assert estimate_stick_sign(stick, att) == sense
+    rec = LogRecord(
+        file="x",
+        format="csv",
+        signals={
+            "stick_pitch": Signal("stick_pitch", stick.time_s, stick.values, "rad", "x"),
+            "pitch": Signal("pitch", att.time_s, att.values, "rad", "x"),
+        },
+        duration_s=float(att.time_s[-1]),
+    )
+    assert detect_in_record(rec).stick_sign == sense
+
+
+def test_stick_sense_of_a_tied_vote_is_not_told() -> None:
+    # 30 s where positive stick raises the attitude, then 30 s where it lowers it: two votes each way
+    t = np.arange(0.0, 70.0, 0.02)
+    cmd = 2 * DEG * (np.sin(0.31 * t) + 0.6 * np.sin(0.73 * t + 1.0))
+    sense = np.where(t < 35.0, 1.0, -1.0)
+    att = np.cumsum(sense * cmd) * 0.02
+    assert estimate_stick_sign(SampledSignal(t, cmd), SampledSignal(t, att)) is None
+    first = t < 35.0
+    assert (
+        estimate_stick_sign(SampledSignal(t[first], cmd[first]), SampledSignal(t[first], att[first]))
+        == 1.0
+    )

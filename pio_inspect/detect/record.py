@@ -4,7 +4,8 @@ The stick may be normalised (unit ``"1"``, converted with ``DetectConfig.stick_f
 a deflection in rad. Its sign matters (the detectors test the attitude's lag behind the stick): it
 is taken from the caller (an identified vehicle model's DC gain) or estimated from the sign of the
 correlation between the low-passed stick and the attitude's rate, the way a stick normally commands
-the vehicle; where neither tells, positive stick is taken to raise the attitude and a note says so.
+the vehicle (a vote of 20 s segments, so that a diverging PIO counts by its duration, not by its
+energy); where neither tells, positive stick is taken to raise the attitude and a note says so.
 The attitude is unwrapped (a roll through +-180 deg is one motion, not a jump). Where the log
 names its flight modes, each episode carries the mode it falls in and, where the stick does not
 command the attitude there, a caveat (:mod:`.modes`).
@@ -12,6 +13,7 @@ command the attitude there, a caveat (:mod:`.modes`).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import replace
 
@@ -31,6 +33,8 @@ __all__ = ["detect_in_record", "estimate_stick_sign"]
 _SIGN_RATE_HZ = 20.0
 _SIGN_CORNER_RAD_S = 1.0
 _SIGN_MIN_CORRELATION = 0.1
+_SIGN_EDGE_S = 5.0
+_SIGN_SEGMENT_S = 20.0
 
 
 def _window(
@@ -50,11 +54,27 @@ def _window(
 
 
 def estimate_stick_sign(stick: SampledSignal, attitude: SampledSignal) -> float | None:
-    """+1 or -1 from the correlation of the low-passed stick with the attitude's rate, or None.
+    """+1 or -1 from a vote of segments' correlations of the low-passed stick and attitude rate.
 
     Both are resampled to 20 Hz and low-passed at 1 rad/s (below the PIO band, where the stick
-    commands the vehicle's rate without the loop's lag); a correlation under 0.1 in magnitude
-    tells nothing and gives None.
+    commands the vehicle's rate without the loop's lag). The filter's edge transients (5 s at each
+    end, a quarter of a shorter log) are left out: a log that ends in the middle of a large swing
+    turns that swing into a low-frequency step there, and it would outweigh all the calm flight.
+    The rest is cut into equal segments of at least 20 s (one for a shorter log); each segment
+    whose correlation is 0.1 or more in magnitude votes with its sign, so that a diverging
+    oscillation, whose leak through the low-pass can read the wrong sense, counts by its duration
+    and not by its energy. A tie, or no segment that tells, gives None.
+
+    Parameters
+    ----------
+    stick, attitude
+        The stick (any unit; its sign is what is read) and the attitude. [rad]
+
+    Returns
+    -------
+    float or None
+        +1 where positive stick raises the attitude, -1 where it lowers it, None where the log
+        does not tell (shorter than 10 s, too few finite samples, no correlation, a tied vote).
     """
     if stick.time_s.size < 8 or attitude.time_s.size < 8:
         return None
@@ -70,15 +90,24 @@ def estimate_stick_sign(stick: SampledSignal, attitude: SampledSignal) -> float 
     x = np.interp(grid, stick.time_s[ok_s], stick.values[ok_s])
     y = np.gradient(np.unwrap(np.interp(grid, attitude.time_s[ok_a], attitude.values[ok_a])), grid)
     sos = sps.butter(2, _SIGN_CORNER_RAD_S / (2 * math.pi), fs=_SIGN_RATE_HZ, output="sos")
-    xf = sps.sosfiltfilt(sos, x - x.mean())
-    yf = sps.sosfiltfilt(sos, y - y.mean())
-    den = float(np.std(xf) * np.std(yf))
-    if den == 0.0:
+    edge = round(min(_SIGN_EDGE_S, 0.25 * (t1 - t0)) * _SIGN_RATE_HZ)
+    xf = sps.sosfiltfilt(sos, x - x.mean())[edge : grid.size - edge]
+    yf = sps.sosfiltfilt(sos, y - y.mean())[edge : grid.size - edge]
+    n = max(1, int(xf.size // round(_SIGN_SEGMENT_S * _SIGN_RATE_HZ)))
+    bounds = np.linspace(0, xf.size, n + 1).astype(int)
+    vote = 0
+    for a, b in itertools.pairwise(int(i) for i in bounds):
+        xs = xf[a:b] - np.mean(xf[a:b])
+        ys = yf[a:b] - np.mean(yf[a:b])
+        den = float(np.std(xs) * np.std(ys))
+        if den == 0.0:
+            continue
+        c = float(np.mean(xs * ys)) / den
+        if abs(c) >= _SIGN_MIN_CORRELATION:
+            vote += 1 if c > 0 else -1
+    if vote == 0:
         return None
-    c = float(np.mean(xf * yf)) / den
-    if abs(c) < _SIGN_MIN_CORRELATION:
-        return None
-    return 1.0 if c > 0 else -1.0
+    return 1.0 if vote > 0 else -1.0
 
 
 def _saturation_flags(
