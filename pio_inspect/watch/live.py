@@ -57,6 +57,7 @@ from ..detect import (
     detect_in_record,
     estimate_stick_sign,
 )
+from ..detect.features import BoolArray
 from ..identify.saturation import SaturationReport, saturation_report
 from .early import EarlyRule, early_episodes
 from .events import WatchEvent
@@ -311,6 +312,9 @@ class LiveDetector:
             self.config.window_s, self.config.summary_window_s, self.config.slow_window_s()
         )
         self._next_slow_s = -math.inf
+        #: The newest main window's slowing run (:meth:`_slowing_run`): start, end [s], its newest
+        #: half-cycle's frequency [rad/s] and the stream time it was seen at [s].
+        self._slowing: tuple[float, float, float, float] | None = None
         cap = int(self._keep_s * 200) + 16
         self._att = _Ring(cap)
         self._stick = _Ring(cap)
@@ -506,6 +510,14 @@ class LiveDetector:
         otherwise (no low channel there)."""
         cfg = self.config
         span = cfg.slow_window_s()
+        if span <= cfg.window_s or not math.isfinite(cfg.slow_hop_s):
+            self._slowing = None
+        else:
+            run = None if low is None else self._slowing_run(now, low)
+            seen = self._slowing
+            if run is not None and seen is not None and run[0] <= seen[1]:
+                run = (min(run[0], seen[0]), *run[1:])  # the same run, part of it out of the window
+            self._slowing = run
         if span <= cfg.window_s or now < self._next_slow_s:
             return []
         if low is not None and not self._slow_candidate(low):
@@ -538,17 +550,58 @@ class LiveDetector:
             max(1, math.floor(self.config.window_s * det.band_rad_s[0] / math.pi)),
         )
         hc = low.half_cycles
-        ok = (
-            (hc.frequency_rad_s < det.low_channel_below_rad_s)
-            & (hc.stick_peak_rad >= 0.5 * det.rover.stick_amplitude_min_rad)
-            & (hc.response_amplitude_rad >= 0.5 * det.rover.response_amplitude_min_rad)
-        )
+        ok = (hc.frequency_rad_s < det.low_channel_below_rad_s) & self._slow_strong(low)
         run = 0
         for passed in ok.tolist():
             run = run + 1 if passed else 0
             if run >= need:
                 return True
         return False
+
+    def _slow_strong(self, low: Features) -> BoolArray:
+        """Which of the low channel's half-cycles have at least half the half-cycle detector's
+        stick and attitude thresholds (the slow pass's gate, :meth:`_slow_candidate`)."""
+        rover = self.config.detect.rover
+        hc = low.half_cycles
+        strong: BoolArray = (hc.stick_peak_rad >= 0.5 * rover.stick_amplitude_min_rad) & (
+            hc.response_amplitude_rad >= 0.5 * rover.response_amplitude_min_rad
+        )
+        return strong
+
+    def _slowing_run(self, now: float, low: Features) -> tuple[float, float, float, float] | None:
+        """The main window's newest run of consecutive low-channel half-cycles as strong as the
+        slow pass's gate asks (:meth:`_slow_strong`), when it is still going on (its newest
+        half-cycle ended within one cycle of its own frequency of ``now``) and that newest
+        half-cycle is below the channel's edge: an oscillation slowing into the low channel,
+        which the slow pass may yet find. Its start and end [s], the newest half-cycle's
+        frequency [rad/s] and ``now`` [s]; None without one. (:meth:`_slow` keeps a run's
+        earliest start while it goes on, as the window slides past it.)"""
+        hc = low.half_cycles
+        strong = self._slow_strong(low)
+        if not strong.size or not strong[-1]:
+            return None
+        freq = float(hc.frequency_rad_s[-1])
+        if freq >= self.config.detect.low_channel_below_rad_s or hc.end_s[-1] < now - 2 * math.pi / freq:
+            return None
+        first = strong.size - 1
+        while first > 0 and strong[first - 1]:
+            first -= 1
+        return float(hc.start_s[first]), float(hc.end_s[-1]), freq, now
+
+    def _held(self, tr: LiveEpisode, now: float) -> bool:
+        """Whether ``tr``'s end (or retraction) waits for the slow pass: the newest main window
+        (no older than one and a half hops) holds a slowing run (:meth:`_slowing_run`) that
+        reaches back to within the merge gap of ``tr``'s end, so that a slow-pass episode may
+        still take ``tr`` over (offline, a longer low-channel episode replaces the upper-channel
+        ones it overlaps), and the slow pass has not yet had the time it needs: the close delay
+        at the band's lower edge after ``tr``'s end (it holds three cycles there by then)."""
+        run = self._slowing
+        cfg = self.config
+        if run is None or now - run[3] > 1.5 * cfg.hop_s:
+            return False
+        if run[0] > tr.end_s + cfg.detect.merge_gap_s:
+            return False
+        return now - tr.end_s <= cfg.close_delay_s(cfg.detect.band_rad_s[0])
 
     def _measure_saturation(self, kept: LogRecord) -> SaturationReport | None:
         """The surface command's rate saturation on the data kept, as the offline check makes it."""
@@ -711,6 +764,9 @@ class LiveDetector:
             if not tr.open:
                 continue
             delay = self.config.close_delay_s(tr.latest.frequency_rad_s)
+            due = (not tr.confirmed and now > tr.detected_at_s + delay) or tr.end_s < now - delay
+            if due and self._held(tr, now):
+                continue  # the oscillation goes on, slower: the slow pass may still take it over
             if not tr.confirmed and now > tr.detected_at_s + delay:
                 # the offline rules had the time they need, and did not find it: retracted
                 tr.ended_at_s = now
