@@ -215,6 +215,54 @@ def test_without_the_slow_pass_the_slow_pio_is_missed(tmp_path: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- rate saturation
+def _drifting_history() -> FlightHistory:
+    """Calm, then from 40 s an oscillation at 1.8 rad/s whose frequency drifts down to 0.6 rad/s
+    over 44-60 s (a smooth step) and stays there to 115 s, then calm to 150 s: the attitude 3.5 deg
+    (grown from nothing over 8 s), the stick leading it by 120 deg as a pilot's would. Its faster
+    start is the band's upper channel, the rest the low channel."""
+    rng = np.random.default_rng(7)
+    t = np.arange(0.0, 150.0, 0.02)
+    stick = 0.01 * rng.standard_normal(t.size)
+    pitch = np.radians(0.1) * rng.standard_normal(t.size)
+    start, stop = 40.0, 115.0
+    x = np.clip((t - start - 4.0) / 16.0, 0.0, 1.0)
+    freq = 1.8 + (0.6 - 1.8) * (3 * x**2 - 2 * x**3)
+    phase = np.cumsum(freq) * 0.02
+    phase -= phase[np.searchsorted(t, start)]
+    inside = (t >= start) & (t < stop)
+    grow = np.clip((t - start) / 8.0, 0.0, 1.0)
+    stick = stick + np.where(inside, 0.25 * grow * np.sin(phase), 0.0)
+    pitch = pitch + np.where(inside, np.radians(3.5) * grow * np.sin(phase - 2 * math.pi / 3), 0.0)
+    return FlightHistory(t, {"pitch": pitch, "stick_pitch": stick})
+
+
+def test_a_pio_slowing_into_the_low_channel_is_one_live_episode(tmp_path: Path) -> None:
+    """A PIO whose frequency drifts from 1.8 to 0.6 rad/s: the offline analysis finds one
+    low-channel episode (it replaces the faster start the upper channel sees). The main window
+    warns of the faster start; that episode stays open while the oscillation slows, until the
+    slow pass takes it over: one live episode, warned within a cycle of the slow oscillation
+    after the offline start (the slow pass alone needs three), its pio_update giving the new
+    frequency, ending where the offline one ends and starting no earlier (to a sample)."""
+    path = tmp_path / "drift.tlog"
+    write_tlog(path, _drifting_history(), rc_every=1)
+    (offline,) = detect_in_record(read_log(path)).episodes
+    assert 0.5 < offline.frequency_rad_s < 0.7
+    events = _replay(path)
+    summary = events[-1].data
+    (live,) = summary["episodes"]  # type: ignore[misc]
+    assert summary["retracted_warnings"] == []
+    assert live["start_s"] >= offline.start_s - 0.03  # the data kept is on a grid of its own
+    assert abs(live["end_s"] - offline.end_s) <= 0.5
+    assert live["frequency_rad_s"] < 1.0
+    (onset,) = _kind(events, "pio_onset")
+    assert onset.data["frequency_rad_s"] > 1.0  # the faster start, as the main window saw it
+    assert offline.start_s < onset.detected_at_s < offline.start_s + 2 * math.pi / 0.6
+    updates = [e for e in _kind(events, "pio_update") if e.data["episode"] == onset.data["episode"]]
+    assert any(e.data["frequency_rad_s"] < 1.0 for e in updates)  # type: ignore[operator]
+    (end,) = _kind(events, "pio_end")
+    assert end.detected_at_s > offline.end_s
+
+
 def _offline_episodes_with_saturation(path: Path) -> tuple[object, tuple[object, ...]]:
     """The offline analysis's two steps: the saturation check on the whole log, then the
     detector with its intervals (what analyse_record does)."""
