@@ -20,6 +20,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -29,7 +30,7 @@ from parsers import ReadOptions, load_channel_map, read_log
 from parsers._mavlink_dialect import dialect
 from parsers.writers import FlightHistory
 from parsers.writers.tlog import write_tlog
-from pio_inspect.detect import DetectConfig, detect_in_record
+from pio_inspect.detect import DetectConfig, Episode, detect_in_record
 from pio_inspect.events import find_flight_events
 from pio_inspect.identify.saturation import saturation_report
 from pio_inspect.watch import (
@@ -180,17 +181,22 @@ def _slow_history(freq: float = 0.55) -> FlightHistory:
     return FlightHistory(t, {"pitch": pitch, "stick_pitch": stick})
 
 
+def _one_episode_each(path: Path, history: FlightHistory) -> tuple[Episode, list[WatchEvent], Any]:
+    """``history`` written as a tlog at ``path``: its one offline episode, the watcher's events on
+    a replay and the one episode of the watcher's summary."""
+    write_tlog(path, history, rc_every=1)
+    (offline,) = detect_in_record(read_log(path)).episodes
+    events = _replay(path)
+    (live,) = events[-1].data["episodes"]  # type: ignore[misc]
+    return offline, events, live
+
+
 def test_a_slow_pio_is_reported_once_as_offline(tmp_path: Path) -> None:
     """A 0.55 rad/s PIO (the band's low channel; three of its cycles, 34 s, do not fit the 30 s
     main window): the offline analysis finds one episode; the watcher (its slow pass) reports it
     once, confirmed, starting no earlier than the offline start, ending where it ends."""
-    path = tmp_path / "slow.tlog"
-    write_tlog(path, _slow_history(), rc_every=1)
-    (offline,) = detect_in_record(read_log(path)).episodes
+    offline, events, live = _one_episode_each(tmp_path / "slow.tlog", _slow_history())
     assert 0.5 < offline.frequency_rad_s < 0.6
-    events = _replay(path)
-    summary = events[-1].data
-    (live,) = summary["episodes"]  # type: ignore[misc]
     assert live["start_s"] >= round(offline.start_s, 2)  # the summary rounds to 0.01 s
     assert live["start_s"] < offline.end_s
     assert live["end_s"] > offline.start_s
@@ -243,14 +249,9 @@ def test_a_pio_slowing_into_the_low_channel_is_one_live_episode(tmp_path: Path) 
     slow pass takes it over: one live episode, warned within a cycle of the slow oscillation
     after the offline start (the slow pass alone needs three), its pio_update giving the new
     frequency, ending where the offline one ends and starting no earlier (to a sample)."""
-    path = tmp_path / "drift.tlog"
-    write_tlog(path, _drifting_history(), rc_every=1)
-    (offline,) = detect_in_record(read_log(path)).episodes
+    offline, events, live = _one_episode_each(tmp_path / "drift.tlog", _drifting_history())
     assert 0.5 < offline.frequency_rad_s < 0.7
-    events = _replay(path)
-    summary = events[-1].data
-    (live,) = summary["episodes"]  # type: ignore[misc]
-    assert summary["retracted_warnings"] == []
+    assert events[-1].data["retracted_warnings"] == []
     assert live["start_s"] >= offline.start_s - 0.03  # the data kept is on a grid of its own
     assert abs(live["end_s"] - offline.end_s) <= 0.5
     assert live["frequency_rad_s"] < 1.0
