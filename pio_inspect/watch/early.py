@@ -17,6 +17,10 @@ because a short run is weaker evidence:
   warned of again);
 - it is **large**: its last half-cycle's attitude amplitude reaches
   :attr:`EarlyRule.amplitude_factor` times the detector's half-cycle threshold;
+- the pilot is in the loop (:attr:`EarlyRule.stick_growth_min`, pilot-vehicle coupling): the
+  stick's oscillation holds or grows with the attitude's (the largest stick peak after the run's
+  first half-cycle reaches that first one's), where a wobble the pilot is already damping out
+  shows a fading stick;
 - optionally (:attr:`EarlyRule.novelty_factor`) it is **new**: that amplitude reaches a multiple
   of the band-passed attitude's mean amplitude over the :attr:`EarlyRule.baseline_s` before the
   run (an onset, not more of the same activity).
@@ -33,8 +37,10 @@ the mean of the analytic signal's magnitude as for a closed half-cycle, which fa
 window's newest edge; the zero-phase filter shrinks that edge too, so just after the peak it
 reads low (about half the oscillation's size) and reaches the closed half-cycles' reading by
 about 0.85 of the half-cycle (docs/watch.md). The growth,
-amplitude and novelty conditions read it as the run's last half-cycle. A run needs at least two
-closed half-cycles besides the open one.
+amplitude and novelty conditions read it as the run's last half-cycle, and (with
+:attr:`EarlyRule.open_at_least_previous`, the default) as at least as large as the closed
+half-cycle before it, so that the edge's shrinking does not veto a growing oscillation. A run
+needs at least two closed half-cycles besides the open one.
 
 The run then goes through the offline episode screens (:func:`pio_inspect.detect.build_episodes`:
 the least number of cycles, a stick that oscillates at the run's frequency above its noise), so
@@ -64,9 +70,10 @@ __all__ = ["EarlyRule", "baseline_amplitude_rad", "early_episodes", "with_open_h
 class EarlyRule:
     """The early-warning rule's own settings (all others are the detector's).
 
-    The defaults (3 half-cycles, the third counted at its peak, growth 1, amplitude x2.5, no
-    novelty condition) were chosen on the tuning set of ``benchmarks/eval_watch.py --tune``
-    (docs/watch.md, "How the rule was chosen").
+    The defaults (3 half-cycles, the third counted at its peak and read at least as the one
+    before it, growth 1, amplitude x3, the stick holding or growing, no novelty condition) were
+    chosen on the tuning set of ``benchmarks/eval_watch.py --tune`` (docs/watch.md, "How the
+    rule was chosen").
 
     Attributes
     ----------
@@ -93,16 +100,28 @@ class EarlyRule:
         (0: no such condition; a run whose baseline the window does not hold is not new). [-]
     baseline_s
         Length of that baseline, ending at the run's start. [s]
+    open_at_least_previous
+        For the growth and amplitude conditions, an open half-cycle (``at_peak``) reads at least
+        as large as the closed one before it: the zero-phase filter shrinks the newest
+        half-cycle at the window's edge (module docstring), so its own reading would veto a
+        growing oscillation. [-]
+    stick_growth_min
+        Pilot-vehicle coupling: the largest stick peak of the run's half-cycles after its first
+        must reach this multiple of the first's (the stick's oscillation holds or grows with
+        the attitude's; a wobble the pilot is already damping out is not an onset; 0: no such
+        condition). [-]
     """
 
     half_cycles: int = 3
     growth_min: float = 1.0
     recent_half_cycles: float = 2.0
-    amplitude_factor: float = 2.5
+    amplitude_factor: float = 3.0
     lag_margin_deg: float = 0.0
     at_peak: bool = True
     novelty_factor: float = 0.0
     baseline_s: float = 15.0
+    open_at_least_previous: bool = True
+    stick_growth_min: float = 1.0
 
     def __post_init__(self) -> None:
         if self.half_cycles < 0:
@@ -121,6 +140,8 @@ class EarlyRule:
             raise ValueError(f"novelty_factor must be >= 0, got {self.novelty_factor!r}")
         if not (self.baseline_s > 0 and math.isfinite(self.baseline_s)):
             raise ValueError(f"baseline_s must be a positive number, got {self.baseline_s!r}")
+        if not (self.stick_growth_min >= 0 and math.isfinite(self.stick_growth_min)):
+            raise ValueError(f"stick_growth_min must be >= 0, got {self.stick_growth_min!r}")
 
 
 def with_open_half_cycle(features: Features, config: DetectConfig) -> Features:
@@ -233,14 +254,20 @@ def early_episodes(
         amp = hc.response_amplitude_rad[inside]
         if np.count_nonzero(inside < closed) < 2:
             continue  # at least two closed half-cycles: the open one is measured on its part seen
-        if not amp[-1] >= rule.growth_min * amp[0]:
+        last = float(amp[-1])
+        if rule.open_at_least_previous and inside[-1] >= closed:
+            last = max(last, float(amp[-2]))  # the open one, shrunk by the filter's edge
+        if not last >= rule.growth_min * amp[0]:
             continue
-        if not amp[-1] >= rule.amplitude_factor * config.rover.response_amplitude_min_rad:
+        if not last >= rule.amplitude_factor * config.rover.response_amplitude_min_rad:
             continue
         if rule.novelty_factor > 0:
             base = baseline_amplitude_rad(features, det.start_s, rule.baseline_s)
-            if not amp[-1] >= rule.novelty_factor * base:
+            if not last >= rule.novelty_factor * base:
                 continue
+        stick = hc.stick_peak_rad[inside]
+        if rule.stick_growth_min > 0 and not np.max(stick[1:]) >= rule.stick_growth_min * stick[0]:
+            continue
         lag = hc.lag_deg[inside]
         lo = config.rover.phase_lag_min_deg + rule.lag_margin_deg
         hi = config.rover.phase_lag_max_deg - rule.lag_margin_deg
