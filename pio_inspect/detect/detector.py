@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 from .config import DetectConfig
 from .episodes import Detection, Episode, EpisodeScreen, Rejection, build_episodes
-from .features import BoolArray, Features, FloatArray, SampledSignal, compute_features
+from .features import BoolArray, Features, FloatArray, SampledSignal, SharedInputs, channel_features
 from .rover import rover_detect
 from .scalogram import Scalogram, scalogram_detect
 
@@ -116,7 +116,9 @@ def detect(
     if unknown:
         raise ValueError(f"unknown detectors {sorted(unknown)}; choose from {DETECTORS}")
     channels = cfg.channels()
-    feats = compute_features(stick, response, cfg, target, channels[0])
+    # what the channels share (the grid, the stick's noise and rate RMS) is computed once
+    inputs = SharedInputs(stick, response, cfg, target)
+    feats = channel_features(inputs, channels[0])
     rate = min(stick.rate_hz, response.rate_hz)
     if isinstance(feats, str):
         return DetectionResult(supported=False, reason=feats, source_rate_hz=rate)
@@ -131,7 +133,7 @@ def detect(
     band = feats.band_rad_s
     low_feats: Features | None = None
     if len(channels) > 1:
-        low = compute_features(stick, response, cfg, target, channels[1])
+        low = channel_features(inputs, channels[1])
         if isinstance(low, str):
             notes.append(f"oscillations below {channels[1][1]:g} rad/s were not examined: {low}")
         else:

@@ -28,9 +28,11 @@ __all__ = [
     "Features",
     "HalfCycles",
     "SampledSignal",
+    "SharedInputs",
     "TargetLines",
     "band_for_duration",
     "band_for_rate",
+    "channel_features",
     "circular_mean_deg",
     "compute_features",
     "half_cycles",
@@ -310,18 +312,26 @@ def _bandpass_design(band_rad_s: tuple[float, float], fs_hz: float) -> tuple[Flo
 
 def _bandpass(x: FloatArray, band_rad_s: tuple[float, float], fs_hz: float) -> FloatArray:
     """Zero-phase band-pass: :func:`scipy.signal.sosfiltfilt` with its defaults (odd extension of
-    three times the filter's taps), its initial state designed once per band and rate."""
+    three times the filter's taps), its initial state designed once per band and rate. ``x`` is
+    one signal or several of the same length as rows (filtered along the last axis, each row as
+    it would be alone, in one call)."""
     sos_ro, zi = _bandpass_design(band_rad_s, fs_hz)
     sos = np.array(sos_ro)  # scipy's sosfilt needs a writable array
-    x = x - np.mean(x)
+    x = x - np.mean(x, axis=-1, keepdims=True)
     taps = 2 * sos.shape[0] + 1 - min(int(np.sum(sos[:, 2] == 0)), int(np.sum(sos[:, 5] == 0)))
     edge = 3 * taps
-    if x.size <= edge:
-        return np.asarray(sps.sosfiltfilt(sos, x), dtype=float)
-    ext = np.concatenate((2 * x[0] - x[edge:0:-1], x, 2 * x[-1] - x[-2 : -(edge + 2) : -1]))
-    y, _ = sps.sosfilt(sos, ext, zi=zi * ext[0])
-    y, _ = sps.sosfilt(sos, y[::-1], zi=zi * y[-1])
-    return np.asarray(y[::-1][edge:-edge], dtype=float)
+    if x.shape[-1] <= edge:
+        return np.asarray(sps.sosfiltfilt(sos, x, axis=-1), dtype=float)
+    first, last = x[..., :1], x[..., -1:]
+    ext = np.concatenate(
+        (2 * first - x[..., edge:0:-1], x, 2 * last - x[..., -2 : -(edge + 2) : -1]), axis=-1
+    )
+    # the state for each row: zi scaled by the row's first value (zi's rows are the sections)
+    zi_rows = zi.reshape(zi.shape[0], *([1] * (ext.ndim - 1)), 2)
+    y, _ = sps.sosfilt(sos, ext, axis=-1, zi=zi_rows * ext[..., :1][None])
+    y = y[..., ::-1]
+    y, _ = sps.sosfilt(sos, y, axis=-1, zi=zi_rows * y[..., :1][None])
+    return np.asarray(y[..., ::-1][..., edge:-edge], dtype=float)
 
 
 def half_cycles(
@@ -358,6 +368,76 @@ def half_cycles(
     return HalfCycles(starts, ends, freq, peak, resp, lag, tgt)
 
 
+@dataclass(frozen=True)
+class _Grid:
+    """What every channel of the band shares: the inputs on the uniform grid, the stick's rate
+    RMS and its sample noise (none of them depends on the channel)."""
+
+    grid: FloatArray
+    x: FloatArray
+    y: FloatArray
+    target: FloatArray | None
+    aggression: FloatArray
+    stick_noise_rad: float
+
+
+class SharedInputs:
+    """One stick, attitude and target, checked and put on the grid once for every channel of the
+    band (:func:`channel_features`): the features of each channel are those
+    :func:`compute_features` gives for it alone, bit for bit."""
+
+    def __init__(
+        self,
+        stick: SampledSignal,
+        response: SampledSignal,
+        config: DetectConfig,
+        target: SampledSignal | None = None,
+    ) -> None:
+        self.stick, self.response, self.config, self.target = stick, response, config, target
+        self.problem = _input_problem(stick, response)
+        self.source_rate_hz = min(stick.rate_hz, response.rate_hz) if not self.problem else math.nan
+        self._grid: _Grid | None = None
+
+    def span_s(self) -> tuple[float, float]:
+        """Where stick and attitude overlap. [s]"""
+        t0 = max(float(np.nanmin(self.stick.time_s)), float(np.nanmin(self.response.time_s)))
+        t1 = min(float(np.nanmax(self.stick.time_s)), float(np.nanmax(self.response.time_s)))
+        return t0, t1
+
+    def on_grid(self) -> _Grid:
+        if self._grid is None:
+            t0, t1 = self.span_s()
+            fs = self.config.grid_rate_hz
+            grid = t0 + np.arange(math.floor((t1 - t0) * fs) + 1) / fs
+            x = _on_grid(self.stick, grid)
+            tg = None
+            if self.target is not None and self.target.time_s.size >= 4:
+                tg = _on_grid(self.target, grid)
+            rate = np.gradient(x, 1.0 / fs)
+            n_win = max(1, round(_AGGRESSION_WINDOW_S * fs))
+            kernel = np.ones(n_win) / n_win
+            self._grid = _Grid(
+                grid=grid,
+                x=x,
+                y=_on_grid(self.response, grid),
+                target=tg,
+                aggression=np.sqrt(np.convolve(rate * rate, kernel, mode="same")),
+                stick_noise_rad=stick_noise_rad(self.stick.values),
+            )
+        return self._grid
+
+
+def _input_problem(stick: SampledSignal, response: SampledSignal) -> str:
+    """Why the inputs cannot be put on a grid at all ("" when they can)."""
+    for name, sig in (("stick", stick), ("attitude", response)):
+        ok = np.isfinite(sig.values) & np.isfinite(sig.time_s)
+        if np.count_nonzero(ok) < 4:
+            return f"fewer than 4 finite samples of the {name}"
+        if np.any(np.diff(sig.time_s[ok]) < 0):
+            return f"the {name}'s time stamps go backwards; split the log into segments first"
+    return ""
+
+
 def compute_features(
     stick: SampledSignal,
     response: SampledSignal,
@@ -387,13 +467,19 @@ def compute_features(
     -------
     Features, or a sentence saying why detection is not possible (too short, too slow, no overlap).
     """
-    for name, sig in (("stick", stick), ("attitude", response)):
-        ok = np.isfinite(sig.values) & np.isfinite(sig.time_s)
-        if np.count_nonzero(ok) < 4:
-            return f"fewer than 4 finite samples of the {name}"
-        if np.any(np.diff(sig.time_s[ok]) < 0):
-            return f"the {name}'s time stamps go backwards; split the log into segments first"
-    source_rate = min(stick.rate_hz, response.rate_hz)
+    return channel_features(SharedInputs(stick, response, config, target), band_rad_s)
+
+
+def channel_features(
+    inputs: SharedInputs, band_rad_s: tuple[float, float] | None = None
+) -> Features | str:
+    """:func:`compute_features` for one channel of inputs already checked and put on the grid
+    (what the channels share is computed once; the stick, attitude and target band-passed
+    together, each as it would be alone)."""
+    config = inputs.config
+    if inputs.problem:
+        return inputs.problem
+    source_rate = inputs.source_rate_hz
     channel = config.channels()[0] if band_rad_s is None else band_rad_s
     band = band_for_rate(source_rate, config, channel)
     if band is None:
@@ -402,8 +488,7 @@ def compute_features(
             f"the log is sampled at {source_rate:.2g} Hz (Nyquist {nyq:.2g} rad/s), too slow for the "
             f"PIO band {channel[0]:g}-{channel[1]:g} rad/s"
         )
-    t0 = max(float(np.nanmin(stick.time_s)), float(np.nanmin(response.time_s)))
-    t1 = min(float(np.nanmax(stick.time_s)), float(np.nanmax(response.time_s)))
+    t0, t1 = inputs.span_s()
     fs = config.grid_rate_hz
     floor = max(band[0], config.short_log_low_rad_s)
     shortest = 3.0 * 2.0 * math.pi / floor
@@ -419,48 +504,42 @@ def compute_features(
             f"{band[0]:g}-{band[1]:.3g} rad/s"
         )
     band = held
-    grid = t0 + np.arange(math.floor((t1 - t0) * fs) + 1) / fs
-    x = _on_grid(stick, grid)
-    y = _on_grid(response, grid)
+    g = inputs.on_grid()
     nyq_top = 2.0 * math.pi * source_rate / config.min_samples_per_cycle
     fband = (band[0] / config.filter_margin, min(band[1] * config.filter_margin, nyq_top))
     fband = (fband[0], max(fband[1], band[1]))
-    xb = _bandpass(x, fband, fs)
-    yb = _bandpass(y, fband, fs)
+    rows = [g.x, g.y] if g.target is None else [g.x, g.y, g.target]
+    filtered = _bandpass(np.stack(rows), fband, fs)
+    analytic = sps.hilbert(filtered, axis=-1)
+    xb, yb = filtered[0], filtered[1]
+    za, zb = analytic[0], analytic[1]
     tb: FloatArray | None = None
     amp_t: FloatArray | None = None
     lines: TargetLines | None = None
-    if target is not None and target.time_s.size >= 4:
-        tg = _on_grid(target, grid)
-        tb = _bandpass(tg, fband, fs)
-        amp_t = np.abs(sps.hilbert(tb)).astype(float)
-        lines = target_lines(tg, fs, fband)
-    za = sps.hilbert(xb)
-    zb = sps.hilbert(yb)
+    if g.target is not None:
+        tb = filtered[2]
+        amp_t = np.abs(analytic[2]).astype(float)
+        lines = target_lines(g.target, fs, fband)
     lag = wrap_lag_deg(np.degrees(np.angle(za * np.conj(zb))))
-    rate = np.gradient(x, 1.0 / fs)
-    n_win = max(1, round(_AGGRESSION_WINDOW_S * fs))
-    kernel = np.ones(n_win) / n_win
-    aggression = np.sqrt(np.convolve(rate * rate, kernel, mode="same"))
     amp_x = np.abs(za).astype(float)
     amp_y = np.abs(zb).astype(float)
     return Features(
-        time_s=grid,
+        time_s=g.grid,
         rate_hz=fs,
         source_rate_hz=source_rate,
         band_rad_s=band,
         filter_band_rad_s=fband,
-        stick=x,
-        response=y,
+        stick=g.x,
+        response=g.y,
         stick_bp=xb,
         response_bp=yb,
         stick_amplitude_rad=amp_x,
         response_amplitude_rad=amp_y,
         lag_deg=lag,
-        stick_rate_rms_rad_s=aggression,
-        half_cycles=half_cycles(grid, xb, amp_y, lag, amp_t),
+        stick_rate_rms_rad_s=g.aggression,
+        half_cycles=half_cycles(g.grid, xb, amp_y, lag, amp_t),
         target_bp=tb,
         target_amplitude_rad=amp_t,
-        stick_noise_rad=stick_noise_rad(stick.values),
+        stick_noise_rad=g.stick_noise_rad,
         target_lines=lines,
     )
