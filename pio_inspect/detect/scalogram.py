@@ -83,6 +83,14 @@ def _dft_basis(m: int, mfft: int, k0: int, k1: int) -> FloatArray:
     return basis
 
 
+@functools.lru_cache(maxsize=16)
+def _hann(m: int) -> FloatArray:
+    """The periodic Hann window of ``m`` samples (cached, read-only)."""
+    win = np.asarray(sps.windows.hann(m, sym=False), dtype=float)
+    win.setflags(write=False)
+    return win
+
+
 def scalogram(features: Features, config: DetectConfig) -> Scalogram:
     """Compute the per-window metrics on the features' grid (band-passed signals)."""
     sc = config.scalogram
@@ -93,7 +101,7 @@ def scalogram(features: Features, config: DetectConfig) -> Scalogram:
     empty = np.zeros(0)
     if m < 8 or n < m:
         return Scalogram(empty, empty, empty, empty, empty, empty, np.zeros(0, dtype=bool))
-    win = sps.windows.hann(m, sym=False)
+    win = _hann(m)
     mfft = max(2048, 1 << math.ceil(math.log2(4 * m)))
     mid = m // 2
     p0 = math.ceil(mid / hop)
@@ -107,10 +115,16 @@ def scalogram(features: Features, config: DetectConfig) -> Scalogram:
     basis = _dft_basis(m, mfft, int(band[0]), int(band[-1]) + 1) if band.size else None
     if basis is None:
         return Scalogram(empty, empty, empty, empty, empty, empty, np.zeros(0, dtype=bool))
-    starts = np.arange(p0, p1) * hop - mid
+    first = p0 * hop - mid  # the first frame's first sample; then one frame every hop
+    count = p1 - p0
 
     def spectrum(x: FloatArray) -> npt.NDArray[np.complex128]:
-        frames = np.lib.stride_tricks.sliding_window_view(x, m)[starts] * win
+        # the frames as a read-only strided view of x (each frame the m samples from its start)
+        step = x.strides[-1]
+        frames = np.lib.stride_tricks.as_strided(
+            x[first:], shape=(count, m), strides=(hop * step, step), writeable=False
+        )
+        frames = frames * win
         prod = frames @ basis
         nb = prod.shape[1] // 2
         return np.asarray(prod[:, :nb] - 1j * prod[:, nb:], dtype=np.complex128).T

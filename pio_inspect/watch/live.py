@@ -235,6 +235,13 @@ class LiveEpisode:
         return out
 
 
+def _frozen(a: FloatArray) -> FloatArray:
+    """A read-only view of ``a`` (a ring's samples handed out without a copy)."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
 class _Ring:
     """Time-stamped samples, oldest dropped: amortised O(1) append, a contiguous view."""
 
@@ -360,17 +367,21 @@ class LiveDetector:
 
     def window_record(self, start_s: float = -math.inf, extras: bool = True) -> LogRecord:
         """The samples from ``start_s`` on as a log record (stick normalised, attitude in rad);
-        ``extras=False`` leaves out the flight-event series (the detector does not read them)."""
+        ``extras=False`` leaves out the flight-event series (the detector does not read them).
+
+        The raw series are read-only views of the rings, valid until the next :meth:`push` or
+        :meth:`step` (the detector and the hooks read them within the step; keep a copy to hold
+        one longer)."""
         axis = self.stream.axis
         ta, va = self._att.time_s, self._att.values
         ts, vs = self._stick.time_s, self._stick.values
         a = int(np.searchsorted(ta, start_s))
         b = int(np.searchsorted(ts, start_s))
         signals = {
-            axis: Signal(axis, ta[a:].copy(), va[a:].copy(), "rad", f"ATTITUDE.{axis}"),
+            axis: Signal(axis, _frozen(ta[a:]), _frozen(va[a:]), "rad", f"ATTITUDE.{axis}"),
             f"stick_{axis}": Signal(
                 f"stick_{axis}",
-                ts[b:].copy(),
+                _frozen(ts[b:]),
                 self.stream.normalise(vs[b:]),
                 self.stream.stick_unit,
                 self.stream.stick_source,
@@ -383,7 +394,7 @@ class LiveDetector:
             name = "elevator_cmd" if axis == "pitch" else "aileron_cmd"
             signals[name] = Signal(
                 name,
-                tu[c:].copy(),
+                _frozen(tu[c:]),
                 self.stream.normalise_surface(vu[c:]),
                 self.stream.surface_unit,
                 surface_source,
@@ -393,7 +404,9 @@ class LiveDetector:
                 continue
             d = int(np.searchsorted(ring.time_s, start_s))
             unit, source = extra_source(name)
-            signals[name] = Signal(name, ring.time_s[d:].copy(), ring.values[d:].copy(), unit, source)
+            signals[name] = Signal(
+                name, _frozen(ring.time_s[d:]), _frozen(ring.values[d:]), unit, source
+            )
         arms = self.stream.arm_changes
         if arms and ta.size:
             t0 = float(ta[a]) if a < ta.size else float(ta[-1])
