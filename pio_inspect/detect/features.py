@@ -397,14 +397,18 @@ class SharedInputs:
         self.problem = _input_problem(stick, response)
         self.source_rate_hz = min(stick.rate_hz, response.rate_hz) if not self.problem else math.nan
         self._grid: _Grid | None = None
+        self._span: tuple[float, float] | None = None
 
     def span_s(self) -> tuple[float, float]:
         """Where stick and attitude overlap. [s]"""
-        t0 = max(float(np.nanmin(self.stick.time_s)), float(np.nanmin(self.response.time_s)))
-        t1 = min(float(np.nanmax(self.stick.time_s)), float(np.nanmax(self.response.time_s)))
-        return t0, t1
+        if self._span is None:
+            t0 = max(float(np.nanmin(self.stick.time_s)), float(np.nanmin(self.response.time_s)))
+            t1 = min(float(np.nanmax(self.stick.time_s)), float(np.nanmax(self.response.time_s)))
+            self._span = (t0, t1)
+        return self._span
 
     def on_grid(self) -> _Grid:
+        """The inputs on the uniform grid over their overlap, with what depends on them alone."""
         if self._grid is None:
             t0, t1 = self.span_s()
             fs = self.config.grid_rate_hz

@@ -37,16 +37,19 @@ def _window(
     sig: Signal, start_s: float | None, end_s: float | None, unwrap: bool = False
 ) -> SampledSignal:
     t = sig.time_s
-    keep = np.ones(t.size, dtype=bool)
-    if start_s is not None:
-        keep &= t >= start_s
-    if end_s is not None:
-        keep &= t <= end_s
-    v = np.asarray(sig.values[keep], dtype=float)
+    if start_s is None and end_s is None:  # the whole signal (a copy, as a mask would give)
+        t_kept, v = np.array(t, dtype=float), np.array(sig.values, dtype=float)
+    else:
+        keep = np.ones(t.size, dtype=bool)
+        if start_s is not None:
+            keep &= t >= start_s
+        if end_s is not None:
+            keep &= t <= end_s
+        t_kept, v = np.asarray(t[keep], dtype=float), np.asarray(sig.values[keep], dtype=float)
     if unwrap:
         ok = np.isfinite(v)
         v[ok] = np.unwrap(v[ok])
-    return SampledSignal(np.asarray(t[keep], dtype=float), v)
+    return SampledSignal(t_kept, v)
 
 
 def estimate_stick_sign(stick: SampledSignal, attitude: SampledSignal) -> float | None:

@@ -152,7 +152,7 @@ class FrameSplitter:
         while True:
             a = buf.find(b"\xfe", pos)
             b = buf.find(b"\xfd", pos)
-            start = min(x for x in (a, b, n) if x >= 0)
+            start = min(a if a >= 0 else n, b if b >= 0 else n)
             counts.garbage_bytes += start - pos
             pos = start
             if pos >= n:
@@ -203,7 +203,12 @@ class FrameSplitter:
 
 
 @functools.cache
-def _layout(msgid: int) -> tuple[struct.Struct, dict[str, int | slice]] | None:
+def _layout(
+    msgid: int,
+) -> tuple[struct.Struct, dict[str, int | slice], tuple[str, ...] | None] | None:
+    """The payload's unpacker, each field's place in what it unpacks, and the field names in
+    that order where every field is one value (then the fields are those names zipped with the
+    values)."""
     cls = dialect().mavlink_map.get(msgid)
     if cls is None:
         return None
@@ -218,7 +223,8 @@ def _layout(msgid: int) -> tuple[struct.Struct, dict[str, int | slice]] | None:
         else:
             index[name] = i
             i += 1
-    return cls.unpacker, index
+    plain = all(isinstance(v, int) for v in index.values()) and i == len(index)
+    return cls.unpacker, index, tuple(index) if plain else None
 
 
 @functools.cache
@@ -233,7 +239,9 @@ def decode(frame: Frame) -> dict[str, Any] | None:
     layout = _layout(frame.msgid)
     if layout is None:
         return None
-    unpacker, index = layout
+    unpacker, index, names = layout
     payload = frame.payload[: unpacker.size].ljust(unpacker.size, b"\0")
     values = unpacker.unpack(payload)
+    if names is not None:
+        return dict(zip(names, values, strict=True))
     return {name: values[i] for name, i in index.items()}
