@@ -20,6 +20,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -29,7 +30,7 @@ from parsers import ReadOptions, load_channel_map, read_log
 from parsers._mavlink_dialect import dialect
 from parsers.writers import FlightHistory
 from parsers.writers.tlog import write_tlog
-from pio_inspect.detect import DetectConfig, detect_in_record
+from pio_inspect.detect import DetectConfig, Episode, detect_in_record
 from pio_inspect.events import find_flight_events
 from pio_inspect.identify.saturation import saturation_report
 from pio_inspect.watch import (
@@ -180,17 +181,22 @@ def _slow_history(freq: float = 0.55) -> FlightHistory:
     return FlightHistory(t, {"pitch": pitch, "stick_pitch": stick})
 
 
+def _one_episode_each(path: Path, history: FlightHistory) -> tuple[Episode, list[WatchEvent], Any]:
+    """``history`` written as a tlog at ``path``: its one offline episode, the watcher's events on
+    a replay and the one episode of the watcher's summary."""
+    write_tlog(path, history, rc_every=1)
+    (offline,) = detect_in_record(read_log(path)).episodes
+    events = _replay(path)
+    (live,) = events[-1].data["episodes"]  # type: ignore[misc]
+    return offline, events, live
+
+
 def test_a_slow_pio_is_reported_once_as_offline(tmp_path: Path) -> None:
     """A 0.55 rad/s PIO (the band's low channel; three of its cycles, 34 s, do not fit the 30 s
     main window): the offline analysis finds one episode; the watcher (its slow pass) reports it
     once, confirmed, starting no earlier than the offline start, ending where it ends."""
-    path = tmp_path / "slow.tlog"
-    write_tlog(path, _slow_history(), rc_every=1)
-    (offline,) = detect_in_record(read_log(path)).episodes
+    offline, events, live = _one_episode_each(tmp_path / "slow.tlog", _slow_history())
     assert 0.5 < offline.frequency_rad_s < 0.6
-    events = _replay(path)
-    summary = events[-1].data
-    (live,) = summary["episodes"]  # type: ignore[misc]
     assert live["start_s"] >= round(offline.start_s, 2)  # the summary rounds to 0.01 s
     assert live["start_s"] < offline.end_s
     assert live["end_s"] > offline.start_s
@@ -215,6 +221,49 @@ def test_without_the_slow_pass_the_slow_pio_is_missed(tmp_path: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- rate saturation
+def _drifting_history() -> FlightHistory:
+    """Calm, then from 40 s an oscillation at 1.8 rad/s whose frequency drifts down to 0.6 rad/s
+    over 44-60 s (a smooth step) and stays there to 115 s, then calm to 150 s: the attitude 3.5 deg
+    (grown from nothing over 8 s), the stick leading it by 120 deg as a pilot's would. Its faster
+    start is the band's upper channel, the rest the low channel."""
+    rng = np.random.default_rng(7)
+    t = np.arange(0.0, 150.0, 0.02)
+    stick = 0.01 * rng.standard_normal(t.size)
+    pitch = np.radians(0.1) * rng.standard_normal(t.size)
+    start, stop = 40.0, 115.0
+    x = np.clip((t - start - 4.0) / 16.0, 0.0, 1.0)
+    freq = 1.8 + (0.6 - 1.8) * (3 * x**2 - 2 * x**3)
+    phase = np.cumsum(freq) * 0.02
+    phase -= phase[np.searchsorted(t, start)]
+    inside = (t >= start) & (t < stop)
+    grow = np.clip((t - start) / 8.0, 0.0, 1.0)
+    stick = stick + np.where(inside, 0.25 * grow * np.sin(phase), 0.0)
+    pitch = pitch + np.where(inside, np.radians(3.5) * grow * np.sin(phase - 2 * math.pi / 3), 0.0)
+    return FlightHistory(t, {"pitch": pitch, "stick_pitch": stick})
+
+
+def test_a_pio_slowing_into_the_low_channel_is_one_live_episode(tmp_path: Path) -> None:
+    """A PIO whose frequency drifts from 1.8 to 0.6 rad/s: the offline analysis finds one
+    low-channel episode (it replaces the faster start the upper channel sees). The main window
+    warns of the faster start; that episode stays open while the oscillation slows, until the
+    slow pass takes it over: one live episode, warned within a cycle of the slow oscillation
+    after the offline start (the slow pass alone needs three), its pio_update giving the new
+    frequency, ending where the offline one ends and starting no earlier (to a sample)."""
+    offline, events, live = _one_episode_each(tmp_path / "drift.tlog", _drifting_history())
+    assert 0.5 < offline.frequency_rad_s < 0.7
+    assert events[-1].data["retracted_warnings"] == []
+    assert live["start_s"] >= offline.start_s - 0.03  # the data kept is on a grid of its own
+    assert abs(live["end_s"] - offline.end_s) <= 0.5
+    assert live["frequency_rad_s"] < 1.0
+    (onset,) = _kind(events, "pio_onset")
+    assert onset.data["frequency_rad_s"] > 1.0  # the faster start, as the main window saw it
+    assert offline.start_s < onset.detected_at_s < offline.start_s + 2 * math.pi / 0.6
+    updates = [e for e in _kind(events, "pio_update") if e.data["episode"] == onset.data["episode"]]
+    assert any(e.data["frequency_rad_s"] < 1.0 for e in updates)  # type: ignore[operator]
+    (end,) = _kind(events, "pio_end")
+    assert end.detected_at_s > offline.end_s
+
+
 def _offline_episodes_with_saturation(path: Path) -> tuple[object, tuple[object, ...]]:
     """The offline analysis's two steps: the saturation check on the whole log, then the
     detector with its intervals (what analyse_record does)."""
