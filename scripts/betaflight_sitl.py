@@ -61,6 +61,7 @@ PORT_RC = 9004  # RC channels, to the SITL
 CLI_PORT = 5761  # UART1: MSP and CLI
 MAVLINK_PORT = 5762  # UART2: MAVLink telemetry after configure()
 RC_CHANNELS = 16
+_START_MARK = "--- pio-inspect: starting"
 G_M_S2 = 9.80665
 
 #: CLI commands that make UART2 a MAVLink telemetry port (function bit 9 = 512, telemetry baud
@@ -144,7 +145,7 @@ def sitl_process(binary: Path, workdir: Path) -> Iterator[subprocess.Popen[bytes
     workdir.mkdir(parents=True, exist_ok=True)
     log_path = workdir / "sitl.log"
     with log_path.open("ab") as log:
-        log.write(f"--- pio-inspect: starting {binary} ---\n".encode())
+        log.write(f"{_START_MARK} {binary} ---\n".encode())
         log.flush()
         start = log.tell()
         proc = subprocess.Popen(
@@ -186,15 +187,35 @@ def wait_for_port(
     raise RuntimeError(f"the SITL opened no TCP port {port} in {timeout_s:.0f} s (see {log})")
 
 
-def accepting(port: int, timeout_s: float) -> bool:
-    """Whether the SITL accepts a TCP connection on ``port`` within ``timeout_s`` [s] (the probe
-    connects and closes: to a telemetry port it is a client that reads nothing)."""
+def accepting(port: int, timeout_s: float, log: Path) -> bool:
+    """Whether the SITL accepts a TCP connection on ``port`` within ``timeout_s`` [s].
+
+    The probe connects and closes (to a telemetry port it is a client that reads nothing); this
+    returns once the SITL's log (``log``, from the last start on) says it has seen the probe
+    close. The SITL serves one client per port and closes at once a connection that arrives
+    while it still counts another; a client connecting right after a probe whose close it has
+    not yet handled would be cut off (seen here in 3 of 6 quick connections).
+    """
     end = time.monotonic() + timeout_s
+    uart = f"UART{port - CLI_PORT + 1}"
     while time.monotonic() < end:
         with contextlib.suppress(OSError), socket.create_connection((HOST, port), timeout=1.0):
-            return True
+            break
         time.sleep(0.2)
+    else:
+        return False
+    while time.monotonic() < end:
+        text = _since_last_start(log)
+        if text.count(f"[CLS]{uart}:") >= text.count(f"[NEW]{uart}:") > 0:
+            return True
+        time.sleep(0.05)
     return False
+
+
+def _since_last_start(log: Path) -> str:
+    """The SITL's log from its last start on (:func:`sitl_process` marks each start)."""
+    text = log.read_bytes().decode(errors="replace")
+    return text[text.rfind(_START_MARK) :]
 
 
 def cli(commands: Sequence[str], port: int = CLI_PORT) -> str:
@@ -449,6 +470,77 @@ class Bridge:
             time.sleep(max(0.0, t0 + n * dt - time.monotonic()))
 
 
+class Tap:
+    """A TCP relay in front of the SITL's MAVLink port that keeps every byte it passes on.
+
+    It listens on ``HOST:port`` (0: a free port, then :attr:`port`); when a client (the watcher)
+    connects it connects to the SITL's ``upstream`` port and relays both ways until either side
+    closes. :attr:`chunks` holds what the SITL sent, ``(host time [s], bytes)`` per read, as
+    the client received it: the raw stream, for checking the client's framing against another
+    parser's on the same bytes.
+    """
+
+    def __init__(self, upstream: int = MAVLINK_PORT, port: int = 0) -> None:
+        self.upstream = upstream
+        self.chunks: list[tuple[float, bytes]] = []
+        self._server = socket.create_server((HOST, port))
+        self.port: int = self._server.getsockname()[1]
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self) -> Tap:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._server.close()
+        self._thread.join(10.0)
+
+    def raw(self) -> bytes:
+        """Every byte the SITL sent, in order."""
+        return b"".join(c for _, c in self.chunks)
+
+    def save(self, path: Path) -> None:
+        """Write :attr:`chunks` to ``path``: per read a little-endian float64 host time [s], a
+        uint32 length, the bytes (:func:`load_chunks` reads it)."""
+        with path.open("wb") as out:
+            for t, c in self.chunks:
+                out.write(struct.pack("<dI", t, len(c)) + c)
+
+    def _run(self) -> None:
+        import select
+
+        try:
+            client, _ = self._server.accept()
+        except OSError:
+            return  # closed before anyone connected
+        with client, socket.create_connection((HOST, self.upstream), timeout=5.0) as up:
+            while True:
+                ready, _, _ = select.select([up, client], [], [], 1.0)
+                if up in ready:
+                    data = up.recv(65536)
+                    if not data:
+                        return
+                    self.chunks.append((time.time(), data))
+                    client.sendall(data)
+                if client in ready:
+                    data = client.recv(65536)
+                    if not data:
+                        return
+                    up.sendall(data)
+
+
+def load_chunks(path: Path) -> list[tuple[float, bytes]]:
+    """The reads :meth:`Tap.save` wrote."""
+    blob = path.read_bytes()
+    out: list[tuple[float, bytes]] = []
+    i = 0
+    while i + 12 <= len(blob):
+        t, n = struct.unpack_from("<dI", blob, i)
+        out.append((t, blob[i + 12 : i + 12 + n]))
+        i += 12 + n
+    return out
+
+
 @contextlib.contextmanager
 def flight(
     binary: Path, workdir: Path, pilot: Pilot, attempts: int = 3, arm_within_s: float = 20.0
@@ -462,7 +554,7 @@ def flight(
     """
     for attempt in range(1, attempts + 1):
         with sitl_process(binary, workdir), Bridge(pilot) as bridge:
-            if bridge.armed.wait(arm_within_s) and accepting(MAVLINK_PORT, 5.0):
+            if bridge.armed.wait(arm_within_s) and accepting(MAVLINK_PORT, 5.0, workdir / "sitl.log"):
                 yield bridge
                 return
         if attempt == attempts:

@@ -106,9 +106,9 @@ def _fly_locked(
     work = tmp_path / "sitl"
     BF.configure(BINARY, work, BF.PILOT_SETTINGS.get(pilot, ()))
     rec, events = tmp_path / "rec.tlog", tmp_path / "events.jsonl"
-    cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", f"tcp:{BF.HOST}:{BF.MAVLINK_PORT}"]
-    cmd += ["--json", str(events), "--record", str(rec), "--idle-exit", "5", "--quiet"]
-    with BF.flight(BINARY, work, BF.PILOTS[pilot]) as bridge:  # armed, about to fly
+    with BF.Tap() as tap, BF.flight(BINARY, work, BF.PILOTS[pilot]) as bridge:  # armed
+        cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", f"tcp:{BF.HOST}:{tap.port}"]
+        cmd += ["--json", str(events), "--record", str(rec), "--idle-exit", "5", "--quiet"]
         watch = subprocess.Popen(
             cmd,
             cwd=ROOT,
@@ -124,6 +124,7 @@ def _fly_locked(
     finally:
         if watch.poll() is None:
             watch.kill()
+    tap.save(tmp_path / "raw.bin")  # what the SITL sent, byte for byte
     assert watch.returncode == 0, err
     lines = [json.loads(x) for x in events.read_text().splitlines()]
     return lines, rec, bridge.truth
