@@ -187,13 +187,23 @@ def enum_name(enum: str, value: int) -> str:
 
 
 def mode_name(mav_type: int, autopilot: int, base_mode: int, custom_mode: int) -> str:
-    """A flight mode's name as pymavlink spells it (``"QLOITER"``), from HEARTBEAT fields."""
+    """A flight mode's name as pymavlink spells it (``"QLOITER"``), from HEARTBEAT fields.
+
+    ArduPilot's custom modes by pymavlink's tables. A vehicle that sets no custom mode (no
+    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED in ``base_mode``; Betaflight, a generic autopilot) is named
+    by MAVLink's own MAV_MODE for its flags, without the armed flag: ``"MANUAL"`` (manual input
+    only), ``"STABILIZE"``, ``"GUIDED"``, ``"AUTO"``, ``"TEST"``, ``"PREFLIGHT"``. Anything else is
+    ``"Mode(N)"`` with the custom mode's number, as pymavlink writes a mode it cannot name.
+    """
     mav = dialect()
-    if (
-        autopilot == mav.MAV_AUTOPILOT_ARDUPILOTMEGA
-        and base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-    ):
-        table = import_mavutil().mode_mapping_bynumber(mav_type)
-        if table and custom_mode in table:
-            return str(table[custom_mode])
+    if base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        if autopilot == mav.MAV_AUTOPILOT_ARDUPILOTMEGA:
+            table = import_mavutil().mode_mapping_bynumber(mav_type)
+            if table and custom_mode in table:
+                return str(table[custom_mode])
+    else:
+        entry = mav.enums["MAV_MODE"].get(base_mode & ~mav.MAV_MODE_FLAG_SAFETY_ARMED)
+        name = str(entry.name) if entry is not None else ""
+        if name == "MAV_MODE_PREFLIGHT" or name.endswith("_DISARMED"):
+            return name.removeprefix("MAV_MODE_").removesuffix("_DISARMED")
     return f"Mode({custom_mode})"

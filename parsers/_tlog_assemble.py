@@ -103,6 +103,16 @@ def _pick_system(scan: TlogScan, wanted: int | None, path: str) -> tuple[int, st
     return max(candidates, key=lambda s: (candidates[s], -s)), "the one sending most frames"
 
 
+def _autopilot(hb: MessageTable | None) -> int | None:
+    """The vehicle's MAV_AUTOPILOT, the most common in its own HEARTBEATs (None without one)."""
+    if hb is None or not hb.size:
+        return None
+    own = (hb.fields["type"] != _GCS_TYPE) & (hb.fields["autopilot"] != _AUTOPILOT_INVALID)
+    if not own.any():
+        return None
+    return int(np.bincount(hb.fields["autopilot"][own]).argmax())
+
+
 def _parameters(table: MessageTable | None) -> dict[str, float]:
     params: dict[str, float] = {}
     if table is None:
@@ -548,7 +558,7 @@ def assemble(
     rx, rx_outliers, first_rx = repair_receive_clock(tables)
     timeline = build_timeline(tables, rx)
     params = _parameters(tables.get("PARAM_VALUE"))
-    channels = ardupilot_channels(params)
+    channels = ardupilot_channels(params, _autopilot(tables.get("HEARTBEAT")))
     diagnostics = _ledger(scan, rx_outliers, first_rx)
     b = _Builder(where, tables, rx, timeline, channels, {}, diagnostics)
     _default_signals(b)

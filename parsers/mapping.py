@@ -16,7 +16,10 @@ Two sources, in order of precedence:
 2. ArduPilot's own parameters (:func:`ardupilot_channels`): ``RCMAP_PITCH`` / ``RCMAP_ROLL`` pick the
    stick channels (defaults 2 and 1), ``RCn_MIN/TRIM/MAX/REVERSED`` normalise them, and
    ``SERVOn_FUNCTION`` (``RCn_FUNCTION`` on firmware before 2017) finds the elevator (19) and aileron
-   (4) outputs.
+   (4) outputs. A stick channel without ``RCn_`` parameters is normalised with ArduPilot's defaults
+   (1100 / 1500 / 1900 us), or, where the vehicle's HEARTBEAT names another autopilot (PX4,
+   Betaflight's generic one), with MAVLink's own scale for RC channels (1000 us 0 %, 2000 us
+   100 %, :data:`MAVLINK_STICK_PWM`).
 
 PWM is normalised piecewise about trim: ``(pwm - trim) / (max - trim)`` above trim and
 ``(pwm - trim) / (trim - min)`` below, clipped to [-1, 1], negated when reversed. A PWM of 0 means
@@ -39,6 +42,7 @@ from .record import CANONICAL_SIGNALS, MAX_MOTORS, FloatArray
 __all__ = [
     "AILERON_FUNCTION",
     "ELEVATOR_FUNCTION",
+    "MAVLINK_STICK_PWM",
     "ArduPilotChannels",
     "ChannelMap",
     "PwmRange",
@@ -53,6 +57,7 @@ __all__ = [
 ELEVATOR_FUNCTION = 19
 AILERON_FUNCTION = 4
 _DEFAULT_PWM = (1100.0, 1500.0, 1900.0)
+_AUTOPILOT_ARDUPILOT = 3  # MAV_AUTOPILOT_ARDUPILOTMEGA
 
 UnitName = Literal["deg", "rad", "deg/s", "rad/s", "1", "m/s", "kt", "ft/s"]
 _UNIT_FACTORS: dict[str, tuple[float, str]] = {
@@ -83,6 +88,12 @@ class PwmRange:
     trim_us: float = _DEFAULT_PWM[1]
     max_us: float = _DEFAULT_PWM[2]
     reversed: bool = False
+
+
+#: MAVLink's scale for an RC channel (RC_CHANNELS: 1000 us is 0 %, 2000 us 100 %), centred at
+#: 1500 us: the stick's calibration where no RCn_ parameter gives one and the autopilot is not
+#: ArduPilot (whose defaults are 1100 / 1500 / 1900 us).
+MAVLINK_STICK_PWM = PwmRange(1000.0, 1500.0, 2000.0)
 
 
 def normalise_pwm(pwm_us: FloatArray, cal: PwmRange) -> FloatArray:
@@ -200,6 +211,9 @@ class ArduPilotChannels:
         Calibration per servo output.
     notes
         What was assumed for lack of parameters.
+    rc_default
+        Calibration of an RC channel without parameters: ArduPilot's defaults, or MAVLink's
+        scale (:data:`MAVLINK_STICK_PWM`) for another autopilot.
     """
 
     pitch_rc: int = 2
@@ -209,9 +223,11 @@ class ArduPilotChannels:
     rc: dict[int, PwmRange] = field(default_factory=dict)
     servo: dict[int, PwmRange] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    rc_default: PwmRange = field(default_factory=PwmRange)
 
     def rc_range(self, channel: int) -> PwmRange:
-        return self.rc.get(channel, PwmRange())
+        """The calibration of RC input ``channel`` (:attr:`rc_default` without parameters)."""
+        return self.rc.get(channel, self.rc_default)
 
     def servo_range(self, channel: int) -> PwmRange:
         return self.servo.get(channel, PwmRange())
@@ -234,9 +250,22 @@ def _cal(params: dict[str, float], prefix: str) -> PwmRange | None:
     return PwmRange(lo, trim, hi, reversed_)
 
 
-def ardupilot_channels(params: dict[str, float]) -> ArduPilotChannels:
-    """Work out stick and surface channels from ArduPilot parameters (see module docstring)."""
+def ardupilot_channels(params: dict[str, float], autopilot: int | None = None) -> ArduPilotChannels:
+    """Work out stick and surface channels from ArduPilot parameters (see module docstring).
+
+    Parameters
+    ----------
+    params
+        The parameters received (name -> value).
+    autopilot
+        The vehicle's HEARTBEAT ``autopilot`` (MAV_AUTOPILOT), or None where it is not known: an
+        autopilot other than ArduPilot (3) gets MAVLink's RC scale for channels without ``RCn_``
+        parameters, ArduPilot or an unknown one ArduPilot's defaults.
+    """
     notes: list[str] = []
+    rc_default = PwmRange()
+    if autopilot is not None and autopilot != _AUTOPILOT_ARDUPILOT:
+        rc_default = MAVLINK_STICK_PWM
 
     def rcmap(key: str, default: int) -> int:
         v = params.get(key)
@@ -273,6 +302,7 @@ def ardupilot_channels(params: dict[str, float]) -> ArduPilotChannels:
         rc=rc,
         servo=servo,
         notes=tuple(notes),
+        rc_default=rc_default,
     )
 
 

@@ -337,11 +337,17 @@ class Pilot:
     target_rad: float = math.radians(10.0)
     period_s: float = 8.0
     stick_us: float = 500.0
+    #: True: one step, to ``target_rad`` at half a period, then held (no later step disturbs
+    #: the oscillation that follows).
+    single_step: bool = False
     _seen: list[tuple[float, float]] = field(default_factory=list)
 
     def target(self, t_s: float) -> float:
         """The pitch target [rad] at ``t_s`` [s] into the flight."""
-        return self.target_rad if (t_s // (self.period_s / 2)) % 2 else 0.0
+        steps = t_s // (self.period_s / 2)
+        if self.single_step:
+            return self.target_rad if steps >= 1 else 0.0
+        return self.target_rad if steps % 2 else 0.0
 
     def stick(self, t_s: float, pitch_rad: float) -> float:
         """The pitch channel [us] at ``t_s`` given the pitch now."""
@@ -455,7 +461,8 @@ class Bridge:
                 arming = t > 5.0 and ((t - 5.0) % 2.0 < 1.5 or armed)
                 arm = 2000 if arming or not math.isnan(self.truth.armed_at_s) else 1000
                 throttle = 1500 if flying else 1000
-                stick = self.pilot.stick(t, q.pitch_rad) if flying else 1500.0
+                flown = t - self.truth.armed_at_s - 1.0  # [s] into the flight
+                stick = self.pilot.stick(flown, q.pitch_rad) if flying else 1500.0
                 rc = [1500, round(stick), throttle, 1500, arm] + [1500] * (RC_CHANNELS - 5)
                 if t > 3.0:
                     self._send.sendto(struct.pack(f"<d{RC_CHANNELS}H", now, *rc), (HOST, PORT_RC))

@@ -125,6 +125,15 @@ def _fly_locked(
         if watch.poll() is None:
             watch.kill()
     tap.save(tmp_path / "raw.bin")  # what the SITL sent, byte for byte
+    tr = bridge.truth
+    np.savez(
+        tmp_path / "truth.npz",
+        t_s=tr.t_s,
+        roll_rad=tr.roll_rad,
+        pitch_rad=tr.pitch_rad,
+        stick_us=tr.stick_us,
+        armed_at_s=tr.armed_at_s,
+    )
     assert watch.returncode == 0, err
     lines = [json.loads(x) for x in events.read_text().splitlines()]
     return lines, rec, bridge.truth
@@ -146,16 +155,33 @@ def _pymavlink_frames(rec: Path) -> dict[str, list[tuple[float, object]]]:
     return out
 
 
+def _sent_at(t_rx: np.ndarray, boot_s: np.ndarray) -> np.ndarray:
+    """The host time [s] at which each frame was made: its ``time_boot_ms`` on the host clock.
+
+    The SITL's clock runs at the host's (the bridge keeps it so; the calm test checks the rate),
+    so the two differ by a constant: the least ``receive - boot`` of the session, a frame that
+    came at once. (On connection the SITL's port first sends its backlog, frames made up to
+    several seconds before they arrive; compared by their arrival, they fail against a flight
+    that has moved since.)"""
+    return boot_s + float(np.min(t_rx - boot_s))
+
+
 def _reported_as_fed(
-    t_rx: np.ndarray, value: np.ndarray, truth_t: np.ndarray, truth_v: np.ndarray, tol: float
+    sent: np.ndarray,
+    value: np.ndarray,
+    truth_t: np.ndarray,
+    truth_v: np.ndarray,
+    tol: float,
+    window_s: float = 0.1,
 ) -> np.ndarray:
-    """Per sample received after the bridge began feeding the SITL (the frames before it carry
-    the firmware's attitude at rest, nothing to compare): does its value lie within what the
-    bridge fed during the 0.5 s before it was received (+- ``tol``)?"""
-    fed = t_rx >= truth_t[0] + 0.5
+    """Per frame made after the bridge began feeding the SITL (the frames before it carry the
+    firmware's attitude at rest, nothing to compare): does its value lie within what the bridge
+    fed during the ``window_s`` before it was made (+- ``tol``)? (Measured here the firmware's
+    values match the feed of the last 12 ms.)"""
+    fed = sent >= truth_t[0] + window_s
     ok = np.zeros(int(fed.sum()), dtype=bool)
-    for i, (t, v) in enumerate(zip(t_rx[fed], value[fed], strict=True)):
-        sel = (truth_t >= t - 0.5) & (truth_t <= t)
+    for i, (t, v) in enumerate(zip(sent[fed], value[fed], strict=True)):
+        sel = (truth_t >= t - window_s) & (truth_t <= t + 0.01)
         if sel.any():
             ok[i] = truth_v[sel].min() - tol <= v <= truth_v[sel].max() + tol
     return ok
@@ -185,29 +211,31 @@ def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) ->
     # the firmware reports the attitude the physics fed it (to its 0.1 deg resolution) ...
     tt = np.array(truth.t_s)
     t_rx = np.array([t for t, _ in att])
+    boot = np.array([m.time_boot_ms for _, m in att]) / 1000.0
+    sent = _sent_at(t_rx, boot)
     for axis in ("pitch", "roll"):
         value = np.array([getattr(m, axis) for _, m in att])
         fed = np.array(getattr(truth, f"{axis}_rad"))
-        ok = _reported_as_fed(t_rx, value, tt, fed, math.radians(0.15))
+        ok = _reported_as_fed(sent, value, tt, fed, math.radians(0.15))
         assert ok.size >= 0.8 * t_rx.size, (axis, ok.size, t_rx.size)  # nearly all compared
-        assert ok.mean() > 0.95, (axis, ok.mean())
+        assert ok.mean() > 0.98, (axis, ok.mean())
     flying = tt > tt[0] + truth.armed_at_s + 1.0
     assert np.ptp(np.array(truth.pitch_rad)[flying]) > math.radians(8.0)  # the pilot's steps
     # ... and the sticks it was given: pitch on channel 2, roll (centred) on channel 1 (AETR)
     rc = frames["RC_CHANNELS_RAW"]
     armed = [(t, m) for t, m in rc if m.chan5_raw > 1700]
     assert len(armed) > 10
+    rc_boot = np.array([m.time_boot_ms for _, m in armed]) / 1000.0
     ok = _reported_as_fed(
-        np.array([t for t, _ in armed]),
+        rc_boot + (sent - boot)[0],  # the same clock as ATTITUDE's
         np.array([float(m.chan2_raw) for _, m in armed]),
         tt,
         np.array(truth.stick_us),
         1.0,
     )
-    assert ok.mean() > 0.9, ok.mean()
+    assert ok.mean() > 0.95, ok.mean()
     assert all(m.chan1_raw == 1500 for _, m in armed)
     # the stream clock (time_boot_ms) keeps the host's time
-    boot = np.array([m.time_boot_ms for _, m in att]) / 1000.0
     late = t_rx > t_rx[0] + 5.0  # past the backlog the SITL sends on connection
     rate = np.polyfit(t_rx[late] - t_rx[0], boot[late], 1)[0]
     assert rate == pytest.approx(1.0, abs=0.05)
@@ -333,3 +361,70 @@ def test_the_tlog_reader_takes_no_body_rates_from_a_sender_that_sends_only_zeros
         else:
             assert rec.signals["pitch_rate"].values.tolist() == [0.25] * 30
         assert rec.signals["pitch"].values.size == 30
+
+
+def _heartbeat_and_sticks(autopilot: int, base_mode: int, pitch_us: list[int]) -> list[bytes]:
+    """A HEARTBEAT (quadrotor, ``autopilot``, ``base_mode``, custom mode 1 as Betaflight sends in
+    ACRO), then per stick value an ATTITUDE and an RC_CHANNELS_RAW with it on channel 2."""
+    from pymavlink.dialects.v10 import common as v10
+
+    mav = v10.MAVLink(None, srcSystem=0, srcComponent=200)
+    out = []
+    for i, us in enumerate(pitch_us):
+        out.append(mav.heartbeat_encode(2, autopilot, base_mode, 1, 4).pack(mav))
+        out.append(mav.attitude_encode(500 + 100 * i, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0).pack(mav))
+        rc = (1500, us, 1500, 1500, 2000, 1500, 1500, 1500)
+        out.append(mav.rc_channels_raw_encode(520 + 100 * i, 0, *rc, 255).pack(mav))
+    return out
+
+
+def test_a_betaflight_stick_is_normalised_on_mavlinks_scale_not_ardupilots() -> None:
+    """Betaflight's sticks span 1000-2000 us and its HEARTBEAT names a generic autopilot (0): with
+    no RCn_ parameter the stick is read on MAVLink's own RC scale (RC_CHANNELS: 1000 us is 0 %,
+    2000 us 100 %), so full stick is 1 (ArduPilot's 1100-1900 gave 1.25, clipped to 1, and 0.625
+    at 1750 us); an ArduPilot vehicle (autopilot 3) keeps ArduPilot's defaults, and parameters
+    sent by the vehicle win over either."""
+    sticks = [1000, 1250, 1500, 1750, 2000]
+    bf = _stream(_heartbeat_and_sticks(0, 192, sticks))
+    assert bf.autopilot == 0
+    pwm = np.array([v for _, v in bf.take()[1]])
+    assert pwm.tolist() == sticks
+    assert bf.normalise(pwm).tolist() == [-1.0, -0.5, 0.0, 0.5, 1.0]
+    ap = _stream(_heartbeat_and_sticks(3, 192 | 1, [1100, 1300, 1500, 1700, 1900]))
+    assert ap.normalise(np.array([1100.0, 1300.0, 1500.0, 1700.0, 1900.0])).tolist() == [
+        -1.0, -0.5, 0.0, 0.5, 1.0,
+    ]  # fmt: skip
+    from pymavlink.dialects.v10 import common as v10
+
+    mav = v10.MAVLink(None, srcSystem=0, srcComponent=200)
+    params = [
+        mav.param_value_encode(name.encode(), value, 9, 3, k).pack(mav)
+        for k, (name, value) in enumerate((("RC2_MIN", 988.0), ("RC2_TRIM", 1500.0), ("RC2_MAX", 2012.0)))
+    ]
+    calibrated = _stream(_heartbeat_and_sticks(0, 192, sticks) + params)
+    assert calibrated.normalise(np.array([2012.0, 988.0])).tolist() == [1.0, -1.0]
+
+
+def test_betaflights_modes_are_named_as_mavlink_defines_them(tmp_path: Path) -> None:
+    """Betaflight sets no custom-mode flag; its base mode is one of MAVLink's MAV_MODE values:
+    64 / 192 MANUAL (ACRO: the stick commands a body rate), 80 / 208 STABILIZE (ANGLE, HORIZON).
+    Live and in the tlog reader alike; the episode's mode caveat then knows the pilot closes
+    the attitude loop."""
+    from pio_inspect.detect.modes import stick_commands_attitude
+
+    for base, name in ((64, "MANUAL"), (192, "MANUAL"), (80, "STABILIZE"), (208, "STABILIZE")):
+        stream = _stream(_heartbeat_and_sticks(0, base, [1500] * 3))
+        assert stream.mode == name, (base, stream.mode)
+        assert stick_commands_attitude(name, "pitch") is True
+        path = tmp_path / f"bf{base}.tlog"
+        stamp = 1_700_000_000_000_000
+        frames = _heartbeat_and_sticks(0, base, [1000, 2000, 1500])
+        path.write_bytes(
+            b"".join((stamp + 25_000 * i).to_bytes(8, "big") + f for i, f in enumerate(frames))
+        )
+        rec = read_log(path)
+        assert [e.text for e in rec.events if e.kind == "mode"][:1] == [name]
+        # offline as live: the stick on MAVLink's scale
+        assert rec.signals["stick_pitch"].values.tolist() == [-1.0, 1.0, 0.0]
+    # a custom mode Betaflight does not define through MAVLink stays a number
+    assert _stream(_heartbeat_and_sticks(0, 192 | 1, [1500] * 3)).mode == "Mode(1)"

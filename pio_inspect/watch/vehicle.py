@@ -23,8 +23,11 @@ state is skipped).
 
 The stick is RC_CHANNELS ``chanN_raw`` (RC_CHANNELS_RAW port 0 until an RC_CHANNELS arrives) with
 ``N`` from RCMAP_PITCH / RCMAP_ROLL, kept as raw PWM: the window is normalised when it is analysed,
-with the RCn_MIN / TRIM / MAX / REVERSED parameters received so far (PARAM_VALUE; ArduPilot's
-defaults until then), by :func:`parsers.mapping.normalise_pwm`, the file reader's own rule.
+with the RCn_MIN / TRIM / MAX / REVERSED parameters received so far (PARAM_VALUE), by
+:func:`parsers.mapping.normalise_pwm`, the file reader's own rule. Until a channel's parameters
+arrive, it takes the defaults :func:`parsers.mapping.ardupilot_channels` gives for the autopilot
+named in the vehicle's HEARTBEAT: ArduPilot's 1100 / 1500 / 1900 us, or MAVLink's 1000 / 1500 /
+2000 us for another autopilot (Betaflight, PX4).
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ __all__ = ["EXTRA_SOURCES", "StreamCounts", "VehicleStream", "extra_source"]
 _STEP_BACK_MS = 1000.0
 _RC_UNUSED = 65535
 _GCS_TYPE = 6
+_AUTOPILOT_INVALID = 8  # MAV_AUTOPILOT_INVALID: not a flight controller
 _MODE_CHANGES_KEPT = 256
 _ARMED_FLAG = 128  # MAV_MODE_FLAG_SAFETY_ARMED
 _LANDED_ON_GROUND = 1  # MAV_LANDED_STATE_ON_GROUND
@@ -127,6 +131,8 @@ class VehicleStream:
         self.params: dict[str, float] = {}
         self._params_by_sys: dict[int, dict[str, float]] = {}
         self.channels: ArduPilotChannels = ardupilot_channels({})
+        #: The vehicle's HEARTBEAT ``autopilot`` (MAV_AUTOPILOT), None until one arrives.
+        self.autopilot: int | None = None
         self._motors: dict[int, int] = {}
         self.mode: str | None = None
         self.heartbeat_count = 0
@@ -247,8 +253,7 @@ class VehicleStream:
         if self.system_id is None and name == self._att_message:
             self.system_id = frame.sysid
             self.params = self._params_by_sys.get(frame.sysid, {})
-            self.channels = ardupilot_channels(self.params)
-            self._motors = motor_channels(self.params)
+            self._recalibrate()
         if name == "PARAM_VALUE":
             fields = decode(frame)
             if fields is not None:
@@ -257,8 +262,7 @@ class VehicleStream:
                 store[key] = float(fields["param_value"])
                 if frame.sysid == self.system_id and (key.startswith("RC") or key.startswith("SERVO")):
                     self.params = store
-                    self.channels = ardupilot_channels(store)
-                    self._motors = motor_channels(store)
+                    self._recalibrate()
         if self.system_id is None:
             label = f"{name or message_name(frame.msgid)} from system {frame.sysid}"
             self.pre_vehicle[label] = self.pre_vehicle.get(label, 0) + 1
@@ -295,6 +299,11 @@ class VehicleStream:
                 raw = bytes(fields["text"]).split(b"\0", 1)[0]
                 self.statustext.append((self.last_time_s, raw.decode("utf-8", "replace")))
                 del self.statustext[:-_MODE_CHANGES_KEPT]
+
+    def _recalibrate(self) -> None:
+        """Stick and servo calibration from the parameters and the autopilot known so far."""
+        self.channels = ardupilot_channels(self.params, self.autopilot)
+        self._motors = motor_channels(self.params)
 
     def _addressed(self, frame: Frame) -> bool:
         """A frame from another system addressed to the vehicle (``target`` / ``target_system``)."""
@@ -458,6 +467,10 @@ class VehicleStream:
         if fields is None or fields["type"] == _GCS_TYPE:
             return
         self.heartbeat_count += 1
+        autopilot = int(fields["autopilot"])
+        if autopilot != _AUTOPILOT_INVALID and autopilot != self.autopilot:
+            self.autopilot = autopilot
+            self._recalibrate()
         armed = 1.0 if int(fields["base_mode"]) & _ARMED_FLAG else 0.0
         if not self.arm_changes or self.arm_changes[-1][1] != armed:
             t_arm = self.last_time_s if math.isfinite(self.last_time_s) else 0.0
