@@ -428,3 +428,53 @@ def test_betaflights_modes_are_named_as_mavlink_defines_them(tmp_path: Path) -> 
         assert rec.signals["stick_pitch"].values.tolist() == [-1.0, 1.0, 0.0]
     # a custom mode Betaflight does not define through MAVLink stays a number
     assert _stream(_heartbeat_and_sticks(0, 192 | 1, [1500] * 3)).mode == "Mode(1)"
+
+
+# ------------------------------------------------------------------ framing on Betaflight's bytes
+#: The backlog Betaflight 4.6's SITL sent on a TCP connection (its firmware's bytes, recorded by
+#: the test's Tap), from a cut inside a VFR_HUD frame whose checksum's low byte is 0xFE: as the
+#: port sends it when the connection opens in the middle of that frame.
+BACKLOG = ROOT / "tests" / "data" / "betaflight_backlog_cut.bin"
+
+
+def test_the_rest_of_a_frame_at_a_streams_start_is_not_a_bad_checksum() -> None:
+    """A byte stream opens mid-frame: Betaflight's port sends its buffer from wherever it begins.
+    Here the fragment ends in that VFR_HUD's checksum 0xFE 0xF1, which reads as a MAVLink 1 start
+    with a 241-byte payload: its checksum fails, as it does for pymavlink's parser (a BAD_DATA
+    other than a bad prefix) on the same bytes. The watcher counts the fragment as garbage, not
+    as a bad checksum (the new-user run's "1 bad checksum" on a calm flight), keeps every whole
+    frame behind it, and a real bad checksum after the first valid frame is still counted."""
+    from pymavlink.dialects.v10 import common as v10
+
+    data = BACKLOG.read_bytes()
+    assert data[23:25] == b"\xfe\xf1"  # the fragment's last two bytes: the false start
+    sp = FrameSplitter()
+    frames = sp.feed(data)
+    assert sp.counts.bad_checksum == 0
+    assert sp.counts.unknown_id == 0
+    assert sp.counts.garbage_bytes == 25
+    assert sum(len(f.raw) for f in frames) + 25 == len(data)  # every other byte is a whole frame
+    # pymavlink rejects the false start too, and from the first whole frame on reads the same frames
+    mav = v10.MAVLink(None)
+    mav.robust_parsing = True
+    reasons = [m.reason for m in (mav.parse_char(bytes([b])) for b in data) if m is not None
+               and m.get_type() == "BAD_DATA"]  # fmt: skip
+    assert any("prefix" not in r.lower() for r in reasons), reasons
+    mav = v10.MAVLink(None)
+    again = [m.get_msgbuf() for m in mav.parse_buffer(data[25:]) or []]
+    assert [bytes(b) for b in again] == [f.raw for f in frames]
+    # as the watcher reads a socket: in pieces
+    sp = FrameSplitter()
+    pieces = [f for i in range(0, len(data), 7) for f in sp.feed(data[i : i + 7])]
+    assert [f.raw for f in pieces] == [f.raw for f in frames]
+    assert sp.counts.bad_checksum == 0
+    # once in step, a damaged frame is counted as before
+    damaged = bytearray(frames[3].raw)
+    damaged[8] ^= 0x01
+    sp = FrameSplitter()
+    sp.feed(data + bytes(damaged) + frames[4].raw)
+    assert sp.counts.bad_checksum == 1
+    # a datagram has no earlier part: a bad candidate in it is a bad checksum from the start
+    sp = FrameSplitter()
+    sp.feed(bytes(damaged), datagram=True)
+    assert sp.counts.bad_checksum == 1

@@ -9,6 +9,13 @@ checked and is treated the same way (its start byte skipped), so that noise whic
 like a header never swallows the real frame behind it. On a datagram link, a frame cut off at the end of a datagram is dropped (counted as
 truncated) rather than joined to the next datagram.
 
+On a byte stream (TCP, a serial port) the first bytes are usually the rest of a frame the sender
+was sending when the link opened: a port's backlog begins wherever the sender's buffer does.
+Until the first valid frame such bytes are counted as garbage only, not as a bad checksum or an
+unknown id, even where a byte of them (a checksum byte of 0xFE, say) looks like a start marker
+and the candidate behind it fails its checksum. Measured on Betaflight's TCP port, 2.9% of cut
+points in its stream do that; pymavlink's parser rejects the same candidates.
+
 :func:`decode` unpacks the payload of a message the watcher reads with pymavlink's own ``struct``
 layout of the ardupilotmega dialect (MAVLink 2 payloads lose their trailing zero bytes and MAVLink 1
 frames lack the extension fields: both are zero-padded first).
@@ -96,10 +103,11 @@ class FrameCounts:
     garbage_bytes
         Bytes skipped because no valid frame started there.
     bad_checksum
-        Candidate frames whose checksum was wrong (each also skipped as garbage).
+        Candidate frames whose checksum was wrong (each also skipped as garbage); on a byte
+        stream, from its first valid frame on (see the module docstring).
     unknown_id
         Candidate frames of message ids the dialect does not know (unchecked; their start byte
-        skipped as garbage).
+        skipped as garbage); on a byte stream, from its first valid frame on.
     truncated
         Frames cut off at the end of a datagram.
     """
@@ -132,6 +140,9 @@ class FrameSplitter:
         self._buf = bytearray()
         self._extra = crc_extra_table().tolist()
         self.counts = FrameCounts()
+        #: False until the first valid frame: on a byte stream the bytes before it are the rest of
+        #: a frame sent before the link opened.
+        self._in_step = False
 
     def feed(self, data: bytes, *, datagram: bool = False) -> list[Frame]:
         """Add ``data``; return the frames completed by it, in order.
@@ -172,14 +183,14 @@ class FrameSplitter:
                 break
             extra = self._extra[msgid] if msgid < len(self._extra) else -1
             if extra < 0:  # cannot be checked: most likely noise that looks like a header
-                counts.unknown_id += 1
+                counts.unknown_id += int(datagram or self._in_step)
                 counts.garbage_bytes += 1
                 pos += 1
                 continue
             crc_end = pos + head + plen
             crc = buf[crc_end] | (buf[crc_end + 1] << 8)
             if x25(bytes(buf[pos + 1 : crc_end]), extra) != crc:
-                counts.bad_checksum += 1
+                counts.bad_checksum += int(datagram or self._in_step)
                 counts.garbage_bytes += 1
                 pos += 1
                 continue
@@ -189,6 +200,7 @@ class FrameSplitter:
             else:
                 out.append(Frame(msgid, raw[5], raw[6], raw[4], 2, raw[10 : 10 + plen], raw))
             counts.frames += 1
+            self._in_step = True
             pos += length
         rest = n - pos
         if datagram and rest:
