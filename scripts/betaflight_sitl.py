@@ -363,7 +363,10 @@ class Pilot:
 PILOTS = {
     "delayed": Pilot(gain=4.0, delay_s=0.7, max_deflection=0.08),
     "calm": Pilot(gain=0.6, delay_s=0.3),
-    "pio": Pilot(gain=4.0, delay_s=0.6, max_deflection=0.1),
+    # one step, then held: a steady oscillation at about 1.2 rad/s (20 ATTITUDE and 13 stick
+    # samples a cycle at this SITL's telemetry rates); with a step every 4 s and a 0.6 s delay
+    # its frequency wandered from 0.9 to 1.9 rad/s from one 10 s stretch to the next
+    "pio": Pilot(gain=4.0, delay_s=0.9, max_deflection=0.06, single_step=True),
 }
 #: Firmware settings a pilot's session adds to :data:`CONFIG_COMMANDS`. ``pio`` flies a
 #: sluggish command path: Betaflight's RC smoothing at a 1 Hz cutoff (its setpoint filter, a

@@ -20,6 +20,7 @@ import importlib.util
 import json
 import math
 import os
+import socket
 import subprocess
 import sys
 import time
@@ -81,13 +82,16 @@ def _time_limit() -> Iterator[None]:
 
 
 def _fly(
-    tmp_path: Path, pilot: str, flight_s: float = FLIGHT_S
+    tmp_path: Path, pilot: str, flight_s: float = FLIGHT_S, via_mavproxy: bool = False
 ) -> tuple[list[dict[str, object]], Path, object]:
-    """Configure and fly the SITL for FLIGHT_S with the named pilot while the watcher reads its
-    MAVLink; the watcher's events, its recording and what the bridge fed the SITL."""
+    """Configure and fly the SITL for ``flight_s`` with the named pilot while the watcher reads
+    its MAVLink (over ``tcp:``, or with ``via_mavproxy`` on ``udpin:`` behind MAVProxy); the
+    watcher's events, its recording and what the bridge fed the SITL. Also kept in
+    ``tmp_path``: the SITL's raw bytes (``raw.bin``, :func:`BF.load_chunks`) and the truth
+    (``truth.npz``)."""
     assert BINARY is not None
     with _one_sitl_at_a_time():
-        return _fly_locked(tmp_path, pilot, flight_s)
+        return _fly_locked(tmp_path, pilot, flight_s, via_mavproxy)
 
 
 @contextlib.contextmanager
@@ -99,31 +103,50 @@ def _one_sitl_at_a_time() -> Iterator[None]:
         yield
 
 
+def _udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((BF.HOST, 0))
+        return int(s.getsockname()[1])
+
+
 def _fly_locked(
-    tmp_path: Path, pilot: str, flight_s: float
+    tmp_path: Path, pilot: str, flight_s: float, via_mavproxy: bool
 ) -> tuple[list[dict[str, object]], Path, object]:
     assert BINARY is not None
     work = tmp_path / "sitl"
     BF.configure(BINARY, work, BF.PILOT_SETTINGS.get(pilot, ()))
     rec, events = tmp_path / "rec.tlog", tmp_path / "events.jsonl"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proxy: subprocess.Popen[bytes] | None = None
     with BF.Tap() as tap, BF.flight(BINARY, work, BF.PILOTS[pilot]) as bridge:  # armed
-        cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", f"tcp:{BF.HOST}:{tap.port}"]
+        udp = _udp_port()
+        link = f"udpin:{BF.HOST}:{udp}" if via_mavproxy else f"tcp:{BF.HOST}:{tap.port}"
+        cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", link]
         cmd += ["--json", str(events), "--record", str(rec), "--idle-exit", "5", "--quiet"]
         watch = subprocess.Popen(
-            cmd,
-            cwd=ROOT,
-            env={**os.environ, "PYTHONPATH": str(ROOT)},
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
+            cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
         )
+        if via_mavproxy:  # MAVProxy reads the SITL's TCP port and relays to the watcher's udpin
+            proxy = subprocess.Popen(
+                [
+                    sys.executable, "-m", "MAVProxy.mavproxy",
+                    f"--master=tcp:{BF.HOST}:{tap.port}", f"--out=udpout:{BF.HOST}:{udp}",
+                    "--daemon", "--non-interactive", "--default-modules=",
+                    f"--state-basedir={tmp_path}", f"--logfile={tmp_path / 'mavproxy.tlog'}",
+                ],
+                cwd=tmp_path,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )  # fmt: skip
         time.sleep(flight_s)
-    # the SITL is gone: the watcher sees the connection close and ends
+    # the SITL is gone: the watcher sees the connection close (tcp:) or the silence (udpin:)
     try:
         _, err = watch.communicate(timeout=60)
     finally:
-        if watch.poll() is None:
-            watch.kill()
+        for proc in (watch, proxy):
+            if proc is not None and proc.poll() is None:
+                proc.terminate()
+                proc.wait(timeout=20)
     tap.save(tmp_path / "raw.bin")  # what the SITL sent, byte for byte
     tr = bridge.truth
     np.savez(
@@ -187,6 +210,43 @@ def _reported_as_fed(
     return ok
 
 
+def _assert_reports_the_fed_flight(
+    att: list[tuple[float, object]], rc: list[tuple[float, object]], truth: object
+) -> None:
+    """ATTITUDE and RC_CHANNELS_RAW (receive time [s], message), as pymavlink reads a recording,
+    against what the bridge fed the SITL."""
+    t_rx = np.array([t for t, _ in att])
+    # the firmware reports the attitude the physics fed it (to its 0.1 deg resolution) ...
+    tt = np.array(truth.t_s)  # type: ignore[attr-defined]
+    boot = np.array([m.time_boot_ms for _, m in att]) / 1000.0
+    sent = _sent_at(t_rx, boot)
+    for axis in ("pitch", "roll"):
+        value = np.array([getattr(m, axis) for _, m in att])
+        fed = np.array(getattr(truth, f"{axis}_rad"))
+        ok = _reported_as_fed(sent, value, tt, fed, math.radians(0.15))
+        assert ok.size >= 0.8 * t_rx.size, (axis, ok.size, t_rx.size)  # nearly all compared
+        assert ok.mean() > 0.98, (axis, ok.mean())
+    flying = tt > tt[0] + truth.armed_at_s + 1.0
+    assert np.ptp(np.array(truth.pitch_rad)[flying]) > math.radians(8.0)  # the pilot's steps
+    # ... and the sticks it was given: pitch on channel 2, roll (centred) on channel 1 (AETR)
+    armed = [(t, m) for t, m in rc if m.chan5_raw > 1700]
+    assert len(armed) > 10
+    rc_boot = np.array([m.time_boot_ms for _, m in armed]) / 1000.0
+    ok = _reported_as_fed(
+        rc_boot + (sent - boot)[0],  # the same clock as ATTITUDE's
+        np.array([float(m.chan2_raw) for _, m in armed]),
+        tt,
+        np.array(truth.stick_us),
+        1.0,
+    )
+    assert ok.mean() > 0.95, ok.mean()
+    assert all(m.chan1_raw == 1500 for _, m in armed)
+    # the stream clock (time_boot_ms) keeps the host's time
+    late = t_rx > t_rx[0] + 5.0  # past the backlog the SITL sends on connection
+    rate = np.polyfit(t_rx[late] - t_rx[0], boot[late], 1)[0]
+    assert rate == pytest.approx(1.0, abs=0.05)
+
+
 @needs_sitl
 def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) -> None:
     lines, rec, truth = _fly(tmp_path, "calm")
@@ -208,37 +268,7 @@ def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) ->
     assert len(att) == messages["ATTITUDE"] >= 2.0 * FLIGHT_S * 0.8  # >= 2 Hz on a busy host
     assert all(m.get_srcComponent() == 200 for _, m in att)  # Betaflight's component id
 
-    # the firmware reports the attitude the physics fed it (to its 0.1 deg resolution) ...
-    tt = np.array(truth.t_s)
-    t_rx = np.array([t for t, _ in att])
-    boot = np.array([m.time_boot_ms for _, m in att]) / 1000.0
-    sent = _sent_at(t_rx, boot)
-    for axis in ("pitch", "roll"):
-        value = np.array([getattr(m, axis) for _, m in att])
-        fed = np.array(getattr(truth, f"{axis}_rad"))
-        ok = _reported_as_fed(sent, value, tt, fed, math.radians(0.15))
-        assert ok.size >= 0.8 * t_rx.size, (axis, ok.size, t_rx.size)  # nearly all compared
-        assert ok.mean() > 0.98, (axis, ok.mean())
-    flying = tt > tt[0] + truth.armed_at_s + 1.0
-    assert np.ptp(np.array(truth.pitch_rad)[flying]) > math.radians(8.0)  # the pilot's steps
-    # ... and the sticks it was given: pitch on channel 2, roll (centred) on channel 1 (AETR)
-    rc = frames["RC_CHANNELS_RAW"]
-    armed = [(t, m) for t, m in rc if m.chan5_raw > 1700]
-    assert len(armed) > 10
-    rc_boot = np.array([m.time_boot_ms for _, m in armed]) / 1000.0
-    ok = _reported_as_fed(
-        rc_boot + (sent - boot)[0],  # the same clock as ATTITUDE's
-        np.array([float(m.chan2_raw) for _, m in armed]),
-        tt,
-        np.array(truth.stick_us),
-        1.0,
-    )
-    assert ok.mean() > 0.95, ok.mean()
-    assert all(m.chan1_raw == 1500 for _, m in armed)
-    # the stream clock (time_boot_ms) keeps the host's time
-    late = t_rx > t_rx[0] + 5.0  # past the backlog the SITL sends on connection
-    rate = np.polyfit(t_rx[late] - t_rx[0], boot[late], 1)[0]
-    assert rate == pytest.approx(1.0, abs=0.05)
+    _assert_reports_the_fed_flight(att, frames["RC_CHANNELS_RAW"], truth)
 
     # a calm flight is not warned of, live or offline
     assert not [e for e in lines if e["event"] in ("pio_onset", "pio_update", "pio_end")]
@@ -246,48 +276,97 @@ def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) ->
     assert not detect_in_record(read_log(rec)).episodes
 
 
-def _truth_oscillation(truth: object, t0: float, t1: float) -> tuple[float, float]:
-    """The fed flight's oscillation between host times ``t0`` and ``t1`` [s]: the pitch's
-    strongest frequency from 1 to 10 rad/s [rad/s] (the target's 8 s steps lie below 1) and the
-    pitch's phase against the stick there [deg], the stick taken nose-up positive."""
+def _truth_oscillation(truth: object, t0: float, t1: float) -> tuple[np.ndarray, float]:
+    """The fed flight's oscillation between host times ``t0`` and ``t1`` [s]: the frequency of
+    each of the pitch's cycles [rad/s] (between its upward crossings of its mean) and the pitch's
+    phase against the stick at their median frequency [deg] (least-squares sines; the stick taken
+    nose-up positive).
+
+    (The reference was once the strongest bin of an FFT over the episode, whose bins are
+    2 pi / T apart: 1.2 rad/s for a 5 s episode, so a flight at 1.6 rad/s could read 1.2.)"""
     t = np.array(truth.t_s)  # type: ignore[attr-defined]
-    grid = np.arange(max(t0, t[0]), min(t1, t[-1]), 0.02)
+    grid = np.arange(max(t0, t[0]), min(t1, t[-1]), 0.01)
     pitch = np.interp(grid, t, np.array(truth.pitch_rad))  # type: ignore[attr-defined]
     stick = -np.interp(grid, t, np.array(truth.stick_us))  # type: ignore[attr-defined]
-    window = np.hanning(grid.size)
-    fp = np.fft.rfft((pitch - pitch.mean()) * window)
-    fs = np.fft.rfft((stick - stick.mean()) * window)
-    w = np.fft.rfftfreq(grid.size, 0.02) * 2 * math.pi
-    k = int(np.argmax(np.abs(fp) * ((w > 1.0) & (w < 10.0))))
-    return float(w[k]), float(np.degrees(np.angle(fp[k] / fs[k])))
+    x = pitch - pitch.mean()
+    up = grid[1:][(x[:-1] < 0) & (x[1:] >= 0)]
+    w = 2.0 * math.pi / np.diff(up)
+    basis = np.column_stack(
+        [np.sin(np.median(w) * grid), np.cos(np.median(w) * grid), np.ones_like(grid)]
+    )
+    (ps, pc, _), (ss, sc, _) = (np.linalg.lstsq(basis, y, rcond=None)[0] for y in (pitch, stick))
+    return w, float(np.degrees(np.angle(complex(ps, pc) / complex(ss, sc))))
 
 
 @needs_sitl
 def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_path: Path) -> None:
-    """The ``pio`` pilot (high gain, 0.6 s delay) on Betaflight with its RC smoothing at 1 Hz:
-    the attitude lags the stick by more than 100 deg (measured on what the bridge fed the SITL)
-    and the loop oscillates; the watcher warns of it at that frequency and phase, and the
-    recording analyses to the same episode."""
-    lines, rec, truth = _fly(tmp_path, "pio", 45.0)
+    """The ``pio`` pilot (a high gain on a 0.9 s delay, the stick limited to 6 %) takes one pitch
+    step on Betaflight with its RC smoothing at 1 Hz, then holds: the loop settles into a steady
+    oscillation (about 1.2 rad/s, measured on what the bridge fed the SITL; 13 stick and 20
+    attitude samples a cycle at this host's telemetry rates) with the attitude lagging the stick
+    by more than 100 deg. The watcher warns of it at that frequency and phase, and the recording
+    analyses to the same episode at the same frequency (the issue's own criterion)."""
+    lines, rec, truth = _fly(tmp_path, "pio", 50.0)
     assert not math.isnan(truth.armed_at_s), "the SITL never armed"
     onsets = [e for e in lines if e["event"] == "pio_onset"]
     assert onsets, [e["event"] for e in lines]
     summary = lines[-1]
     assert summary["pio"] is True
+    assert summary["frames"]["bad_checksum"] == 0
     episodes = summary["episodes"]
     live = max(episodes, key=lambda e: e["end_s"] - e["start_s"])
+    assert live["end_s"] - live["start_s"] > 15.0  # the oscillation lasts to the flight's end
     # the fed flight over the live episode (the stream clock's 0 is the first ATTITUDE's arrival)
     t_first = _pymavlink_frames(rec)["ATTITUDE"][0][0]
-    truth_w, truth_phase = _truth_oscillation(truth, t_first + live["start_s"], t_first + live["end_s"])
+    w, truth_phase = _truth_oscillation(truth, t_first + live["start_s"], t_first + live["end_s"])
+    truth_w = float(np.median(w))
+    assert w.size >= 3
+    assert np.all(np.abs(w / truth_w - 1.0) < 0.25), w  # a steady oscillation, cycle by cycle
+    assert 0.8 < truth_w < 1.8, truth_w  # within what 2 Hz of stick resolves
     assert -180.0 < truth_phase < -100.0, truth_phase  # a PIO by the detector's phase rule
-    assert live["frequency_rad_s"] == pytest.approx(truth_w, rel=0.3), (truth_w, live)
-    assert live["phase_deg"] == pytest.approx(truth_phase, abs=30.0), (truth_phase, live)
+    assert live["frequency_rad_s"] == pytest.approx(truth_w, rel=0.15), (truth_w, live)
+    assert live["phase_deg"] == pytest.approx(truth_phase, abs=20.0), (truth_phase, live)
     assert onsets[0]["detected_at_s"] < live["end_s"]  # warned while it lasted
     offline = detect_in_record(read_log(rec)).episodes
     assert len(offline) == len(episodes), (offline, episodes)
     for off, ep in zip(offline, episodes, strict=True):
         assert off.start_s == pytest.approx(ep["start_s"], abs=1.0)
         assert off.end_s == pytest.approx(ep["end_s"], abs=1.0)
+        assert off.frequency_rad_s == pytest.approx(ep["frequency_rad_s"], rel=0.05)
+
+
+@needs_sitl
+@pytest.mark.skipif(importlib.util.find_spec("MAVProxy") is None, reason="MAVProxy not installed")
+def test_watch_udpin_reads_betaflight_relayed_by_mavproxy(tmp_path: Path) -> None:
+    """``watch udpin:`` against a real sender: MAVProxy reads Betaflight's TCP port
+    (``--master=tcp:``) and relays to ``--out=udpout:`` where the watcher listens. Every frame
+    arrives checked, the vehicle is Betaflight's system 0, the attitude and stick are what the
+    bridge fed the SITL, and every ATTITUDE in MAVProxy's own log of what it received from the
+    SITL reached the watcher (MAVProxy's own ground-station HEARTBEATs, system 255, go to the
+    SITL only, not to its ``--out``)."""
+    from pymavlink import mavutil
+
+    lines, rec, truth = _fly(tmp_path, "calm", via_mavproxy=True)
+    assert not math.isnan(truth.armed_at_s), "the SITL never armed"
+    summary = lines[-1]
+    assert summary["event"] == "summary"
+    assert lines[0]["text"].startswith("listening on udpin:")
+    assert summary["system_id"] == 0
+    assert summary["frames"]["bad_checksum"] == 0
+    assert summary["frames"]["truncated"] == 0
+    frames = _pymavlink_frames(rec)
+    att = frames["ATTITUDE"]
+    assert len(att) >= 2.0 * (FLIGHT_S - 10.0)  # MAVProxy takes seconds to start relaying
+    _assert_reports_the_fed_flight(att, frames["RC_CHANNELS_RAW"], truth)
+    relayed = []
+    log = mavutil.mavlink_connection(str(tmp_path / "mavproxy.tlog"))
+    while (msg := log.recv_match(type="ATTITUDE")) is not None:
+        if msg.get_srcSystem() == 0:
+            relayed.append(msg.time_boot_ms)
+    assert len(relayed) > 0.8 * len(att)
+    assert set(relayed) <= {m.time_boot_ms for _, m in att}
+    assert summary["pio"] is False
+    assert not detect_in_record(read_log(rec)).episodes
 
 
 # --------------------------------------------------------------- what Betaflight's telemetry is like
@@ -399,7 +478,9 @@ def test_a_betaflight_stick_is_normalised_on_mavlinks_scale_not_ardupilots() -> 
     mav = v10.MAVLink(None, srcSystem=0, srcComponent=200)
     params = [
         mav.param_value_encode(name.encode(), value, 9, 3, k).pack(mav)
-        for k, (name, value) in enumerate((("RC2_MIN", 988.0), ("RC2_TRIM", 1500.0), ("RC2_MAX", 2012.0)))
+        for k, (name, value) in enumerate(
+            (("RC2_MIN", 988.0), ("RC2_TRIM", 1500.0), ("RC2_MAX", 2012.0))
+        )
     ]
     calibrated = _stream(_heartbeat_and_sticks(0, 192, sticks) + params)
     assert calibrated.normalise(np.array([2012.0, 988.0])).tolist() == [1.0, -1.0]
