@@ -109,6 +109,16 @@ def _udp_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _wait_until_listening(events: Path, watch: subprocess.Popen[str], timeout_s: float = 60.0) -> None:
+    """Until the watcher's first event (``listening``) is written: its port is open."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end and watch.poll() is None:
+        if events.exists() and b"listening" in events.read_bytes():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"the watcher did not open its port in {timeout_s:.0f} s")
+
+
 def _fly_locked(
     tmp_path: Path, pilot: str, flight_s: float, via_mavproxy: bool
 ) -> tuple[list[dict[str, object]], Path, object]:
@@ -127,6 +137,7 @@ def _fly_locked(
             cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
         )
         if via_mavproxy:  # MAVProxy reads the SITL's TCP port and relays to the watcher's udpin
+            _wait_until_listening(events, watch)  # (what MAVProxy relays before is lost)
             proxy = subprocess.Popen(
                 [
                     sys.executable, "-m", "MAVProxy.mavproxy",
