@@ -189,6 +189,27 @@ def _pymavlink_frames(rec: Path) -> dict[str, list[tuple[float, object]]]:
     return out
 
 
+def _assert_framed_as_pymavlink_frames(tmp_path: Path, rec: Path) -> None:
+    """The watcher's framing of the SITL's raw bytes (``raw.bin``, kept by the Tap) against
+    pymavlink's parser on the same bytes: from the watcher's first frame on, pymavlink finds
+    exactly the frames the watcher recorded, byte for byte (a frame the firmware damaged, or one
+    the watcher split wrongly, would differ); the bytes before it are the rest of a frame."""
+    from pymavlink import mavutil
+    from pymavlink.dialects.v10 import common as v10
+
+    raw = b"".join(c for _, c in BF.load_chunks(tmp_path / "raw.bin"))
+    log = mavutil.mavlink_connection(str(rec))
+    recorded = []
+    while (msg := log.recv_match()) is not None:
+        if msg.get_type() != "BAD_DATA":
+            recorded.append(bytes(msg.get_msgbuf()))
+    start = raw.find(recorded[0])
+    assert 0 <= start < 64, start  # at most the rest of one frame before it
+    mav = v10.MAVLink(None)
+    parsed = [bytes(m.get_msgbuf()) for m in mav.parse_buffer(raw[start:]) or []]
+    assert parsed == recorded, (len(parsed), len(recorded))
+
+
 def _sent_at(t_rx: np.ndarray, boot_s: np.ndarray) -> np.ndarray:
     """The host time [s] at which each frame was made: its ``time_boot_ms`` on the host clock.
 
@@ -275,6 +296,7 @@ def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) ->
     # the recording holds what was received, frame for frame, as pymavlink reads it
     frames = _pymavlink_frames(rec)
     assert summary["recorded_frames"] == summary["frames"]["frames"] == len(frames["system 0"])
+    _assert_framed_as_pymavlink_frames(tmp_path, rec)
     att = frames["ATTITUDE"]
     assert len(att) == messages["ATTITUDE"] >= 2.0 * FLIGHT_S * 0.8  # >= 2 Hz on a busy host
     assert all(m.get_srcComponent() == 200 for _, m in att)  # Betaflight's component id
@@ -324,6 +346,7 @@ def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_pat
     summary = lines[-1]
     assert summary["pio"] is True
     assert summary["frames"]["bad_checksum"] == 0
+    _assert_framed_as_pymavlink_frames(tmp_path, rec)
     episodes = summary["episodes"]
     live = max(episodes, key=lambda e: e["end_s"] - e["start_s"])
     assert live["end_s"] - live["start_s"] > 15.0  # the oscillation lasts to the flight's end
