@@ -61,6 +61,8 @@ PORT_RC = 9004  # RC channels, to the SITL
 CLI_PORT = 5761  # UART1: MSP and CLI
 MAVLINK_PORT = 5762  # UART2: MAVLink telemetry after configure()
 RC_CHANNELS = 16
+#: A gap in the bridge's steps longer than this is a stall of the host [s] (:class:`Truth`).
+STALL_S = 0.05
 _START_MARK = "--- pio-inspect: starting"
 G_M_S2 = 9.80665
 
@@ -394,6 +396,11 @@ class Truth:
     motors: list[tuple[float, ...]] = field(default_factory=list)
     armed_at_s: float = math.nan
     disarmed_at_s: float = math.inf
+    #: When the SITL armed, on the host's clock (``time.time()``) [s].
+    armed_wall_s: float = math.nan
+    #: (host time [s], how long [s]) of each stretch in which the host did not run the bridge for
+    #: more than :data:`STALL_S`: no state reached the SITL, and the physics paused.
+    stalls: list[tuple[float, float]] = field(default_factory=list)
 
 
 class Bridge:
@@ -440,6 +447,7 @@ class Bridge:
             armed = motors[0] > 0.0  # disarmed, the SITL's motor outputs are 0
             if armed and math.isnan(self.truth.armed_at_s):
                 self.truth.armed_at_s = t
+                self.truth.armed_wall_s = time.time()
                 self.armed.set()
             if not armed and not math.isnan(self.truth.armed_at_s):
                 self.truth.disarmed_at_s = min(self.truth.disarmed_at_s, t)
@@ -477,6 +485,14 @@ class Bridge:
                 tr.stick_us.append(stick)
                 tr.motors.append(motors)
             n += 1
+            behind = time.monotonic() - (t0 + n * dt)
+            if behind > STALL_S:
+                # the host did not run this thread (seen for up to 2.4 s at a load of 12 on two
+                # cores): replaying the missed steps at once would push the physics through
+                # them with the motors of before the stall, hundreds of steps in a few ms (the
+                # pitch then ran into its +-69 deg limits); the physics pauses instead
+                self.truth.stalls.append((time.time(), behind))
+                t0 += behind
             time.sleep(max(0.0, t0 + n * dt - time.monotonic()))
 
 

@@ -39,7 +39,9 @@ from pio_inspect.watch.vehicle import VehicleStream
 
 ROOT = Path(__file__).resolve().parents[1]
 FLIGHT_S = 40.0
-TEST_TIMEOUT_S = 200
+#: The most the host may stall the physics bridge in a PIO flight before it is flown again [s].
+MAX_STALL_S = 0.25
+TEST_TIMEOUT_S = 400  # a PIO flight the host stalled is flown again
 
 
 def _script() -> ModuleType:
@@ -167,6 +169,8 @@ def _fly_locked(
         pitch_rad=tr.pitch_rad,
         stick_us=tr.stick_us,
         armed_at_s=tr.armed_at_s,
+        armed_wall_s=tr.armed_wall_s,
+        stalls=np.array(tr.stalls, dtype=float).reshape(-1, 2),
     )
     assert watch.returncode == 0, err
     lines = [json.loads(x) for x in events.read_text().splitlines()]
@@ -236,9 +240,12 @@ def _reported_as_fed(
     fed = sent >= truth_t[0] + window_s
     ok = np.zeros(int(fed.sum()), dtype=bool)
     for i, (t, v) in enumerate(zip(sent[fed], value[fed], strict=True)):
-        sel = (truth_t >= t - window_s) & (truth_t <= t + 0.01)
-        if sel.any():
-            ok[i] = truth_v[sel].min() - tol <= v <= truth_v[sel].max() + tol
+        # from the value in force at the window's start (the bridge may have stalled: no new
+        # state then) to the last one fed before the frame was made
+        lo = max(int(np.searchsorted(truth_t, t - window_s, side="right")) - 1, 0)
+        hi = int(np.searchsorted(truth_t, t + 0.01, side="right"))
+        seen = truth_v[lo:hi]
+        ok[i] = seen.min() - tol <= v <= seen.max() + tol
     return ok
 
 
@@ -339,14 +346,22 @@ def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_pat
     attitude samples a cycle at this host's telemetry rates) with the attitude lagging the stick
     by more than 100 deg. The watcher warns of it at that frequency and phase, and the recording
     analyses to the same episode at the same frequency (the issue's own criterion)."""
-    lines, rec, truth = _fly(tmp_path, "pio", 50.0)
+    for attempt in (1, 2):
+        flight_dir = tmp_path / f"flight{attempt}"
+        flight_dir.mkdir()
+        lines, rec, truth = _fly(flight_dir, "pio", 50.0)
+        stalled = sum(gap for t, gap in truth.stalls if t > truth.armed_wall_s)
+        if stalled < MAX_STALL_S:
+            break
+        # the host did not run the physics for a while: not the flight this test is about (the
+        # SITL's controller ran on a frozen state meanwhile); flown again once, then judged
     assert not math.isnan(truth.armed_at_s), "the SITL never armed"
     onsets = [e for e in lines if e["event"] == "pio_onset"]
     assert onsets, [e["event"] for e in lines]
     summary = lines[-1]
     assert summary["pio"] is True
     assert summary["frames"]["bad_checksum"] == 0
-    _assert_framed_as_pymavlink_frames(tmp_path, rec)
+    _assert_framed_as_pymavlink_frames(flight_dir, rec)
     episodes = summary["episodes"]
     live = max(episodes, key=lambda e: e["end_s"] - e["start_s"])
     assert live["end_s"] - live["start_s"] > 15.0  # the oscillation lasts to the flight's end
@@ -354,8 +369,8 @@ def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_pat
     t_first = _pymavlink_frames(rec)["ATTITUDE"][0][0]
     w, truth_phase = _truth_oscillation(truth, t_first + live["start_s"], t_first + live["end_s"])
     truth_w = float(np.median(w))
-    assert w.size >= 3
-    assert np.all(np.abs(w / truth_w - 1.0) < 0.25), w  # a steady oscillation, cycle by cycle
+    assert w.size >= 3, (w, truth.stalls)
+    assert np.all(np.abs(w / truth_w - 1.0) < 0.25), (w, truth.stalls)  # steady, cycle by cycle
     assert 0.8 < truth_w < 1.8, truth_w  # within what 2 Hz of stick resolves
     assert -180.0 < truth_phase < -100.0, truth_phase  # a PIO by the detector's phase rule
     assert live["frequency_rad_s"] == pytest.approx(truth_w, rel=0.15), (truth_w, live)
