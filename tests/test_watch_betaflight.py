@@ -373,7 +373,11 @@ def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_pat
     assert np.all(np.abs(w / truth_w - 1.0) < 0.25), (w, truth.stalls)  # steady, cycle by cycle
     assert 0.8 < truth_w < 1.8, truth_w  # within what 2 Hz of stick resolves
     assert -180.0 < truth_phase < -100.0, truth_phase  # a PIO by the detector's phase rule
-    assert live["frequency_rad_s"] == pytest.approx(truth_w, rel=0.15), (truth_w, live)
+    # within the detector's own frequency resolution: 10%, or the spectrum's 2 pi / duration
+    # where that is coarser (at 1.5 Hz of stick on a loaded host the estimate was 14% low, live
+    # and offline alike, on a 25 s episode)
+    resolution = max(0.1 * truth_w, 2.0 * math.pi / (live["end_s"] - live["start_s"]))
+    assert abs(live["frequency_rad_s"] - truth_w) <= resolution, (truth_w, live)
     assert live["phase_deg"] == pytest.approx(truth_phase, abs=20.0), (truth_phase, live)
     assert onsets[0]["detected_at_s"] < live["end_s"]  # warned while it lasted
     offline = detect_in_record(read_log(rec)).episodes
