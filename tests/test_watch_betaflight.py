@@ -39,8 +39,11 @@ from pio_inspect.watch.vehicle import VehicleStream
 
 ROOT = Path(__file__).resolve().parents[1]
 FLIGHT_S = 40.0
-#: The most the host may stall the physics bridge in a PIO flight before it is flown again [s].
-MAX_STALL_S = 0.25
+#: The longest stall of the physics bridge, and the most in all, that a PIO flight may have
+#: before it is flown again [s] (at a load of 12 on two cores: 7 to 36 stalls, 1 to 6 s in all,
+#: the longest 0.27 to 0.48 s, in a 50 s flight).
+MAX_STALL_S = 1.0
+MAX_STALLED_S = 3.0
 TEST_TIMEOUT_S = 400  # a PIO flight the host stalled is flown again
 
 
@@ -350,8 +353,8 @@ def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_pat
         flight_dir = tmp_path / f"flight{attempt}"
         flight_dir.mkdir()
         lines, rec, truth = _fly(flight_dir, "pio", 50.0)
-        stalled = sum(gap for t, gap in truth.stalls if t > truth.armed_wall_s)
-        if stalled < MAX_STALL_S:
+        stalls = [gap for t, gap in truth.stalls if t > truth.armed_wall_s]
+        if sum(stalls) < MAX_STALLED_S and max(stalls, default=0.0) < MAX_STALL_S:
             break
         # the host did not run the physics for a while: not the flight this test is about (the
         # SITL's controller ran on a frozen state meanwhile); flown again once, then judged
