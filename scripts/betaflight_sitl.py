@@ -368,7 +368,9 @@ PILOTS = {
     # one step, then held: a steady oscillation at about 1.2 rad/s (20 ATTITUDE and 13 stick
     # samples a cycle at this SITL's telemetry rates); with a step every 4 s and a 0.6 s delay
     # its frequency wandered from 0.9 to 1.9 rad/s from one 10 s stretch to the next
-    "pio": Pilot(gain=4.0, delay_s=0.9, max_deflection=0.06, single_step=True),
+    # (the step comes 12 s into the flight: the watcher's first windows hold a calm stretch
+    # before it, as the offline analysis of the whole recording does)
+    "pio": Pilot(gain=4.0, delay_s=0.9, max_deflection=0.06, period_s=24.0, single_step=True),
 }
 #: Firmware settings a pilot's session adds to :data:`CONFIG_COMMANDS`. ``pio`` flies a
 #: sluggish command path: Betaflight's RC smoothing at a 1 Hz cutoff (its setpoint filter, a

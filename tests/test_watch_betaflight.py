@@ -352,7 +352,7 @@ def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_pat
     for attempt in (1, 2):
         flight_dir = tmp_path / f"flight{attempt}"
         flight_dir.mkdir()
-        lines, rec, truth = _fly(flight_dir, "pio", 50.0)
+        lines, rec, truth = _fly(flight_dir, "pio", 55.0)
         stalls = [gap for t, gap in truth.stalls if t > truth.armed_wall_s]
         if sum(stalls) < MAX_STALLED_S and max(stalls, default=0.0) < MAX_STALL_S:
             break
