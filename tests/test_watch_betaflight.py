@@ -615,3 +615,33 @@ def test_the_rest_of_a_frame_at_a_streams_start_is_not_a_bad_checksum() -> None:
     sp = FrameSplitter()
     sp.feed(bytes(damaged), datagram=True)
     assert sp.counts.bad_checksum == 1
+
+
+#: The watcher's recording of a ``pio`` flight on Betaflight's SITL (the firmware's MAVLink, 423
+#: frames, 38 s): one oscillation from 1.4 s to the end, which the watcher first saw as two onsets
+#: (the second at 26 s, when the first episode's view still ended earlier).
+PIO_TWO_VIEWS = ROOT / "tests" / "data" / "betaflight_pio_two_views.tlog"
+
+
+def test_a_second_view_of_the_same_oscillation_is_not_a_second_episode(tmp_path: Path) -> None:
+    """At the stream's end both open episodes are measured on all the data kept; the first then
+    holds the whole oscillation, and the second was left 33.71-33.71 s, a copy of the first's
+    numbers (the live list had two episodes, the recording's analysis one). Its warning is
+    retracted now, naming the episode that holds it: live and offline give the same episode."""
+    events = tmp_path / "events.jsonl"
+    cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", "--replay", str(PIO_TWO_VIEWS)]
+    cmd += ["--speed", "0", "--json", str(events), "--quiet"]
+    done = subprocess.run(cmd, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300)
+    assert done.returncode == 0
+    lines = [json.loads(x) for x in events.read_text().splitlines()]
+    assert len([e for e in lines if e["event"] == "pio_onset"]) == 2  # the two views, as live
+    summary = lines[-1]
+    offline = detect_in_record(read_log(PIO_TWO_VIEWS)).episodes
+    assert len(summary["episodes"]) == len(offline) == 1
+    (ep,) = summary["episodes"]
+    assert ep["start_s"] == pytest.approx(offline[0].start_s, abs=1.0)
+    assert ep["end_s"] == pytest.approx(offline[0].end_s, abs=1.0)
+    assert all(e["end_s"] > e["start_s"] for e in summary["episodes"])
+    assert summary["retracted_warnings"] == [2]
+    (end2,) = [e for e in lines if e["event"] == "pio_end" and e.get("episode") == 2]
+    assert "the same oscillation as episode 1" in end2["notes"][0]

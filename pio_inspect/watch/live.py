@@ -721,8 +721,7 @@ class LiveDetector:
                 if not tr.confirmed:
                     events.append(WatchEvent("pio_end", now, self._retraction(tr)))
                     continue
-                self._measure(tr)
-                events.append(WatchEvent("pio_end", now, tr.to_dict()))
+                events.append(self._end_measured(tr, now))
         return events
 
     def _retraction(self, tr: LiveEpisode, why: str = "") -> dict[str, object]:
@@ -770,11 +769,29 @@ class LiveDetector:
                 events.append(WatchEvent("pio_end", now, self._retraction(tr, why)))
             elif tr.open:
                 tr.ended_at_s = now
-                self._measure(tr)
-                d = tr.to_dict()
-                d["notes"] = [*list(d.get("notes") or []), "still open when the stream ended"]  # type: ignore[call-overload]
-                events.append(WatchEvent("pio_end", now, d))
+                event = self._end_measured(tr, now)
+                if tr.confirmed:
+                    d = dict(event.data)
+                    d["notes"] = [*list(d.get("notes") or []), "still open when the stream ended"]  # type: ignore[call-overload]
+                    event = WatchEvent("pio_end", now, d)
+                events.append(event)
         return events
+
+    def _end_measured(self, tr: LiveEpisode, now: float) -> WatchEvent:
+        """The ``pio_end`` of a confirmed episode, measured on all the data kept. Where that
+        measurement leaves it nothing of its own (an earlier episode, measured the same way,
+        now holds the whole oscillation: its start would be that one's end), it is not a second
+        episode: its warning is retracted, saying which episode holds it."""
+        self._measure(tr)
+        if tr.end_s > tr.start_s:
+            return WatchEvent("pio_end", now, tr.to_dict())
+        holder = max(
+            (o.number for o in self.episodes if o.number < tr.number and not o.retracted),
+            default=None,
+        )
+        tr.confirmed = False
+        why = f"retracted: the same oscillation as episode {holder}, which holds all of it"
+        return WatchEvent("pio_end", now, self._retraction(tr, why))
 
     @staticmethod
     def _fields(tr: LiveEpisode) -> dict[str, object]:
