@@ -354,10 +354,15 @@ def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_pat
         flight_dir.mkdir()
         lines, rec, truth = _fly(flight_dir, "pio", 55.0)
         stalls = [gap for t, gap in truth.stalls if t > truth.armed_wall_s]
-        if sum(stalls) < MAX_STALLED_S and max(stalls, default=0.0) < MAX_STALL_S:
+        # the fed flight from 6 s after the step (at 12 s) to its end, whatever the watcher saw
+        w_fed, _ = _truth_oscillation(truth, truth.armed_wall_s + 19.0, truth.t_s[-1])
+        steady = w_fed.size >= 3 and bool(np.all(np.abs(w_fed / np.median(w_fed) - 1.0) < 0.25))
+        if steady and sum(stalls) < MAX_STALLED_S and max(stalls, default=0.0) < MAX_STALL_S:
             break
-        # the host did not run the physics for a while: not the flight this test is about (the
-        # SITL's controller ran on a frozen state meanwhile); flown again once, then judged
+        # the host did not run the physics for a while, or the fed oscillation was not steady
+        # (after stalls of 0.1-0.2 s a cycle ran 26% fast): not the flight this test is about
+        # (decided on the fed flight alone, not on what the watcher made of it); flown again
+        # once, then judged
     assert not math.isnan(truth.armed_at_s), "the SITL never armed"
     onsets = [e for e in lines if e["event"] == "pio_onset"]
     assert onsets, [e["event"] for e in lines]
