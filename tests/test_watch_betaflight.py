@@ -20,6 +20,7 @@ import importlib.util
 import json
 import math
 import os
+import socket
 import subprocess
 import sys
 import time
@@ -38,7 +39,12 @@ from pio_inspect.watch.vehicle import VehicleStream
 
 ROOT = Path(__file__).resolve().parents[1]
 FLIGHT_S = 40.0
-TEST_TIMEOUT_S = 200
+#: The longest stall of the physics bridge, and the most in all, that a PIO flight may have
+#: before it is flown again [s] (at a load of 12 on two cores: 7 to 36 stalls, 1 to 6 s in all,
+#: the longest 0.27 to 0.48 s, in a 50 s flight).
+MAX_STALL_S = 1.0
+MAX_STALLED_S = 3.0
+TEST_TIMEOUT_S = 400  # a PIO flight the host stalled is flown again
 
 
 def _script() -> ModuleType:
@@ -81,13 +87,16 @@ def _time_limit() -> Iterator[None]:
 
 
 def _fly(
-    tmp_path: Path, pilot: str, flight_s: float = FLIGHT_S
+    tmp_path: Path, pilot: str, flight_s: float = FLIGHT_S, via_mavproxy: bool = False
 ) -> tuple[list[dict[str, object]], Path, object]:
-    """Configure and fly the SITL for FLIGHT_S with the named pilot while the watcher reads its
-    MAVLink; the watcher's events, its recording and what the bridge fed the SITL."""
+    """Configure and fly the SITL for ``flight_s`` with the named pilot while the watcher reads
+    its MAVLink (over ``tcp:``, or with ``via_mavproxy`` on ``udpin:`` behind MAVProxy); the
+    watcher's events, its recording and what the bridge fed the SITL. Also kept in
+    ``tmp_path``: the SITL's raw bytes (``raw.bin``, :func:`BF.load_chunks`) and the truth
+    (``truth.npz``)."""
     assert BINARY is not None
     with _one_sitl_at_a_time():
-        return _fly_locked(tmp_path, pilot, flight_s)
+        return _fly_locked(tmp_path, pilot, flight_s, via_mavproxy)
 
 
 @contextlib.contextmanager
@@ -99,31 +108,73 @@ def _one_sitl_at_a_time() -> Iterator[None]:
         yield
 
 
+def _udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((BF.HOST, 0))
+        return int(s.getsockname()[1])
+
+
+def _wait_until_listening(events: Path, watch: subprocess.Popen[str], timeout_s: float = 60.0) -> None:
+    """Until the watcher's first event (``listening``) is written: its port is open."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end and watch.poll() is None:
+        if events.exists() and b"listening" in events.read_bytes():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"the watcher did not open its port in {timeout_s:.0f} s")
+
+
 def _fly_locked(
-    tmp_path: Path, pilot: str, flight_s: float
+    tmp_path: Path, pilot: str, flight_s: float, via_mavproxy: bool
 ) -> tuple[list[dict[str, object]], Path, object]:
     assert BINARY is not None
     work = tmp_path / "sitl"
     BF.configure(BINARY, work, BF.PILOT_SETTINGS.get(pilot, ()))
     rec, events = tmp_path / "rec.tlog", tmp_path / "events.jsonl"
-    cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", f"tcp:{BF.HOST}:{BF.MAVLINK_PORT}"]
-    cmd += ["--json", str(events), "--record", str(rec), "--idle-exit", "5", "--quiet"]
-    with BF.flight(BINARY, work, BF.PILOTS[pilot]) as bridge:  # armed, about to fly
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proxy: subprocess.Popen[bytes] | None = None
+    with BF.Tap() as tap, BF.flight(BINARY, work, BF.PILOTS[pilot]) as bridge:  # armed
+        udp = _udp_port()
+        link = f"udpin:{BF.HOST}:{udp}" if via_mavproxy else f"tcp:{BF.HOST}:{tap.port}"
+        cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", link]
+        cmd += ["--json", str(events), "--record", str(rec), "--idle-exit", "5", "--quiet"]
         watch = subprocess.Popen(
-            cmd,
-            cwd=ROOT,
-            env={**os.environ, "PYTHONPATH": str(ROOT)},
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
+            cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
         )
+        if via_mavproxy:  # MAVProxy reads the SITL's TCP port and relays to the watcher's udpin
+            _wait_until_listening(events, watch)  # (what MAVProxy relays before is lost)
+            proxy = subprocess.Popen(
+                [
+                    sys.executable, "-m", "MAVProxy.mavproxy",
+                    f"--master=tcp:{BF.HOST}:{tap.port}", f"--out=udpout:{BF.HOST}:{udp}",
+                    "--daemon", "--non-interactive", "--default-modules=",
+                    f"--state-basedir={tmp_path}", f"--logfile={tmp_path / 'mavproxy.tlog'}",
+                ],
+                cwd=tmp_path,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )  # fmt: skip
         time.sleep(flight_s)
-    # the SITL is gone: the watcher sees the connection close and ends
+    # the SITL is gone: the watcher sees the connection close (tcp:) or the silence (udpin:)
     try:
         _, err = watch.communicate(timeout=60)
     finally:
-        if watch.poll() is None:
-            watch.kill()
+        for proc in (watch, proxy):
+            if proc is not None and proc.poll() is None:
+                proc.terminate()
+                proc.wait(timeout=20)
+    tap.save(tmp_path / "raw.bin")  # what the SITL sent, byte for byte
+    tr = bridge.truth
+    np.savez(
+        tmp_path / "truth.npz",
+        t_s=tr.t_s,
+        roll_rad=tr.roll_rad,
+        pitch_rad=tr.pitch_rad,
+        stick_us=tr.stick_us,
+        armed_at_s=tr.armed_at_s,
+        armed_wall_s=tr.armed_wall_s,
+        stalls=np.array(tr.stalls, dtype=float).reshape(-1, 2),
+    )
     assert watch.returncode == 0, err
     lines = [json.loads(x) for x in events.read_text().splitlines()]
     return lines, rec, bridge.truth
@@ -145,19 +196,97 @@ def _pymavlink_frames(rec: Path) -> dict[str, list[tuple[float, object]]]:
     return out
 
 
+def _assert_framed_as_pymavlink_frames(tmp_path: Path, rec: Path) -> None:
+    """The watcher's framing of the SITL's raw bytes (``raw.bin``, kept by the Tap) against
+    pymavlink's parser on the same bytes: from the watcher's first frame on, pymavlink finds
+    exactly the frames the watcher recorded, byte for byte (a frame the firmware damaged, or one
+    the watcher split wrongly, would differ); the bytes before it are the rest of a frame."""
+    from pymavlink import mavutil
+    from pymavlink.dialects.v10 import common as v10
+
+    raw = b"".join(c for _, c in BF.load_chunks(tmp_path / "raw.bin"))
+    log = mavutil.mavlink_connection(str(rec))
+    recorded = []
+    while (msg := log.recv_match()) is not None:
+        if msg.get_type() != "BAD_DATA":
+            recorded.append(bytes(msg.get_msgbuf()))
+    start = raw.find(recorded[0])
+    assert 0 <= start < 64, start  # at most the rest of one frame before it
+    mav = v10.MAVLink(None)
+    parsed = [bytes(m.get_msgbuf()) for m in mav.parse_buffer(raw[start:]) or []]
+    assert parsed == recorded, (len(parsed), len(recorded))
+
+
+def _sent_at(t_rx: np.ndarray, boot_s: np.ndarray) -> np.ndarray:
+    """The host time [s] at which each frame was made: its ``time_boot_ms`` on the host clock.
+
+    The SITL's clock runs at the host's (the bridge keeps it so; the calm test checks the rate),
+    so the two differ by a constant: the least ``receive - boot`` of the session, a frame that
+    came at once. (On connection the SITL's port first sends its backlog, frames made up to
+    several seconds before they arrive; compared by their arrival, they fail against a flight
+    that has moved since.)"""
+    return boot_s + float(np.min(t_rx - boot_s))
+
+
 def _reported_as_fed(
-    t_rx: np.ndarray, value: np.ndarray, truth_t: np.ndarray, truth_v: np.ndarray, tol: float
+    sent: np.ndarray,
+    value: np.ndarray,
+    truth_t: np.ndarray,
+    truth_v: np.ndarray,
+    tol: float,
+    window_s: float = 0.1,
 ) -> np.ndarray:
-    """Per sample received after the bridge began feeding the SITL (the frames before it carry
-    the firmware's attitude at rest, nothing to compare): does its value lie within what the
-    bridge fed during the 0.5 s before it was received (+- ``tol``)?"""
-    fed = t_rx >= truth_t[0] + 0.5
+    """Per frame made after the bridge began feeding the SITL (the frames before it carry the
+    firmware's attitude at rest, nothing to compare): does its value lie within what the bridge
+    fed during the ``window_s`` before it was made (+- ``tol``)? (Measured here the firmware's
+    values match the feed of the last 12 ms.)"""
+    fed = sent >= truth_t[0] + window_s
     ok = np.zeros(int(fed.sum()), dtype=bool)
-    for i, (t, v) in enumerate(zip(t_rx[fed], value[fed], strict=True)):
-        sel = (truth_t >= t - 0.5) & (truth_t <= t)
-        if sel.any():
-            ok[i] = truth_v[sel].min() - tol <= v <= truth_v[sel].max() + tol
+    for i, (t, v) in enumerate(zip(sent[fed], value[fed], strict=True)):
+        # from the value in force at the window's start (the bridge may have stalled: no new
+        # state then) to the last one fed before the frame was made
+        lo = max(int(np.searchsorted(truth_t, t - window_s, side="right")) - 1, 0)
+        hi = int(np.searchsorted(truth_t, t + 0.01, side="right"))
+        seen = truth_v[lo:hi]
+        ok[i] = seen.min() - tol <= v <= seen.max() + tol
     return ok
+
+
+def _assert_reports_the_fed_flight(
+    att: list[tuple[float, object]], rc: list[tuple[float, object]], truth: object
+) -> None:
+    """ATTITUDE and RC_CHANNELS_RAW (receive time [s], message), as pymavlink reads a recording,
+    against what the bridge fed the SITL."""
+    t_rx = np.array([t for t, _ in att])
+    # the firmware reports the attitude the physics fed it (to its 0.1 deg resolution) ...
+    tt = np.array(truth.t_s)  # type: ignore[attr-defined]
+    boot = np.array([m.time_boot_ms for _, m in att]) / 1000.0
+    sent = _sent_at(t_rx, boot)
+    for axis in ("pitch", "roll"):
+        value = np.array([getattr(m, axis) for _, m in att])
+        fed = np.array(getattr(truth, f"{axis}_rad"))
+        ok = _reported_as_fed(sent, value, tt, fed, math.radians(0.15))
+        assert ok.size >= 0.8 * t_rx.size, (axis, ok.size, t_rx.size)  # nearly all compared
+        assert ok.mean() > 0.98, (axis, ok.mean())
+    flying = tt > tt[0] + truth.armed_at_s + 1.0
+    assert np.ptp(np.array(truth.pitch_rad)[flying]) > math.radians(8.0)  # the pilot's steps
+    # ... and the sticks it was given: pitch on channel 2, roll (centred) on channel 1 (AETR)
+    armed = [(t, m) for t, m in rc if m.chan5_raw > 1700]
+    assert len(armed) > 10
+    rc_boot = np.array([m.time_boot_ms for _, m in armed]) / 1000.0
+    ok = _reported_as_fed(
+        rc_boot + (sent - boot)[0],  # the same clock as ATTITUDE's
+        np.array([float(m.chan2_raw) for _, m in armed]),
+        tt,
+        np.array(truth.stick_us),
+        1.0,
+    )
+    assert ok.mean() > 0.95, ok.mean()
+    assert all(m.chan1_raw == 1500 for _, m in armed)
+    # the stream clock (time_boot_ms) keeps the host's time
+    late = t_rx > t_rx[0] + 5.0  # past the backlog the SITL sends on connection
+    rate = np.polyfit(t_rx[late] - t_rx[0], boot[late], 1)[0]
+    assert rate == pytest.approx(1.0, abs=0.05)
 
 
 @needs_sitl
@@ -177,39 +306,12 @@ def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) ->
     # the recording holds what was received, frame for frame, as pymavlink reads it
     frames = _pymavlink_frames(rec)
     assert summary["recorded_frames"] == summary["frames"]["frames"] == len(frames["system 0"])
+    _assert_framed_as_pymavlink_frames(tmp_path, rec)
     att = frames["ATTITUDE"]
     assert len(att) == messages["ATTITUDE"] >= 2.0 * FLIGHT_S * 0.8  # >= 2 Hz on a busy host
     assert all(m.get_srcComponent() == 200 for _, m in att)  # Betaflight's component id
 
-    # the firmware reports the attitude the physics fed it (to its 0.1 deg resolution) ...
-    tt = np.array(truth.t_s)
-    t_rx = np.array([t for t, _ in att])
-    for axis in ("pitch", "roll"):
-        value = np.array([getattr(m, axis) for _, m in att])
-        fed = np.array(getattr(truth, f"{axis}_rad"))
-        ok = _reported_as_fed(t_rx, value, tt, fed, math.radians(0.15))
-        assert ok.size >= 0.8 * t_rx.size, (axis, ok.size, t_rx.size)  # nearly all compared
-        assert ok.mean() > 0.95, (axis, ok.mean())
-    flying = tt > tt[0] + truth.armed_at_s + 1.0
-    assert np.ptp(np.array(truth.pitch_rad)[flying]) > math.radians(8.0)  # the pilot's steps
-    # ... and the sticks it was given: pitch on channel 2, roll (centred) on channel 1 (AETR)
-    rc = frames["RC_CHANNELS_RAW"]
-    armed = [(t, m) for t, m in rc if m.chan5_raw > 1700]
-    assert len(armed) > 10
-    ok = _reported_as_fed(
-        np.array([t for t, _ in armed]),
-        np.array([float(m.chan2_raw) for _, m in armed]),
-        tt,
-        np.array(truth.stick_us),
-        1.0,
-    )
-    assert ok.mean() > 0.9, ok.mean()
-    assert all(m.chan1_raw == 1500 for _, m in armed)
-    # the stream clock (time_boot_ms) keeps the host's time
-    boot = np.array([m.time_boot_ms for _, m in att]) / 1000.0
-    late = t_rx > t_rx[0] + 5.0  # past the backlog the SITL sends on connection
-    rate = np.polyfit(t_rx[late] - t_rx[0], boot[late], 1)[0]
-    assert rate == pytest.approx(1.0, abs=0.05)
+    _assert_reports_the_fed_flight(att, frames["RC_CHANNELS_RAW"], truth)
 
     # a calm flight is not warned of, live or offline
     assert not [e for e in lines if e["event"] in ("pio_onset", "pio_update", "pio_end")]
@@ -217,48 +319,115 @@ def test_watch_reads_betaflights_own_mavlink_on_a_calm_flight(tmp_path: Path) ->
     assert not detect_in_record(read_log(rec)).episodes
 
 
-def _truth_oscillation(truth: object, t0: float, t1: float) -> tuple[float, float]:
-    """The fed flight's oscillation between host times ``t0`` and ``t1`` [s]: the pitch's
-    strongest frequency from 1 to 10 rad/s [rad/s] (the target's 8 s steps lie below 1) and the
-    pitch's phase against the stick there [deg], the stick taken nose-up positive."""
+def _truth_oscillation(truth: object, t0: float, t1: float) -> tuple[np.ndarray, float]:
+    """The fed flight's oscillation between host times ``t0`` and ``t1`` [s]: the frequency of
+    each of the pitch's cycles [rad/s] (between its upward crossings of its mean) and the pitch's
+    phase against the stick at their median frequency [deg] (least-squares sines; the stick taken
+    nose-up positive).
+
+    (The reference was once the strongest bin of an FFT over the episode, whose bins are
+    2 pi / T apart: 1.2 rad/s for a 5 s episode, so a flight at 1.6 rad/s could read 1.2.)"""
     t = np.array(truth.t_s)  # type: ignore[attr-defined]
-    grid = np.arange(max(t0, t[0]), min(t1, t[-1]), 0.02)
+    grid = np.arange(max(t0, t[0]), min(t1, t[-1]), 0.01)
     pitch = np.interp(grid, t, np.array(truth.pitch_rad))  # type: ignore[attr-defined]
     stick = -np.interp(grid, t, np.array(truth.stick_us))  # type: ignore[attr-defined]
-    window = np.hanning(grid.size)
-    fp = np.fft.rfft((pitch - pitch.mean()) * window)
-    fs = np.fft.rfft((stick - stick.mean()) * window)
-    w = np.fft.rfftfreq(grid.size, 0.02) * 2 * math.pi
-    k = int(np.argmax(np.abs(fp) * ((w > 1.0) & (w < 10.0))))
-    return float(w[k]), float(np.degrees(np.angle(fp[k] / fs[k])))
+    x = pitch - pitch.mean()
+    up = grid[1:][(x[:-1] < 0) & (x[1:] >= 0)]
+    w = 2.0 * math.pi / np.diff(up)
+    basis = np.column_stack(
+        [np.sin(np.median(w) * grid), np.cos(np.median(w) * grid), np.ones_like(grid)]
+    )
+    (ps, pc, _), (ss, sc, _) = (np.linalg.lstsq(basis, y, rcond=None)[0] for y in (pitch, stick))
+    return w, float(np.degrees(np.angle(complex(ps, pc) / complex(ss, sc))))
 
 
 @needs_sitl
 def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_path: Path) -> None:
-    """The ``pio`` pilot (high gain, 0.6 s delay) on Betaflight with its RC smoothing at 1 Hz:
-    the attitude lags the stick by more than 100 deg (measured on what the bridge fed the SITL)
-    and the loop oscillates; the watcher warns of it at that frequency and phase, and the
-    recording analyses to the same episode."""
-    lines, rec, truth = _fly(tmp_path, "pio", 45.0)
+    """The ``pio`` pilot (a high gain on a 0.9 s delay, the stick limited to 6 %) takes one pitch
+    step on Betaflight with its RC smoothing at 1 Hz, then holds: the loop settles into a steady
+    oscillation (about 1.2 rad/s, measured on what the bridge fed the SITL; 13 stick and 20
+    attitude samples a cycle at this host's telemetry rates) with the attitude lagging the stick
+    by more than 100 deg. The watcher warns of it at that frequency and phase, and the recording
+    analyses to the same episode at the same frequency (the issue's own criterion)."""
+    for attempt in (1, 2):
+        flight_dir = tmp_path / f"flight{attempt}"
+        flight_dir.mkdir()
+        lines, rec, truth = _fly(flight_dir, "pio", 55.0)
+        stalls = [gap for t, gap in truth.stalls if t > truth.armed_wall_s]
+        # the fed flight from 6 s after the step (at 12 s) to its end, whatever the watcher saw
+        w_fed, _ = _truth_oscillation(truth, truth.armed_wall_s + 19.0, truth.t_s[-1])
+        steady = w_fed.size >= 3 and bool(np.all(np.abs(w_fed / np.median(w_fed) - 1.0) < 0.25))
+        if steady and sum(stalls) < MAX_STALLED_S and max(stalls, default=0.0) < MAX_STALL_S:
+            break
+        # the host did not run the physics for a while, or the fed oscillation was not steady
+        # (after stalls of 0.1-0.2 s a cycle ran 26% fast): not the flight this test is about
+        # (decided on the fed flight alone, not on what the watcher made of it); flown again
+        # once, then judged
     assert not math.isnan(truth.armed_at_s), "the SITL never armed"
     onsets = [e for e in lines if e["event"] == "pio_onset"]
     assert onsets, [e["event"] for e in lines]
     summary = lines[-1]
     assert summary["pio"] is True
+    assert summary["frames"]["bad_checksum"] == 0
+    _assert_framed_as_pymavlink_frames(flight_dir, rec)
     episodes = summary["episodes"]
     live = max(episodes, key=lambda e: e["end_s"] - e["start_s"])
+    assert live["end_s"] - live["start_s"] > 15.0  # the oscillation lasts to the flight's end
     # the fed flight over the live episode (the stream clock's 0 is the first ATTITUDE's arrival)
     t_first = _pymavlink_frames(rec)["ATTITUDE"][0][0]
-    truth_w, truth_phase = _truth_oscillation(truth, t_first + live["start_s"], t_first + live["end_s"])
+    w, truth_phase = _truth_oscillation(truth, t_first + live["start_s"], t_first + live["end_s"])
+    truth_w = float(np.median(w))
+    assert w.size >= 3, (w, truth.stalls)
+    assert np.all(np.abs(w / truth_w - 1.0) < 0.25), (w, truth.stalls)  # steady, cycle by cycle
+    assert 0.8 < truth_w < 1.8, truth_w  # within what 2 Hz of stick resolves
     assert -180.0 < truth_phase < -100.0, truth_phase  # a PIO by the detector's phase rule
-    assert live["frequency_rad_s"] == pytest.approx(truth_w, rel=0.3), (truth_w, live)
-    assert live["phase_deg"] == pytest.approx(truth_phase, abs=30.0), (truth_phase, live)
+    # within the detector's own frequency resolution: 10%, or the spectrum's 2 pi / duration
+    # where that is coarser (at 1.5 Hz of stick on a loaded host the estimate was 14% low, live
+    # and offline alike, on a 25 s episode)
+    resolution = max(0.1 * truth_w, 2.0 * math.pi / (live["end_s"] - live["start_s"]))
+    assert abs(live["frequency_rad_s"] - truth_w) <= resolution, (truth_w, live)
+    assert live["phase_deg"] == pytest.approx(truth_phase, abs=20.0), (truth_phase, live)
     assert onsets[0]["detected_at_s"] < live["end_s"]  # warned while it lasted
     offline = detect_in_record(read_log(rec)).episodes
     assert len(offline) == len(episodes), (offline, episodes)
     for off, ep in zip(offline, episodes, strict=True):
         assert off.start_s == pytest.approx(ep["start_s"], abs=1.0)
         assert off.end_s == pytest.approx(ep["end_s"], abs=1.0)
+        assert off.frequency_rad_s == pytest.approx(ep["frequency_rad_s"], rel=0.05)
+
+
+@needs_sitl
+@pytest.mark.skipif(importlib.util.find_spec("MAVProxy") is None, reason="MAVProxy not installed")
+def test_watch_udpin_reads_betaflight_relayed_by_mavproxy(tmp_path: Path) -> None:
+    """``watch udpin:`` against a real sender: MAVProxy reads Betaflight's TCP port
+    (``--master=tcp:``) and relays to ``--out=udpout:`` where the watcher listens. Every frame
+    arrives checked, the vehicle is Betaflight's system 0, the attitude and stick are what the
+    bridge fed the SITL, and every ATTITUDE in MAVProxy's own log of what it received from the
+    SITL reached the watcher (MAVProxy's own ground-station HEARTBEATs, system 255, go to the
+    SITL only, not to its ``--out``)."""
+    from pymavlink import mavutil
+
+    lines, rec, truth = _fly(tmp_path, "calm", via_mavproxy=True)
+    assert not math.isnan(truth.armed_at_s), "the SITL never armed"
+    summary = lines[-1]
+    assert summary["event"] == "summary"
+    assert lines[0]["text"].startswith("listening on udpin:")
+    assert summary["system_id"] == 0
+    assert summary["frames"]["bad_checksum"] == 0
+    assert summary["frames"]["truncated"] == 0
+    frames = _pymavlink_frames(rec)
+    att = frames["ATTITUDE"]
+    assert len(att) >= 2.0 * (FLIGHT_S - 10.0)  # MAVProxy takes seconds to start relaying
+    _assert_reports_the_fed_flight(att, frames["RC_CHANNELS_RAW"], truth)
+    relayed = []
+    log = mavutil.mavlink_connection(str(tmp_path / "mavproxy.tlog"))
+    while (msg := log.recv_match(type="ATTITUDE")) is not None:
+        if msg.get_srcSystem() == 0:
+            relayed.append(msg.time_boot_ms)
+    assert len(relayed) > 0.8 * len(att)
+    assert set(relayed) <= {m.time_boot_ms for _, m in att}
+    assert summary["pio"] is False
+    assert not detect_in_record(read_log(rec)).episodes
 
 
 # --------------------------------------------------------------- what Betaflight's telemetry is like
@@ -332,3 +501,152 @@ def test_the_tlog_reader_takes_no_body_rates_from_a_sender_that_sends_only_zeros
         else:
             assert rec.signals["pitch_rate"].values.tolist() == [0.25] * 30
         assert rec.signals["pitch"].values.size == 30
+
+
+def _heartbeat_and_sticks(autopilot: int, base_mode: int, pitch_us: list[int]) -> list[bytes]:
+    """A HEARTBEAT (quadrotor, ``autopilot``, ``base_mode``, custom mode 1 as Betaflight sends in
+    ACRO), then per stick value an ATTITUDE and an RC_CHANNELS_RAW with it on channel 2."""
+    from pymavlink.dialects.v10 import common as v10
+
+    mav = v10.MAVLink(None, srcSystem=0, srcComponent=200)
+    out = []
+    for i, us in enumerate(pitch_us):
+        out.append(mav.heartbeat_encode(2, autopilot, base_mode, 1, 4).pack(mav))
+        out.append(mav.attitude_encode(500 + 100 * i, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0).pack(mav))
+        rc = (1500, us, 1500, 1500, 2000, 1500, 1500, 1500)
+        out.append(mav.rc_channels_raw_encode(520 + 100 * i, 0, *rc, 255).pack(mav))
+    return out
+
+
+def test_a_betaflight_stick_is_normalised_on_mavlinks_scale_not_ardupilots() -> None:
+    """Betaflight's sticks span 1000-2000 us and its HEARTBEAT names a generic autopilot (0): with
+    no RCn_ parameter the stick is read on MAVLink's own RC scale (RC_CHANNELS: 1000 us is 0 %,
+    2000 us 100 %), so full stick is 1 (ArduPilot's 1100-1900 gave 1.25, clipped to 1, and 0.625
+    at 1750 us); an ArduPilot vehicle (autopilot 3) keeps ArduPilot's defaults, and parameters
+    sent by the vehicle win over either."""
+    sticks = [1000, 1250, 1500, 1750, 2000]
+    bf = _stream(_heartbeat_and_sticks(0, 192, sticks))
+    assert bf.autopilot == 0
+    pwm = np.array([v for _, v in bf.take()[1]])
+    assert pwm.tolist() == sticks
+    assert bf.normalise(pwm).tolist() == [-1.0, -0.5, 0.0, 0.5, 1.0]
+    ap = _stream(_heartbeat_and_sticks(3, 192 | 1, [1100, 1300, 1500, 1700, 1900]))
+    assert ap.normalise(np.array([1100.0, 1300.0, 1500.0, 1700.0, 1900.0])).tolist() == [
+        -1.0, -0.5, 0.0, 0.5, 1.0,
+    ]  # fmt: skip
+    from pymavlink.dialects.v10 import common as v10
+
+    mav = v10.MAVLink(None, srcSystem=0, srcComponent=200)
+    params = [
+        mav.param_value_encode(name.encode(), value, 9, 3, k).pack(mav)
+        for k, (name, value) in enumerate(
+            (("RC2_MIN", 988.0), ("RC2_TRIM", 1500.0), ("RC2_MAX", 2012.0))
+        )
+    ]
+    calibrated = _stream(_heartbeat_and_sticks(0, 192, sticks) + params)
+    assert calibrated.normalise(np.array([2012.0, 988.0])).tolist() == [1.0, -1.0]
+
+
+def test_betaflights_modes_are_named_as_mavlink_defines_them(tmp_path: Path) -> None:
+    """Betaflight sets no custom-mode flag; its base mode is one of MAVLink's MAV_MODE values:
+    64 / 192 MANUAL (ACRO: the stick commands a body rate), 80 / 208 STABILIZE (ANGLE, HORIZON).
+    Live and in the tlog reader alike; the episode's mode caveat then knows the pilot closes
+    the attitude loop."""
+    from pio_inspect.detect.modes import stick_commands_attitude
+
+    for base, name in ((64, "MANUAL"), (192, "MANUAL"), (80, "STABILIZE"), (208, "STABILIZE")):
+        stream = _stream(_heartbeat_and_sticks(0, base, [1500] * 3))
+        assert stream.mode == name, (base, stream.mode)
+        assert stick_commands_attitude(name, "pitch") is True
+        path = tmp_path / f"bf{base}.tlog"
+        stamp = 1_700_000_000_000_000
+        frames = _heartbeat_and_sticks(0, base, [1000, 2000, 1500])
+        path.write_bytes(
+            b"".join((stamp + 25_000 * i).to_bytes(8, "big") + f for i, f in enumerate(frames))
+        )
+        rec = read_log(path)
+        assert [e.text for e in rec.events if e.kind == "mode"][:1] == [name]
+        # offline as live: the stick on MAVLink's scale
+        assert rec.signals["stick_pitch"].values.tolist() == [-1.0, 1.0, 0.0]
+    # a custom mode Betaflight does not define through MAVLink stays a number
+    assert _stream(_heartbeat_and_sticks(0, 192 | 1, [1500] * 3)).mode == "Mode(1)"
+
+
+# ------------------------------------------------------------------ framing on Betaflight's bytes
+#: The backlog Betaflight 4.6's SITL sent on a TCP connection (its firmware's bytes, recorded by
+#: the test's Tap), from a cut inside a VFR_HUD frame whose checksum's low byte is 0xFE: as the
+#: port sends it when the connection opens in the middle of that frame.
+BACKLOG = ROOT / "tests" / "data" / "betaflight_backlog_cut.bin"
+
+
+def test_the_rest_of_a_frame_at_a_streams_start_is_not_a_bad_checksum() -> None:
+    """A byte stream opens mid-frame: Betaflight's port sends its buffer from wherever it begins.
+    Here the fragment ends in that VFR_HUD's checksum 0xFE 0xF1, which reads as a MAVLink 1 start
+    with a 241-byte payload: its checksum fails, as it does for pymavlink's parser (a BAD_DATA
+    other than a bad prefix) on the same bytes. The watcher counts the fragment as garbage, not
+    as a bad checksum (the new-user run's "1 bad checksum" on a calm flight), keeps every whole
+    frame behind it, and a real bad checksum after the first valid frame is still counted."""
+    from pymavlink.dialects.v10 import common as v10
+
+    data = BACKLOG.read_bytes()
+    assert data[23:25] == b"\xfe\xf1"  # the fragment's last two bytes: the false start
+    sp = FrameSplitter()
+    frames = sp.feed(data)
+    assert sp.counts.bad_checksum == 0
+    assert sp.counts.unknown_id == 0
+    assert sp.counts.garbage_bytes == 25
+    assert sum(len(f.raw) for f in frames) + 25 == len(data)  # every other byte is a whole frame
+    # pymavlink rejects the false start too, and from the first whole frame on reads the same frames
+    mav = v10.MAVLink(None)
+    mav.robust_parsing = True
+    reasons = [m.reason for m in (mav.parse_char(bytes([b])) for b in data) if m is not None
+               and m.get_type() == "BAD_DATA"]  # fmt: skip
+    assert any("prefix" not in r.lower() for r in reasons), reasons
+    mav = v10.MAVLink(None)
+    again = [m.get_msgbuf() for m in mav.parse_buffer(data[25:]) or []]
+    assert [bytes(b) for b in again] == [f.raw for f in frames]
+    # as the watcher reads a socket: in pieces
+    sp = FrameSplitter()
+    pieces = [f for i in range(0, len(data), 7) for f in sp.feed(data[i : i + 7])]
+    assert [f.raw for f in pieces] == [f.raw for f in frames]
+    assert sp.counts.bad_checksum == 0
+    # once in step, a damaged frame is counted as before
+    damaged = bytearray(frames[3].raw)
+    damaged[8] ^= 0x01
+    sp = FrameSplitter()
+    sp.feed(data + bytes(damaged) + frames[4].raw)
+    assert sp.counts.bad_checksum == 1
+    # a datagram has no earlier part: a bad candidate in it is a bad checksum from the start
+    sp = FrameSplitter()
+    sp.feed(bytes(damaged), datagram=True)
+    assert sp.counts.bad_checksum == 1
+
+
+#: The watcher's recording of a ``pio`` flight on Betaflight's SITL (the firmware's MAVLink, 423
+#: frames, 38 s): one oscillation from 1.4 s to the end, which the watcher first saw as two onsets
+#: (the second at 26 s, when the first episode's view still ended earlier).
+PIO_TWO_VIEWS = ROOT / "tests" / "data" / "betaflight_pio_two_views.tlog"
+
+
+def test_a_second_view_of_the_same_oscillation_is_not_a_second_episode(tmp_path: Path) -> None:
+    """At the stream's end both open episodes are measured on all the data kept; the first then
+    holds the whole oscillation, and the second was left 33.71-33.71 s, a copy of the first's
+    numbers (the live list had two episodes, the recording's analysis one). Its warning is
+    retracted now, naming the episode that holds it: live and offline give the same episode."""
+    events = tmp_path / "events.jsonl"
+    cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", "--replay", str(PIO_TWO_VIEWS)]
+    cmd += ["--speed", "0", "--json", str(events), "--quiet"]
+    done = subprocess.run(cmd, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300)
+    assert done.returncode == 0
+    lines = [json.loads(x) for x in events.read_text().splitlines()]
+    assert len([e for e in lines if e["event"] == "pio_onset"]) == 2  # the two views, as live
+    summary = lines[-1]
+    offline = detect_in_record(read_log(PIO_TWO_VIEWS)).episodes
+    assert len(summary["episodes"]) == len(offline) == 1
+    (ep,) = summary["episodes"]
+    assert ep["start_s"] == pytest.approx(offline[0].start_s, abs=1.0)
+    assert ep["end_s"] == pytest.approx(offline[0].end_s, abs=1.0)
+    assert all(e["end_s"] > e["start_s"] for e in summary["episodes"])
+    assert summary["retracted_warnings"] == [2]
+    (end2,) = [e for e in lines if e["event"] == "pio_end" and e.get("episode") == 2]
+    assert "the same oscillation as episode 1" in end2["notes"][0]
