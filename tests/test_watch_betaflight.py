@@ -23,6 +23,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -101,9 +102,10 @@ def _fly(
 
 @contextlib.contextmanager
 def _one_sitl_at_a_time() -> Iterator[None]:
-    """An exclusive lock (the SITL's ports are fixed): parallel test runs take turns."""
-    BF.DEFAULT_CACHE.mkdir(parents=True, exist_ok=True)
-    with (BF.DEFAULT_CACHE / "sitl.lock").open("w") as lock:
+    """An exclusive lock (the SITL's ports are fixed): parallel test runs take turns. The lock is
+    the machine's, in its temporary directory, not the cache's: two runs with different caches
+    (``XDG_CACHE_HOME``) still share the ports."""
+    with (Path(tempfile.gettempdir()) / "pio-inspect-betaflight-sitl.lock").open("w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         yield
 
