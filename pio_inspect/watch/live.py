@@ -777,20 +777,15 @@ class LiveDetector:
             if not tr.open:
                 continue
             delay = self.config.close_delay_s(tr.latest.frequency_rad_s)
-            due = (not tr.confirmed and now > tr.detected_at_s + delay) or tr.end_s < now - delay
-            if due and self._held(tr, now):
-                continue  # the oscillation goes on, slower: the slow pass may still take it over
-            if not tr.confirmed and now > tr.detected_at_s + delay:
-                # the offline rules had the time they need, and did not find it: retracted
-                tr.ended_at_s = now
-                events.append(WatchEvent("pio_end", now, self._retraction(tr)))
-                continue
-            if tr.end_s < now - delay:
-                tr.ended_at_s = now
-                if not tr.confirmed:
-                    events.append(WatchEvent("pio_end", now, self._retraction(tr)))
-                    continue
+            # an early warning the offline rules had the time to confirm and did not: retracted
+            unconfirmed = not tr.confirmed and now > tr.detected_at_s + delay
+            if not (unconfirmed or tr.end_s < now - delay) or self._held(tr, now):
+                continue  # still going on (or going on slower: the slow pass may take it over)
+            tr.ended_at_s = now
+            if tr.confirmed:
                 events.append(self._end_measured(tr, now))
+            else:
+                events.append(WatchEvent("pio_end", now, self._retraction(tr)))
         return events
 
     def _retraction(self, tr: LiveEpisode, why: str = "") -> dict[str, object]:
