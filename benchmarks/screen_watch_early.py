@@ -41,7 +41,7 @@ from parsers import read_log  # noqa: E402
 from pio_inspect.detect import DetectConfig, Features, build_episodes, detect_in_record, rover_detect  # noqa: E402
 from pio_inspect.watch import LiveConfig, ReplayLink, WatchOptions, WatchSession  # noqa: E402
 from pio_inspect.watch import live as live_module  # noqa: E402
-from pio_inspect.watch.early import EarlyRule, with_open_half_cycle  # noqa: E402
+from pio_inspect.watch.early import EarlyRule, run_size, with_open_half_cycle  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -112,13 +112,18 @@ def record_session(tlog: Path) -> tuple[list[tuple[float, float]], list[Run]]:
 
 
 def passes(run: Run, amplitude: float, open_prev: bool, stick_growth: float) -> bool:
+    """Whether ``run`` passes the rule's size conditions (the watcher's own, :func:`run_size`)."""
     if not run.early:
         return True
-    a = run.amplitude_rad
-    last = max(a[-1], a[-2]) if open_prev and run.open_last else a[-1]
-    if not (last >= a[0] and last >= amplitude * DetectConfig().rover.response_amplitude_min_rad):
-        return False
-    return stick_growth <= 0 or max(run.stick_rad[1:]) >= stick_growth * run.stick_rad[0]
+    rule = EarlyRule(
+        amplitude_factor=amplitude, open_at_least_previous=open_prev, stick_growth_min=stick_growth
+    )
+    return (
+        run_size(
+            rule, np.array(run.amplitude_rad), np.array(run.stick_rad), run.open_last, DetectConfig()
+        )
+        is not None
+    )
 
 
 def score(sessions: list[Any], amplitude: float, open_prev: bool, stick_growth: float) -> str:

@@ -63,7 +63,13 @@ import numpy as np
 from ..detect import DetectConfig, Episode, Features, HalfCycles, build_episodes, rover_detect
 from ..detect.features import FloatArray, circular_mean_deg
 
-__all__ = ["EarlyRule", "baseline_amplitude_rad", "early_episodes", "with_open_half_cycle"]
+__all__ = [
+    "EarlyRule",
+    "baseline_amplitude_rad",
+    "early_episodes",
+    "run_size",
+    "with_open_half_cycle",
+]
 
 
 @dataclass(frozen=True)
@@ -210,6 +216,43 @@ def baseline_amplitude_rad(features: Features, start_s: float, length_s: float) 
     return float(np.mean(features.response_amplitude_rad[sel]))
 
 
+def run_size(
+    rule: EarlyRule,
+    amplitude_rad: FloatArray,
+    stick_peak_rad: FloatArray,
+    open_last: bool,
+    config: DetectConfig,
+) -> float | None:
+    """The rule's size conditions on a run's half-cycles: growth, amplitude and the stick's
+    coupling (module docstring). The run's last half-cycle's attitude amplitude as the rule reads
+    it (an open one, with ``open_at_least_previous``, at least the one before it) when they hold,
+    None when one fails.
+
+    Parameters
+    ----------
+    rule
+        The early rule.
+    amplitude_rad, stick_peak_rad
+        The run's half-cycles' attitude amplitudes and stick peaks, oldest first. [rad]
+    open_last
+        Whether the last half-cycle is the still-open one.
+    config
+        The detector's thresholds (the half-cycle attitude threshold).
+    """
+    last = float(amplitude_rad[-1])
+    if rule.open_at_least_previous and open_last:
+        last = max(last, float(amplitude_rad[-2]))  # the open one, shrunk by the filter's edge
+    if not last >= rule.growth_min * amplitude_rad[0]:
+        return None
+    if not last >= rule.amplitude_factor * config.rover.response_amplitude_min_rad:
+        return None
+    if rule.stick_growth_min > 0 and not np.max(stick_peak_rad[1:]) >= (
+        rule.stick_growth_min * stick_peak_rad[0]
+    ):
+        return None
+    return last
+
+
 def early_episodes(
     features: Features,
     config: DetectConfig,
@@ -254,20 +297,14 @@ def early_episodes(
         amp = hc.response_amplitude_rad[inside]
         if np.count_nonzero(inside < closed) < 2:
             continue  # at least two closed half-cycles: the open one is measured on its part seen
-        last = float(amp[-1])
-        if rule.open_at_least_previous and inside[-1] >= closed:
-            last = max(last, float(amp[-2]))  # the open one, shrunk by the filter's edge
-        if not last >= rule.growth_min * amp[0]:
-            continue
-        if not last >= rule.amplitude_factor * config.rover.response_amplitude_min_rad:
+        stick = hc.stick_peak_rad[inside]
+        last = run_size(rule, amp, stick, bool(inside[-1] >= closed), config)
+        if last is None:
             continue
         if rule.novelty_factor > 0:
             base = baseline_amplitude_rad(features, det.start_s, rule.baseline_s)
             if not last >= rule.novelty_factor * base:
                 continue
-        stick = hc.stick_peak_rad[inside]
-        if rule.stick_growth_min > 0 and not np.max(stick[1:]) >= rule.stick_growth_min * stick[0]:
-            continue
         lag = hc.lag_deg[inside]
         lo = config.rover.phase_lag_min_deg + rule.lag_margin_deg
         hi = config.rover.phase_lag_max_deg - rule.lag_margin_deg
