@@ -25,7 +25,7 @@ import math
 import pickle
 import sys
 import tempfile
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,10 +38,10 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import eval_watch  # noqa: E402
 
 from parsers import read_log  # noqa: E402
-from pio_inspect.detect import DetectConfig, Features, build_episodes, detect_in_record, rover_detect  # noqa: E402
+from pio_inspect.detect import DetectConfig, Features, build_episodes, detect_in_record  # noqa: E402
 from pio_inspect.watch import LiveConfig, ReplayLink, WatchOptions, WatchSession  # noqa: E402
 from pio_inspect.watch import live as live_module  # noqa: E402
-from pio_inspect.watch.early import EarlyRule, run_size, with_open_half_cycle  # noqa: E402
+from pio_inspect.watch.early import EarlyRule, early_runs, run_size, with_open_half_cycle  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -55,31 +55,38 @@ class Run:
     amplitude_rad: tuple[float, ...] = ()  # the run's half-cycles' attitude amplitudes
     stick_rad: tuple[float, ...] = ()  # their stick peaks
     open_last: bool = False  # the last one is the open half-cycle
+    tolerance: int = 0  # found with this many weak half-cycles allowed (EarlyRule.weak_half_cycles)
+    weak: int = 0  # how many of its half-cycles fail the half-cycle tests
+
+
+#: The weak-half-cycle tolerances recorded (``EarlyRule.weak_half_cycles``).
+TOLERANCES = (0, 1)
 
 
 def _runs(features: Features, config: DetectConfig, now_s: float) -> list[Run]:
-    short = replace(config, rover=replace(config.rover, min_half_cycles=3))
     closed = features.half_cycles.count
     grown = with_open_half_cycle(features, config)
     hc = grown.half_cycles
     out = []
-    for det in rover_detect(grown, short):
-        inside = np.flatnonzero((hc.start_s >= det.start_s - 1e-9) & (hc.end_s <= det.end_s + 1e-9))
-        if det.end_s < now_s - EarlyRule().recent_half_cycles * math.pi / det.frequency_rad_s:
-            continue
-        if np.count_nonzero(inside < closed) < 2 or not build_episodes([det], grown, config).episodes:
-            continue
-        out.append(
-            Run(
-                True,
-                now_s,
-                det.start_s,
-                det.end_s,
-                tuple(float(a) for a in hc.response_amplitude_rad[inside]),
-                tuple(float(a) for a in hc.stick_peak_rad[inside]),
-                bool(inside[-1] >= closed),
+    for tolerance in TOLERANCES:
+        rule = EarlyRule(weak_half_cycles=tolerance)
+        for run in early_runs(grown, config, rule, closed, now_s):
+            det, inside = run.detection, run.inside
+            if not build_episodes([det], grown, config).episodes:
+                continue
+            out.append(
+                Run(
+                    True,
+                    now_s,
+                    det.start_s,
+                    det.end_s,
+                    tuple(float(a) for a in hc.response_amplitude_rad[inside]),
+                    tuple(float(a) for a in hc.stick_peak_rad[inside]),
+                    run.open_last,
+                    tolerance,
+                    run.weak,
+                )
             )
-        )
     return out
 
 
@@ -111,28 +118,38 @@ def record_session(tlog: Path) -> tuple[list[tuple[float, float]], list[Run]]:
     return [(e.start_s, e.end_s, e.frequency_rad_s) for e in offline], runs  # type: ignore[misc]
 
 
-def passes(run: Run, amplitude: float, open_prev: bool, stick_growth: float) -> bool:
-    """Whether ``run`` passes the rule's size conditions (the watcher's own, :func:`run_size`)."""
+def passes(run: Run, rule: EarlyRule) -> bool:
+    """Whether ``run`` passes ``rule``'s size conditions (the watcher's own, :func:`run_size`)."""
     if not run.early:
         return True
-    rule = EarlyRule(
-        amplitude_factor=amplitude, open_at_least_previous=open_prev, stick_growth_min=stick_growth
-    )
-    return (
-        run_size(
-            rule, np.array(run.amplitude_rad), np.array(run.stick_rad), run.open_last, DetectConfig()
+    if run.tolerance != rule.weak_half_cycles:
+        return False
+    amplitude, stick = np.array(run.amplitude_rad), np.array(run.stick_rad)
+    return run_size(rule, amplitude, stick, run.open_last, DetectConfig(), run.weak) is not None
+
+
+def rule_of(spec: str) -> EarlyRule:
+    """The rule of ``AMPLITUDE,OPEN_PREV,STICK_GROWTH[,STEP[,WEAK]]`` (STEP:
+    ``amplitude_factor_step``, WEAK: ``weak_half_cycles``, one of :data:`TOLERANCES`)."""
+    parts = spec.split(",")
+    if not 3 <= len(parts) <= 5:
+        raise SystemExit(
+            f"screen_watch_early: a rule is AMPLITUDE,OPEN_PREV,STICK_GROWTH[,STEP[,WEAK]], got {spec!r}"
         )
-        is not None
+    return EarlyRule(
+        amplitude_factor=float(parts[0]),
+        open_at_least_previous=bool(int(parts[1])),
+        stick_growth_min=float(parts[2]),
+        amplitude_factor_step=float(parts[3]) if len(parts) > 3 else 0.0,
+        weak_half_cycles=int(parts[4]) if len(parts) > 4 else 0,
     )
 
 
-def score(sessions: list[Any], amplitude: float, open_prev: bool, stick_growth: float) -> str:
+def score(sessions: list[Any], rule: EarlyRule) -> str:
     lat: list[float] = []
     false = calm = calm_warned = 0
     for offline, runs in sessions:
-        warn = sorted(
-            (r for r in runs if passes(r, amplitude, open_prev, stick_growth)), key=lambda r: r.now_s
-        )
+        warn = sorted((r for r in runs if passes(r, rule)), key=lambda r: r.now_s)
         for a, b, f in offline:
             hit = next((r for r in warn if r.start_s <= b and r.end_s >= a), None)
             if hit is not None:
@@ -149,9 +166,13 @@ def score(sessions: list[Any], amplitude: float, open_prev: bool, stick_growth: 
             calm += 1
             calm_warned += bool(warn)
     q = np.percentile(lat, [50, 10, 90]) if lat else [math.nan] * 3
+    step = f", x{rule.amplitude_factor_step:g} less per further half-cycle"
+    weak = f", {rule.weak_half_cycles} weak half-cycle allowed"
     return (
-        f"| x{amplitude:g}, open read at least the previous: {'yes' if open_prev else 'no'}, "
-        f"stick growth x{stick_growth:g} | {len(lat)} | {q[0]:.2f} | {q[1]:.2f} | {q[2]:.2f} | "
+        f"| x{rule.amplitude_factor:g}{step if rule.amplitude_factor_step else ''}"
+        f"{weak if rule.weak_half_cycles else ''}, open read at "
+        f"least the previous: {'yes' if rule.open_at_least_previous else 'no'}, "
+        f"stick growth x{rule.stick_growth_min:g} | {len(lat)} | {q[0]:.2f} | {q[1]:.2f} | {q[2]:.2f} | "
         f"{false} | {calm_warned} of {calm} |"
     )
 
@@ -167,7 +188,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--save", type=Path, help="write the record (pickle)")
     ap.add_argument("--load", type=Path, help="read a record written by --save instead of replaying")
     ap.add_argument(
-        "--rules", nargs="+", default=["2.5,0,0", "3,1,1"], metavar="AMPLITUDE,OPEN_PREV,STICK_GROWTH"
+        "--rules",
+        nargs="+",
+        default=["2.5,0,0", "3,1,1"],
+        metavar="AMPLITUDE,OPEN_PREV,STICK_GROWTH[,STEP[,WEAK]]",
     )
     args = ap.parse_args(argv)
     if args.load:
@@ -188,8 +212,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for spec in args.rules:
-        amp, open_prev, stick = spec.split(",")
-        print(score(sessions, float(amp), bool(int(open_prev)), float(stick)))
+        print(score(sessions, rule_of(spec)))
     return 0
 
 

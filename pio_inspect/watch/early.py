@@ -59,14 +59,26 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+import numpy.typing as npt
 
-from ..detect import DetectConfig, Episode, Features, HalfCycles, build_episodes, rover_detect
+from ..detect import (
+    DetectConfig,
+    Detection,
+    Episode,
+    Features,
+    HalfCycles,
+    build_episodes,
+    rover_detect,
+)
 from ..detect.features import FloatArray, circular_mean_deg
+from ..detect.rover import rover_half_cycle_pass
 
 __all__ = [
     "EarlyRule",
+    "EarlyRun",
     "baseline_amplitude_rad",
     "early_episodes",
+    "early_runs",
     "run_size",
     "with_open_half_cycle",
 ]
@@ -116,6 +128,15 @@ class EarlyRule:
         must reach this multiple of the first's (the stick's oscillation holds or grows with
         the attitude's; a wobble the pilot is already damping out is not an onset; 0: no such
         condition). [-]
+    amplitude_factor_step
+        A longer run is stronger evidence: each half-cycle of the run beyond ``half_cycles``
+        lowers the amplitude factor by this much, down to 1 (the detector's own half-cycle
+        threshold; 0: the same factor for every run). [-]
+    weak_half_cycles
+        A run may hold up to this many half-cycles that fail the half-cycle tests (one window's
+        reading at a threshold need not break an oscillation), each between two qualifying
+        ones, of a length consistent with both, and each costing one more qualifying
+        half-cycle: with one, 4 of 5 half-cycles must qualify (0: every one must). [-]
     """
 
     half_cycles: int = 3
@@ -128,6 +149,16 @@ class EarlyRule:
     baseline_s: float = 15.0
     open_at_least_previous: bool = True
     stick_growth_min: float = 1.0
+    amplitude_factor_step: float = 0.0
+    weak_half_cycles: int = 0
+
+    def amplitude_factor_for(self, half_cycles: int) -> float:
+        """The amplitude factor a run of ``half_cycles`` half-cycles must reach
+        (:attr:`amplitude_factor` lowered by :attr:`amplitude_factor_step` per half-cycle beyond
+        :attr:`half_cycles`, never below 1 nor above :attr:`amplitude_factor`). [-]"""
+        extra = max(half_cycles - self.half_cycles, 0)
+        lowered = self.amplitude_factor - self.amplitude_factor_step * extra
+        return min(self.amplitude_factor, max(lowered, 1.0))
 
     def __post_init__(self) -> None:
         if self.half_cycles < 0:
@@ -148,6 +179,10 @@ class EarlyRule:
             raise ValueError(f"baseline_s must be a positive number, got {self.baseline_s!r}")
         if not (self.stick_growth_min >= 0 and math.isfinite(self.stick_growth_min)):
             raise ValueError(f"stick_growth_min must be >= 0, got {self.stick_growth_min!r}")
+        if self.weak_half_cycles < 0:
+            raise ValueError(f"weak_half_cycles must be >= 0, got {self.weak_half_cycles!r}")
+        if not (self.amplitude_factor_step >= 0 and math.isfinite(self.amplitude_factor_step)):
+            raise ValueError(f"amplitude_factor_step must be >= 0, got {self.amplitude_factor_step!r}")
 
 
 def with_open_half_cycle(features: Features, config: DetectConfig) -> Features:
@@ -222,6 +257,7 @@ def run_size(
     stick_peak_rad: FloatArray,
     open_last: bool,
     config: DetectConfig,
+    weak: int = 0,
 ) -> float | None:
     """The rule's size conditions on a run's half-cycles: growth, amplitude and the stick's
     coupling (module docstring). The run's last half-cycle's attitude amplitude as the rule reads
@@ -238,19 +274,145 @@ def run_size(
         Whether the last half-cycle is the still-open one.
     config
         The detector's thresholds (the half-cycle attitude threshold).
+    weak
+        How many of the run's half-cycles fail the half-cycle tests (they do not count
+        towards :meth:`EarlyRule.amplitude_factor_for`). [-]
     """
     last = float(amplitude_rad[-1])
     if rule.open_at_least_previous and open_last:
         last = max(last, float(amplitude_rad[-2]))  # the open one, shrunk by the filter's edge
     if not last >= rule.growth_min * amplitude_rad[0]:
         return None
-    if not last >= rule.amplitude_factor * config.rover.response_amplitude_min_rad:
+    factor = rule.amplitude_factor_for(int(amplitude_rad.size) - weak)
+    if not last >= factor * config.rover.response_amplitude_min_rad:
         return None
     if rule.stick_growth_min > 0 and not np.max(stick_peak_rad[1:]) >= (
         rule.stick_growth_min * stick_peak_rad[0]
     ):
         return None
     return last
+
+
+@dataclass(frozen=True)
+class EarlyRun:
+    """One candidate run of the early rule, before the rule's size conditions.
+
+    Attributes
+    ----------
+    detection
+        The run as a half-cycle detection (its bounds and median frequency).
+    inside
+        Indices of its half-cycles in the features' half-cycles (the open one appended). [-]
+    qualifying
+        Which of them pass the half-cycle tests (all but :attr:`EarlyRule.weak_half_cycles` at
+        most).
+    open_last
+        Whether its last half-cycle is the still-open one.
+    """
+
+    detection: Detection
+    inside: npt.NDArray[np.intp]
+    qualifying: npt.NDArray[np.bool_]
+    open_last: bool
+
+    @property
+    def weak(self) -> int:
+        """How many of its half-cycles fail the half-cycle tests. [-]"""
+        return int(np.count_nonzero(~self.qualifying))
+
+
+def _bridged(features: Features, config: DetectConfig, rule: EarlyRule) -> list[Detection]:
+    """Runs of consistent half-cycles that qualify but for up to ``rule.weak_half_cycles``,
+    each weak one between two qualifying ones and of a length consistent with both; a run
+    inside a longer one is not listed."""
+    hc = features.half_cycles
+    ok = rover_half_cycle_pass(features, config)
+    ratio = config.rover.max_period_ratio
+    length = hc.end_s - hc.start_s
+    one = replace(config, rover=replace(config.rover, min_half_cycles=1))
+    segs = []
+    for det in rover_detect(features, one):
+        k = int(np.searchsorted(hc.start_s, det.start_s - 1e-9))
+        j = int(np.searchsorted(hc.end_s, det.end_s + 1e-9)) - 1
+        segs.append((k, j))
+
+    def fits(a: int, b: int) -> bool:
+        return bool(max(length[a], length[b]) <= ratio * min(length[a], length[b]))
+
+    out: list[Detection] = []
+    last_end = -1
+    for i, (k, j) in enumerate(segs):
+        weak, end, n = 0, j, i
+        while (
+            weak < rule.weak_half_cycles
+            and n + 1 < len(segs)
+            and segs[n + 1][0] == end + 2
+            and not ok[end + 1]
+            and fits(end, end + 1)
+            and fits(end + 1, end + 2)
+        ):
+            weak += 1
+            n += 1
+            end = segs[n][1]
+        if end <= last_end:
+            continue  # inside the previous run
+        last_end = end
+        if (end - k + 1) - weak < rule.half_cycles + weak:
+            continue
+        out.append(
+            Detection(
+                start_s=float(hc.start_s[k]),
+                end_s=float(hc.end_s[end]),
+                frequency_rad_s=float(np.median(hc.frequency_rad_s[k : end + 1])),
+                detector="rover",
+            )
+        )
+    return out
+
+
+def early_runs(
+    features: Features, config: DetectConfig, rule: EarlyRule, closed: int, now_s: float
+) -> list[EarlyRun]:
+    """The early rule's candidate runs in a window's features (the open half-cycle already
+    appended, :func:`with_open_half_cycle`): consecutive consistent half-cycles passing the
+    half-cycle tests (but for :attr:`EarlyRule.weak_half_cycles`), at least
+    :attr:`EarlyRule.half_cycles` of them, current, with at least two closed ones; before the
+    rule's size conditions (:func:`run_size`).
+
+    Parameters
+    ----------
+    features
+        The window's features with the open half-cycle appended where it counts.
+    config
+        The detector's thresholds.
+    rule
+        The early rule.
+    closed
+        The number of closed half-cycles (those before the appended one). [-]
+    now_s
+        The newest sample's time. [s]
+    """
+    hc = features.half_cycles
+    if rule.weak_half_cycles > 0:
+        found = _bridged(features, config, rule)
+        ok = rover_half_cycle_pass(features, config)
+    else:
+        short = replace(config, rover=replace(config.rover, min_half_cycles=rule.half_cycles))
+        found = rover_detect(features, short)
+        ok = None
+    out = []
+    for det in found:
+        inside = np.flatnonzero((hc.start_s >= det.start_s - 1e-9) & (hc.end_s <= det.end_s + 1e-9))
+        if inside.size < rule.half_cycles:
+            continue
+        half = math.pi / det.frequency_rad_s
+        if det.end_s < now_s - rule.recent_half_cycles * half:
+            continue
+        if np.count_nonzero(inside < closed) < 2:
+            continue  # at least two closed half-cycles: the open one is measured on its part seen
+        qualifying = np.ones(inside.size, dtype=bool) if ok is None else ok[inside]
+        out.append(EarlyRun(det, inside, qualifying, bool(inside[-1] >= closed)))
+    return out
 
 
 def early_episodes(
@@ -278,34 +440,26 @@ def early_episodes(
     """
     if rule.half_cycles < 1 or rule.half_cycles >= config.rover.min_half_cycles:
         return ()
-    short = replace(config, rover=replace(config.rover, min_half_cycles=rule.half_cycles))
     closed = features.half_cycles.count
     if rule.at_peak:
         features = with_open_half_cycle(features, config)
     hc = features.half_cycles
     kept = []
-    for det in rover_detect(features, short):
-        inside = np.flatnonzero((hc.start_s >= det.start_s - 1e-9) & (hc.end_s <= det.end_s + 1e-9))
-        if inside.size < rule.half_cycles:
-            continue
-        half = math.pi / det.frequency_rad_s
-        if det.end_s < now_s - rule.recent_half_cycles * half:
-            continue
-        gap = config.merge_gap_s
+    gap = config.merge_gap_s
+    for run in early_runs(features, config, rule, closed, now_s):
+        det, inside = run.detection, run.inside
         if any(det.start_s <= b + gap and det.end_s >= a - gap for a, b in known_s):
             continue
         amp = hc.response_amplitude_rad[inside]
-        if np.count_nonzero(inside < closed) < 2:
-            continue  # at least two closed half-cycles: the open one is measured on its part seen
         stick = hc.stick_peak_rad[inside]
-        last = run_size(rule, amp, stick, bool(inside[-1] >= closed), config)
+        last = run_size(rule, amp, stick, run.open_last, config, run.weak)
         if last is None:
             continue
         if rule.novelty_factor > 0:
             base = baseline_amplitude_rad(features, det.start_s, rule.baseline_s)
             if not last >= rule.novelty_factor * base:
                 continue
-        lag = hc.lag_deg[inside]
+        lag = hc.lag_deg[inside[run.qualifying]]  # a weak one may be weak in its lag
         lo = config.rover.phase_lag_min_deg + rule.lag_margin_deg
         hi = config.rover.phase_lag_max_deg - rule.lag_margin_deg
         if not bool(np.all((lag >= lo) & (lag <= hi))):
