@@ -25,7 +25,7 @@ from parsers.writers import FlightHistory
 from parsers.writers.tlog import write_tlog
 from pio_inspect.detect import DetectConfig, Features, detect_in_record
 from pio_inspect.watch import EarlyRule, LiveConfig, ReplayLink, WatchEvent, WatchOptions, WatchSession
-from pio_inspect.watch.early import early_episodes, with_open_half_cycle
+from pio_inspect.watch.early import early_episodes, early_runs, with_open_half_cycle
 
 ONSET_S = 40.0
 W_RAD_S = 2.5
@@ -249,3 +249,81 @@ def test_the_rule_checks_its_settings() -> None:
         EarlyRule(novelty_factor=-1.0)
     with pytest.raises(ValueError, match="baseline_s"):
         EarlyRule(baseline_s=0.0)
+
+
+@pytest.fixture(scope="module")
+def small_pio_tlog(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The onset of a steady 3.5 deg PIO: above twice the detector's 1.5 deg half-cycle
+    threshold, below the three times a three-half-cycle run needs."""
+    path = tmp_path_factory.mktemp("early") / "small.tlog"
+    write_tlog(path, _history(180.0, amplitude_deg=3.5), rc_every=1)
+    return path
+
+
+def test_a_longer_run_warns_a_smaller_oscillation(small_pio_tlog: Path) -> None:
+    """With ``amplitude_factor_step`` 0.5, a run of four half-cycles needs x2.5 and one of five
+    x2: the 3.5 deg PIO is warned by the early rule between four half-cycles, the fourth at its
+    peak (1.75 cycles), and 2.5 cycles after its onset; without the step only the offline rules
+    warn of it, three cycles or more after it."""
+    rule = EarlyRule(amplitude_factor_step=0.5)
+    assert rule.amplitude_factor_for(3) == 3.0
+    assert rule.amplitude_factor_for(4) == 2.5
+    assert rule.amplitude_factor_for(5) == 2.0
+    assert rule.amplitude_factor_for(12) == 1.0  # never below the detector's own threshold
+    (onset,) = _onsets(small_pio_tlog, rule)
+    cycles = (onset.detected_at_s - ONSET_S) / CYCLE_S
+    assert 1.75 <= cycles <= 2.5, cycles
+    assert onset.data["rule"] == "early"
+    assert abs(float(onset.data["start_s"]) - ONSET_S) < 0.5  # type: ignore[arg-type]
+    (plain,) = _onsets(small_pio_tlog, replace(rule, amplitude_factor_step=0.0))
+    assert plain.data["rule"] == "offline"
+    assert plain.detected_at_s >= ONSET_S + 3.0 * CYCLE_S
+
+
+def _dipped(dip_half_cycle: int, amplitude_deg: float = 6.0) -> FlightHistory:
+    """The 180 deg PIO of ``amplitude_deg`` from the onset, with the attitude's oscillation all
+    but gone (10% of it) during its half-cycle number ``dip_half_cycle`` (0 the first)."""
+    history = _history(180.0, amplitude_deg=amplitude_deg)
+    t = history.time_s
+    half = math.pi / W_RAD_S
+    dip = (t >= ONSET_S + dip_half_cycle * half) & (t < ONSET_S + (dip_half_cycle + 1) * half)
+    wave = np.radians(amplitude_deg) * np.sin(W_RAD_S * (t - ONSET_S) - math.pi)
+    pitch = history.signals["pitch"] - np.where(dip, 0.9 * wave, 0.0)
+    return FlightHistory(t, {"pitch": pitch, "stick_pitch": history.signals["stick_pitch"]})
+
+
+def test_a_weak_half_cycle_is_bridged_when_allowed(tmp_path: Path) -> None:
+    """The PIO whose third half-cycle fails the half-cycle tests: in the windows after it, up
+    to its fifth half-cycle closing, no run of three qualifying half-cycles goes past it, so the
+    rule without tolerance finds no current run in some of them; with ``weak_half_cycles`` 1 a
+    run from the onset through the weak half-cycle is found in each of those (4 of its 5
+    qualifying), and never one holding two weak half-cycles."""
+    cfg = DetectConfig()
+    half = math.pi / W_RAD_S
+    record = _record(_dipped(2), tmp_path)
+    strict = EarlyRule()
+    tolerant = EarlyRule(weak_half_cycles=1)
+    bridged = broken = 0
+    for now in np.arange(ONSET_S + 4.5 * half, ONSET_S + 5.0 * half, 0.1):
+        features = _features(record, float(now))
+        grown = with_open_half_cycle(features, cfg)
+        closed = features.half_cycles.count
+        runs = early_runs(grown, cfg, tolerant, closed, float(now))
+        assert all(run.weak <= 1 for run in runs)
+        weak = [run for run in runs if run.weak == 1]
+        if weak:
+            bridged += 1
+            assert abs(weak[0].detection.start_s - ONSET_S) < 0.3
+            assert weak[0].detection.end_s > ONSET_S + 4.0 * half
+            assert int(np.count_nonzero(weak[0].qualifying)) >= 4
+        broken += not early_episodes(features, cfg, strict, float(now))
+        assert early_episodes(features, cfg, tolerant, float(now)) or not weak
+    assert bridged
+    assert broken
+
+
+def test_the_new_settings_are_checked() -> None:
+    with pytest.raises(ValueError, match="amplitude_factor_step"):
+        EarlyRule(amplitude_factor_step=-0.5)
+    with pytest.raises(ValueError, match="weak_half_cycles"):
+        EarlyRule(weak_half_cycles=-1)
