@@ -16,7 +16,9 @@ because a short run is weaker evidence:
   half-cycle lengths of the newest sample (an old run that the full rules did not confirm is not
   warned of again);
 - it is **large**: its last half-cycle's attitude amplitude reaches
-  :attr:`EarlyRule.amplitude_factor` times the detector's half-cycle threshold;
+  :attr:`EarlyRule.amplitude_factor` times the detector's half-cycle threshold, a factor that a
+  longer run, stronger evidence, lowers by :attr:`EarlyRule.amplitude_factor_step` per qualifying
+  half-cycle beyond :attr:`EarlyRule.half_cycles` (never below the threshold itself);
 - the pilot is in the loop (:attr:`EarlyRule.stick_growth_min`, pilot-vehicle coupling): the
   stick's oscillation holds or grows with the attitude's (the largest stick peak after the run's
   first half-cycle reaches that first one's), where a wobble the pilot is already damping out
@@ -41,6 +43,11 @@ amplitude and novelty conditions read it as the run's last half-cycle, and (with
 :attr:`EarlyRule.open_at_least_previous`, the default) as at least as large as the closed
 half-cycle before it, so that the edge's shrinking does not veto a growing oscillation. A run
 needs at least two closed half-cycles besides the open one.
+
+With :attr:`EarlyRule.weak_half_cycles`, a run may bridge half-cycles that fail the half-cycle
+tests (:func:`early_runs`): each between two qualifying ones, of a length consistent with both,
+and each costing one more qualifying half-cycle (4 of 5 with one), because a reading at a
+threshold in one window need not mean that the oscillation stopped.
 
 The run then goes through the offline episode screens (:func:`pio_inspect.detect.build_episodes`:
 the least number of cycles, a stick that oscillates at the run's frequency above its noise), so
