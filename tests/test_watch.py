@@ -264,6 +264,31 @@ def test_calm_session_never_warns() -> None:
     assert events[-1].data["analyses"] > 150
 
 
+def test_the_live_state_says_where_slow_oscillations_are_watched() -> None:
+    # the offline detector says of the 30 s window that slower oscillations cannot be seen;
+    # live, the slow pass's 54 s window watches them down to the band's 0.5 rad/s edge
+    link = ReplayLink(CALM, speed=0)
+    reasons: dict[float, str] = {}
+
+    def tick() -> None:
+        reasons[round(session.stream.last_time_s)] = session.detector.reason
+
+    session = WatchSession(link, on_tick=tick)
+    session.run()
+    link.close()
+    slow = session.detector.config.slow_window_s()
+    assert 50 < slow < 60
+    early = [r for t, r in reasons.items() if 31 <= t < slow - 2]
+    late = [r for t, r in reasons.items() if t > slow + 1]
+    assert early
+    assert late
+    for r in early + late:
+        assert "cannot be seen" not in r
+        assert "watched on a 54 s window, down to 0.50 rad/s" in r
+    assert all("(full in" in r for r in early)
+    assert not any("full in" in r for r in late)
+
+
 def _history_of(path: Path) -> FlightHistory:
     rec = read_log(path)
     t = rec.signals["pitch"].time_s

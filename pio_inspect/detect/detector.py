@@ -11,7 +11,7 @@ from .features import BoolArray, Features, FloatArray, SampledSignal, SharedInpu
 from .rover import rover_detect
 from .scalogram import Scalogram, scalogram_detect
 
-__all__ = ["DETECTORS", "DetectionResult", "detect", "detect_on_features"]
+__all__ = ["DETECTORS", "DetectionResult", "detect", "detect_on_features", "short_data_note"]
 
 #: Detector names, in the order they run.
 DETECTORS: tuple[str, ...] = ("rover", "scalogram")
@@ -83,6 +83,16 @@ class DetectionResult:
         }
 
 
+def short_data_note(low: Features) -> str:
+    """The note a result carries when its data is too short for three cycles at the band's
+    lower edge: ``low`` is the low channel's features, whose band starts higher."""
+    span = float(low.time_s[-1] - low.time_s[0])
+    return (
+        f"the log's length ({span:.0f} s) holds three cycles only from "
+        f"{low.band_rad_s[0]:.2f} rad/s; slower oscillations cannot be seen"
+    )
+
+
 def detect(
     stick: SampledSignal,
     response: SampledSignal,
@@ -140,11 +150,7 @@ def detect(
             low_feats = low
             band = (low.band_rad_s[0], band[1])
             if low.band_rad_s[0] > channels[1][0]:
-                span = float(low.time_s[-1] - low.time_s[0])
-                notes.append(
-                    f"the log's length ({span:.0f} s) holds three cycles only from "
-                    f"{low.band_rad_s[0]:.2f} rad/s; slower oscillations cannot be seen"
-                )
+                notes.append(short_data_note(low))
     screen, found = detect_on_features(
         feats, low_feats, cfg, saturated_time_s, saturated, detectors=detectors
     )

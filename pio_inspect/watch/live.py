@@ -57,6 +57,7 @@ from ..detect import (
     detect_in_record,
     estimate_stick_sign,
 )
+from ..detect.detector import DetectionResult, short_data_note
 from ..detect.features import BoolArray
 from ..identify.saturation import SaturationReport, saturation_report
 from .early import EarlyRule, early_episodes
@@ -501,7 +502,7 @@ class LiveDetector:
             self.last_result_episodes = ()
             events += self._close(now, ())
         else:
-            self.reason = result.reason
+            self.reason = self._window_reason(now, result)
             self.last_result_episodes = result.episodes
             events += self._track(now, lo, result.episodes)
             if result.features is not None:
@@ -512,6 +513,25 @@ class LiveDetector:
             self._next_flight_s = now + self.config.flight_events_every_s
             events += self._flight_events(kept, now)
         return events
+
+    def _window_reason(self, now: float, result: DetectionResult) -> str:
+        """The main window's notes as the live view states them: the offline detector says of
+        a 30 s window that slower oscillations cannot be seen, but the slow pass
+        (:meth:`_slow`) watches them on its longer window once the stream holds it."""
+        low = result.low_features
+        if low is None or not result.reason:
+            return result.reason
+        short = short_data_note(low)
+        span = self.config.slow_window_s()
+        if short not in result.reason or span <= self.config.window_s:
+            return result.reason
+        held = now - float(self._att.time_s[0]) if self._att.time_s.size else 0.0
+        live = (
+            f"oscillations below {low.band_rad_s[0]:.2f} rad/s are watched on a {span:.0f} s window,"
+            f" down to {self.config.detect.band_rad_s[0]:.2f} rad/s"
+            + ("" if held >= span else f" (full in {span - held:.0f} s)")
+        )
+        return result.reason.replace(short, live)
 
     def _slow(self, now: float, low: Features | None) -> list[WatchEvent]:
         """The slow pass: every ``slow_hop_s``, the offline detector on the longer window
