@@ -350,14 +350,16 @@ def run_sessions(indices: list[int], seed: int, live: LiveConfig, work: Path) ->
     return results
 
 
-RULE_SPEC = "K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S[,OPEN_PREV[,STICK_GROWTH[,STEP]]]]]]"
+RULE_SPEC = (
+    "K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S[,OPEN_PREV[,STICK_GROWTH[,STEP[,WEAK]]]]]]]"
+)
 
 
 def _rule(spec: str, base: EarlyRule) -> EarlyRule:
     """:data:`RULE_SPEC` (PEAK and OPEN_PREV 1 or 0: ``at_peak``, ``open_at_least_previous``);
     the fields left out keep ``base``'s values."""
     parts = spec.split(",")
-    if not 4 <= len(parts) <= 10:
+    if not 4 <= len(parts) <= 11:
         raise SystemExit(f"eval_watch: a rule is {RULE_SPEC}, got {spec!r}")
     k, g, amp, lag = parts[:4]
     return replace(
@@ -372,6 +374,7 @@ def _rule(spec: str, base: EarlyRule) -> EarlyRule:
         open_at_least_previous=bool(int(parts[7])) if len(parts) > 7 else base.open_at_least_previous,
         stick_growth_min=float(parts[8]) if len(parts) > 8 else base.stick_growth_min,
         amplitude_factor_step=float(parts[9]) if len(parts) > 9 else base.amplitude_factor_step,
+        weak_half_cycles=int(parts[10]) if len(parts) > 10 else base.weak_half_cycles,
     )
 
 
@@ -390,6 +393,8 @@ def _describe(rule: EarlyRule) -> str:
         text += f", stick growth x{rule.stick_growth_min:g}"
     if rule.amplitude_factor_step > 0:
         text += f", the amplitude factor {rule.amplitude_factor_step:g} less per further half-cycle"
+    if rule.weak_half_cycles > 0:
+        text += f", {rule.weak_half_cycles} weak half-cycle(s) bridged"
     return text
 
 
@@ -459,7 +464,7 @@ def main(argv: list[str] | None = None) -> int:
         metavar=RULE_SPEC,
         help="several early rules at once (half-cycles, growth_min, amplitude_factor, "
         "lag_margin_deg, at_peak 0/1, novelty_factor, baseline_s, open_at_least_previous 0/1, "
-        "stick_growth_min, amplitude_factor_step), one table each",
+        "stick_growth_min, amplitude_factor_step, weak_half_cycles), one table each",
     )
     ap.add_argument(
         "--report-rule",

@@ -265,6 +265,7 @@ def test_a_longer_run_warns_a_smaller_oscillation(small_pio_tlog: Path) -> None:
     x2: the 3.5 deg PIO is warned by the early rule between four half-cycles, the fourth at its
     peak (1.75 cycles), and 2.5 cycles after its onset; without the step only the offline rules
     warn of it, three cycles or more after it."""
+    assert EarlyRule().amplitude_factor_step == 0.25  # the default
     rule = EarlyRule(amplitude_factor_step=0.5)
     assert rule.amplitude_factor_for(3) == 3.0
     assert rule.amplitude_factor_for(4) == 2.5
@@ -301,8 +302,9 @@ def test_a_weak_half_cycle_is_bridged_when_allowed(tmp_path: Path) -> None:
     cfg = DetectConfig()
     half = math.pi / W_RAD_S
     record = _record(_dipped(2), tmp_path)
-    strict = EarlyRule()
-    tolerant = EarlyRule(weak_half_cycles=1)
+    tolerant = EarlyRule()
+    assert tolerant.weak_half_cycles == 1  # the default
+    strict = replace(tolerant, weak_half_cycles=0)
     bridged = broken = 0
     for now in np.arange(ONSET_S + 4.5 * half, ONSET_S + 5.0 * half, 0.1):
         features = _features(record, float(now))

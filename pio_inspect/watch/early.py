@@ -96,9 +96,10 @@ class EarlyRule:
     """The early-warning rule's own settings (all others are the detector's).
 
     The defaults (3 half-cycles, the third counted at its peak and read at least as the one
-    before it, growth 1, amplitude x3, the stick holding or growing, no novelty condition) were
-    chosen on the tuning set of ``benchmarks/eval_watch.py --tune`` (docs/watch.md, "How the
-    rule was chosen").
+    before it, growth 1, amplitude x3 lowered by 0.25 per further qualifying half-cycle, one
+    weak half-cycle bridged, the stick holding or growing, no novelty condition) were chosen on
+    the tuning set (``benchmarks/screen_watch_early.py``; docs/watch.md, "How the rule was
+    chosen").
 
     Attributes
     ----------
@@ -156,8 +157,8 @@ class EarlyRule:
     baseline_s: float = 15.0
     open_at_least_previous: bool = True
     stick_growth_min: float = 1.0
-    amplitude_factor_step: float = 0.0
-    weak_half_cycles: int = 0
+    amplitude_factor_step: float = 0.25
+    weak_half_cycles: int = 1
 
     def amplitude_factor_for(self, half_cycles: int) -> float:
         """The amplitude factor a run of ``half_cycles`` half-cycles must reach
