@@ -281,6 +281,19 @@ def test_a_longer_run_warns_a_smaller_oscillation(small_pio_tlog: Path) -> None:
     assert plain.detected_at_s >= ONSET_S + 3.0 * CYCLE_S
 
 
+def test_the_default_warns_a_smaller_pio_sooner(small_pio_tlog: Path) -> None:
+    """The default rule (x3 lowered by 0.25 per further qualifying half-cycle) warns the 3.5 deg
+    PIO early, within 2.5 cycles of its onset (measured: 2.19), where the rule before it (no
+    step, no weak half-cycle) left it to the offline rules, three cycles or more after it."""
+    (onset,) = _onsets(small_pio_tlog, EarlyRule())
+    assert onset.data["rule"] == "early"
+    assert 1.75 <= (onset.detected_at_s - ONSET_S) / CYCLE_S <= 2.5
+    before = replace(EarlyRule(), amplitude_factor_step=0.0, weak_half_cycles=0)
+    (late,) = _onsets(small_pio_tlog, before)
+    assert late.data["rule"] == "offline"
+    assert late.detected_at_s >= ONSET_S + 3.0 * CYCLE_S
+
+
 def _dipped(dip_half_cycle: int, amplitude_deg: float = 6.0) -> FlightHistory:
     """The 180 deg PIO of ``amplitude_deg`` from the onset, with the attitude's oscillation all
     but gone (10% of it) during its half-cycle number ``dip_half_cycle`` (0 the first)."""
