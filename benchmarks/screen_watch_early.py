@@ -1,21 +1,24 @@
 """Screening of early-warning rules on the tuning set: one replay, every rule scored on its record.
 
     python benchmarks/screen_watch_early.py --sessions 80 --tune-even 20 --save runs.pkl
-    python benchmarks/screen_watch_early.py --load runs.pkl --rules 2.5,0,0 3,1,1
+    python benchmarks/screen_watch_early.py --load runs.pkl --rules 3,1,1,0,0 3,1,1,0.25,1
 
 Each session of the tuning set of ``eval_watch.py --tune`` (seed 2025 indices 0..N-1 and the even
 indices of seed 2026; never the held-out odd ones) is replayed once through the watcher with its
-default settings, and every window's early runs are recorded before the early rule's own
-conditions: three or more consistent qualifying half-cycles (the half-cycle detector's tests),
-the open one counted at its peak, current, with two closed ones, through the offline episode
-screens; and every window's offline-rule episodes. A rule ``AMPLITUDE,OPEN_PREV,STICK_GROWTH``
-(the attitude growth is 1, as the default's) is then scored on that record: an offline episode's
-latency is the first decision (an early run passing the rule, or an offline-rule episode)
-overlapping it; a false warning is a cluster (within the merge gap) of passing decisions
-overlapping no offline episode. This ignores the tracking's memory (a run overlapping an episode
-already reported is not a new onset), so it screens rules; ``eval_watch.py --tune --sweep``
-measures one. On the previous default it gave 2.11 cycles and 3 of 54 calm sessions, against
-2.12 and 3 of 54 measured.
+default settings, and every window's early runs are recorded before the early rule's own size
+conditions (:func:`pio_inspect.watch.early.early_runs`, the watcher's own, once with no weak
+half-cycle allowed and once with one): three or more consistent qualifying half-cycles (the
+half-cycle detector's tests), the open one counted at its peak, current, with two closed ones,
+through the offline episode screens; and every window's offline-rule episodes. A rule
+``AMPLITUDE,OPEN_PREV,STICK_GROWTH[,STEP[,WEAK]]`` (``amplitude_factor``,
+``open_at_least_previous``, ``stick_growth_min``, ``amplitude_factor_step`` and
+``weak_half_cycles``, the last two 0 when left out; the attitude growth is 1, as the default's)
+is then scored on that record: an offline episode's latency is the first decision (an early run
+passing the rule, or an offline-rule episode) overlapping it; a false warning is a cluster
+(within the merge gap) of passing decisions overlapping no offline episode. This ignores the
+tracking's memory (a run overlapping an episode already reported is not a new onset), so it
+screens rules; ``eval_watch.py --tune --sweep`` measures one. On an earlier default it gave
+2.11 cycles and 3 of 54 calm sessions, against 2.12 and 3 of 54 measured.
 """
 
 from __future__ import annotations
