@@ -265,7 +265,7 @@ def test_a_longer_run_warns_a_smaller_oscillation(small_pio_tlog: Path) -> None:
     x2: the 3.5 deg PIO is warned by the early rule between four half-cycles, the fourth at its
     peak (1.75 cycles), and 2.5 cycles after its onset; without the step only the offline rules
     warn of it, three cycles or more after it."""
-    assert EarlyRule().amplitude_factor_step == 0.25  # the default
+    assert EarlyRule().amplitude_factor_step == 0.0  # off by default
     rule = EarlyRule(amplitude_factor_step=0.5)
     assert rule.amplitude_factor_for(3) == 3.0
     assert rule.amplitude_factor_for(4) == 2.5
@@ -281,15 +281,16 @@ def test_a_longer_run_warns_a_smaller_oscillation(small_pio_tlog: Path) -> None:
     assert plain.detected_at_s >= ONSET_S + 3.0 * CYCLE_S
 
 
-def test_the_default_warns_a_smaller_pio_sooner(small_pio_tlog: Path) -> None:
-    """The default rule (x3 lowered by 0.25 per further qualifying half-cycle) warns the 3.5 deg
-    PIO early, within 2.5 cycles of its onset (measured: 2.19), where the rule before it (no
-    step, no weak half-cycle) left it to the offline rules, three cycles or more after it."""
-    (onset,) = _onsets(small_pio_tlog, EarlyRule())
+def test_the_tuned_candidate_warns_a_smaller_pio_sooner(small_pio_tlog: Path) -> None:
+    """The rule the tuning set chose (x3 lowered by 0.25 per further qualifying half-cycle, one
+    weak half-cycle bridged; not the default: it warned a calm held-out session) warns the
+    3.5 deg PIO early, within 2.5 cycles of its onset (measured: 2.19), where the default (no
+    step, no weak half-cycle) leaves it to the offline rules, three cycles or more after it."""
+    candidate = EarlyRule(amplitude_factor_step=0.25, weak_half_cycles=1)
+    (onset,) = _onsets(small_pio_tlog, candidate)
     assert onset.data["rule"] == "early"
     assert 1.75 <= (onset.detected_at_s - ONSET_S) / CYCLE_S <= 2.5
-    before = replace(EarlyRule(), amplitude_factor_step=0.0, weak_half_cycles=0)
-    (late,) = _onsets(small_pio_tlog, before)
+    (late,) = _onsets(small_pio_tlog, EarlyRule())
     assert late.data["rule"] == "offline"
     assert late.detected_at_s >= ONSET_S + 3.0 * CYCLE_S
 
@@ -315,9 +316,9 @@ def test_a_weak_half_cycle_is_bridged_when_allowed(tmp_path: Path) -> None:
     cfg = DetectConfig()
     half = math.pi / W_RAD_S
     record = _record(_dipped(2), tmp_path)
-    tolerant = EarlyRule()
-    assert tolerant.weak_half_cycles == 1  # the default
-    strict = replace(tolerant, weak_half_cycles=0)
+    strict = EarlyRule()
+    assert strict.weak_half_cycles == 0  # the default
+    tolerant = replace(strict, weak_half_cycles=1)
     bridged = broken = 0
     for now in np.arange(ONSET_S + 4.5 * half, ONSET_S + 5.0 * half, 0.1):
         features = _features(record, float(now))

@@ -157,8 +157,8 @@ class EarlyRule:
     baseline_s: float = 15.0
     open_at_least_previous: bool = True
     stick_growth_min: float = 1.0
-    amplitude_factor_step: float = 0.25
-    weak_half_cycles: int = 1
+    amplitude_factor_step: float = 0.0
+    weak_half_cycles: int = 0
 
     def amplitude_factor_for(self, half_cycles: int) -> float:
         """The amplitude factor a run of ``half_cycles`` half-cycles must reach
