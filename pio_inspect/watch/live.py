@@ -674,14 +674,24 @@ class LiveDetector:
         return None
 
     def _near(self, ep: Episode, gap_s: float, retracted: bool) -> list[LiveEpisode]:
-        """The reported episodes within ``gap_s`` [s] of ``ep`` (the retracted ones too if asked)."""
+        """The reported episodes within ``gap_s`` [s] of ``ep`` (the retracted ones too if asked).
+        A held episode (:meth:`_held`) reaches to the end of the slowing run holding it: the
+        oscillation goes on there, so a view of it is this episode's, not a new one."""
         return [
             tr
             for tr in self.episodes
             if (retracted or not tr.retracted)
-            and ep.start_s <= tr.end_s + gap_s
+            and ep.start_s <= self._reach_s(tr) + gap_s
             and ep.end_s >= tr.start_s - gap_s
         ]
+
+    def _reach_s(self, tr: LiveEpisode) -> float:
+        """Where ``tr``'s oscillation is known to go on to [s]: its end, or, while it is open
+        and held (:meth:`_held`), the end of the slowing run that holds it."""
+        run = self._slowing
+        if run is not None and tr.open and self._held(tr, self.now_s):
+            return max(tr.end_s, run[1])
+        return tr.end_s
 
     def _early(self, now: float, features: Features) -> list[WatchEvent]:
         """Provisional onsets of the early rule; an open one's end follows its run."""
