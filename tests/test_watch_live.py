@@ -18,7 +18,7 @@ import struct
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -262,6 +262,86 @@ def test_a_pio_slowing_into_the_low_channel_is_one_live_episode(tmp_path: Path) 
     assert any(e.data["frequency_rad_s"] < 1.0 for e in updates)  # type: ignore[operator]
     (end,) = _kind(events, "pio_end")
     assert end.detected_at_s > offline.end_s
+
+
+def _knots(t: np.ndarray, knots: Sequence[tuple[float, float]]) -> np.ndarray:
+    """``knots`` ((time [s], value) pairs) at the times ``t``, linearly between them."""
+    return np.interp(t, [k[0] for k in knots], [k[1] for k in knots])
+
+
+def _shaped_history(
+    freq_rad_s: Sequence[tuple[float, float]],
+    amplitude_deg: Sequence[tuple[float, float]],
+    lag_deg: Sequence[tuple[float, float]] = ((0.0, 120.0),),
+    end_s: float = 150.0,
+) -> FlightHistory:
+    """Calm to ``end_s`` with an oscillation whose frequency [rad/s], attitude amplitude [deg] and
+    attitude lag behind the stick [deg] follow the knots (the stick 0.25 per 3.5 deg of
+    attitude, as in :func:`_drifting_history`; a lag near 120 deg is a pilot's, near 0 a
+    vehicle following its stick, which no PIO rule passes)."""
+    rng = np.random.default_rng(7)
+    t = np.arange(0.0, end_s, 0.02)
+    phase = np.cumsum(_knots(t, freq_rad_s)) * 0.02
+    amp = np.radians(_knots(t, amplitude_deg))
+    lag = np.radians(_knots(t, lag_deg))
+    stick = 0.01 * rng.standard_normal(t.size) + 0.25 * amp / math.radians(3.5) * np.sin(phase)
+    pitch = np.radians(0.1) * rng.standard_normal(t.size) + amp * np.sin(phase - lag)
+    return FlightHistory(t, {"pitch": pitch, "stick_pitch": stick})
+
+
+def test_a_second_view_of_a_held_episode_is_that_episode(tmp_path: Path) -> None:
+    """A PIO at 1.8 rad/s slowing to 0.7 rad/s over 44-60 s (3 deg), which then grows to 12 deg
+    over 64-70 s and goes on to 115 s: one oscillation, and the offline analysis finds one
+    low-channel episode (it replaces the faster start). While the faster start's episode is
+    held (the oscillation slowing), the main window sees the growing slow oscillation as an
+    episode of its own starting more than the merge gap after the held one's end: it is the
+    held episode's (it reaches to the end of the slowing run), not a second onset. One live
+    episode, one onset, bounds as offline (before, a second episode of 0.2 s was reported)."""
+    history = _shaped_history(
+        freq_rad_s=((44.0, 1.8), (48.0, 1.6), (52.0, 1.25), (56.0, 0.9), (60.0, 0.7)),
+        amplitude_deg=(
+            (40.0, 0.0),
+            (48.0, 3.0),
+            (64.0, 3.0),
+            (70.0, 12.0),
+            (115.0, 12.0),
+            (115.02, 0.0),
+        ),
+    )
+    offline, events, live = _one_episode_each(tmp_path / "regrow.tlog", history)
+    assert 0.6 < offline.frequency_rad_s < 0.8
+    assert len(_kind(events, "pio_onset")) == 1
+    assert events[-1].data["retracted_warnings"] == []
+    assert live["start_s"] >= offline.start_s - 0.03
+    assert abs(live["start_s"] - offline.start_s) <= 0.5
+    assert abs(live["end_s"] - offline.end_s) <= 0.5
+
+
+def test_the_hold_ends_at_its_bound(tmp_path: Path) -> None:
+    """A PIO at 1.8 rad/s (3.5 deg) that slows to 0.6 rad/s over 48-54 s and goes on at 2.5 deg
+    to 170 s, but with the attitude following the stick (a lag of 20 deg, no PIO rule passes
+    it): the slowing run holds the episode, and the slow oscillation never becomes an
+    episode. The offline analysis finds the fast part only; the live episode is that one
+    and ends when the hold's bound runs out: at the first analysis more than the close
+    delay at the band's lower edge (42.7 s at 0.5 rad/s) after the episode's end, not at
+    its own close delay (18 s at 1.4 rad/s), nor when the slow oscillation stops."""
+    history = _shaped_history(
+        freq_rad_s=((48.0, 1.8), (49.5, 1.6), (51.0, 1.2), (52.5, 0.8), (54.0, 0.6)),
+        amplitude_deg=((40.0, 0.0), (48.0, 3.5), (56.0, 3.5), (60.0, 2.5), (170.0, 2.5), (170.02, 0.0)),
+        lag_deg=((54.0, 120.0), (58.0, 20.0)),
+        end_s=180.0,
+    )
+    offline, events, live = _one_episode_each(tmp_path / "held.tlog", history)
+    assert offline.frequency_rad_s > 1.0
+    assert abs(live["start_s"] - offline.start_s) <= 0.5
+    assert abs(live["end_s"] - offline.end_s) <= 0.5
+    cfg = LiveConfig()
+    bound = cfg.close_delay_s(cfg.detect.band_rad_s[0])
+    assert bound == pytest.approx(3.0 + 6 * math.pi / 0.5 + 2.0)  # docs/watch.md: about 43 s
+    (end,) = _kind(events, "pio_end")
+    held_s = end.detected_at_s - live["end_s"]
+    assert held_s > cfg.close_delay_s(live["frequency_rad_s"]) + 10.0  # it was held
+    assert bound - 0.5 <= held_s <= bound + cfg.hop_s + 0.5, held_s
 
 
 def _offline_episodes_with_saturation(path: Path) -> tuple[object, tuple[object, ...]]:
