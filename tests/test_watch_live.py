@@ -557,6 +557,25 @@ def test_link_loss_and_heartbeat_timeout_on_the_replays_clock(tmp_path: Path) ->
     assert lost["wall_s"] < 9.0  # not a wall-clock timeout: the whole replay took less
 
 
+def test_a_session_heard_from_its_middle_is_measured_as_its_recording(tmp_path: Path) -> None:
+    """The sample heard from its frame 1800 on (17.6 s in, as by a watcher that started late
+    behind a relay): the offline analysis of what was heard merges the sample's two episodes
+    (3.4 s apart, against the 3 s merge gap) into one, while the live windows saw the gap and
+    warned of the second. When the first is due to end, its measurement on all the data kept
+    (the offline rules) finds it going on: it is not over, and the second warning is retracted
+    as the same oscillation. One live episode with the offline bounds (before: two, the second
+    1.25 s long, the way test_watch_behind_mavproxy once failed on a busy machine)."""
+    late = tmp_path / "late.tlog"
+    late.write_bytes(b"".join(struct.pack(">Q", s) + f for s, f in list(tlog_entries(SAMPLE))[1800:]))
+    (offline,) = detect_in_record(read_log(late)).episodes
+    events = _replay(late)
+    assert len(_kind(events, "pio_onset")) == 2
+    (live,) = events[-1].data["episodes"]  # type: ignore[misc]
+    assert events[-1].data["retracted_warnings"] == [2]
+    assert live["start_s"] == pytest.approx(offline.start_s, abs=0.5)
+    assert live["end_s"] == pytest.approx(offline.end_s, abs=0.5)
+
+
 # ----------------------------------------------------------------------------- a real relay
 def _port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
@@ -631,13 +650,19 @@ def test_watch_behind_mavproxy(tmp_path: Path) -> None:
     )
     try:
         deadline = time.monotonic() + 90
-        while time.monotonic() < deadline:  # MAVProxy takes several seconds to start
+        # MAVProxy and the watcher take several seconds to start (more on a busy machine): the
+        # sender starts once both listen, so that the watcher hears the whole session. Joined
+        # mid-session, the recording starts later, and where it starts moves the offline
+        # analysis's own frames and filter edges: the sample's two episodes, 3.4 s apart
+        # against the 3 s merge gap, are then one episode offline for some starts (frames
+        # 1800-2300 of the sample), where the live windows, which saw the gap, warned twice.
+        while time.monotonic() < deadline:
             probe = subprocess.run(["ss", "-lun"], capture_output=True, text=True).stdout
-            if f"127.0.0.1:{a} " in probe:
+            if f"127.0.0.1:{a} " in probe and f"127.0.0.1:{b} " in probe:
                 break
             time.sleep(0.5)
         else:
-            pytest.skip("MAVProxy did not open its port within 90 s")
+            pytest.skip("MAVProxy or the watcher did not open its port within 90 s")
         time.sleep(1.0)
         sender = subprocess.run(
             [sys.executable, "-c", _PLAYER, str(SAMPLE), str(a), "2"],
@@ -656,6 +681,8 @@ def test_watch_behind_mavproxy(tmp_path: Path) -> None:
     summary = lines[-1]
     assert summary["event"] == "summary"
     assert summary["frames"]["frames"] > 0.8 * len(list(tlog_entries(SAMPLE)))
+    sent = [frame for _, frame in tlog_entries(SAMPLE)]
+    assert next(iter(tlog_entries(rec)))[1] in sent[:100]  # heard from the session's first second
     assert summary["frames"]["bad_checksum"] == 0
     assert "255" in summary["other_systems"]  # MAVProxy's own ground-station heartbeat
     offline = detect_in_record(read_log(rec)).episodes

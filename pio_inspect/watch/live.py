@@ -791,10 +791,16 @@ class LiveDetector:
             unconfirmed = not tr.confirmed and now > tr.detected_at_s + delay
             if not (unconfirmed or tr.end_s < now - delay) or self._held(tr, now):
                 continue  # still going on (or going on slower: the slow pass may take it over)
-            tr.ended_at_s = now
             if tr.confirmed:
-                events.append(self._end_measured(tr, now))
+                self._measure(tr)
+                if tr.end_s >= now - self.config.close_delay_s(tr.latest.frequency_rad_s):
+                    # measured on all the data kept, it goes on (the offline rules bridge a gap
+                    # the window saw): not over yet, and a later episode in it is its own
+                    continue
+                tr.ended_at_s = now
+                events.append(self._end_measured(tr, now, measured=True))
             else:
+                tr.ended_at_s = now
                 events.append(WatchEvent("pio_end", now, self._retraction(tr)))
         return events
 
@@ -825,7 +831,8 @@ class LiveDetector:
         for ep in result.episodes:
             if ep.start_s <= tr.end_s and ep.end_s >= tr.start_s:
                 start = max(ep.start_s, self._floor(tr))
-                tr.onset_start_s = tr.start_s
+                if math.isnan(tr.onset_start_s):  # measured once more after a measurement
+                    tr.onset_start_s = tr.start_s  # that found it going on: the onset's start
                 tr.latest = replace(ep, start_s=start)
                 tr.start_s = start
                 tr.end_s = ep.end_s
@@ -851,12 +858,14 @@ class LiveDetector:
                 events.append(event)
         return events
 
-    def _end_measured(self, tr: LiveEpisode, now: float) -> WatchEvent:
-        """The ``pio_end`` of a confirmed episode, measured on all the data kept. Where that
-        measurement leaves it nothing of its own (an earlier episode, measured the same way,
-        now holds the whole oscillation: its start would be that one's end), it is not a second
-        episode: its warning is retracted, saying which episode holds it."""
-        self._measure(tr)
+    def _end_measured(self, tr: LiveEpisode, now: float, measured: bool = False) -> WatchEvent:
+        """The ``pio_end`` of a confirmed episode, measured on all the data kept (``measured``:
+        it just was). Where that measurement leaves it nothing of its own (an earlier episode,
+        measured the same way, now holds the whole oscillation: its start would be that one's
+        end), it is not a second episode: its warning is retracted, saying which episode holds
+        it."""
+        if not measured:
+            self._measure(tr)
         if tr.end_s > tr.start_s:
             return WatchEvent("pio_end", now, tr.to_dict())
         holder = max(
