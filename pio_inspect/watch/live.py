@@ -812,13 +812,14 @@ class LiveDetector:
             if not (unconfirmed or tr.end_s < now - delay) or self._held(tr, now):
                 continue  # still going on (or going on slower: the slow pass may take it over)
             if tr.confirmed:
-                self._measure(tr)
+                later = self._measure(tr)
                 if tr.end_s >= now - self.config.close_delay_s(tr.latest.frequency_rad_s):
                     # measured on all the data kept, it goes on (the offline rules bridge a gap
                     # the window saw): not over yet, and a later episode in it is its own
                     continue
                 tr.ended_at_s = now
                 events.append(self._end_measured(tr, now, measured=True))
+                events += self._split_off(now, tr, later)
             else:
                 tr.ended_at_s = now
                 events.append(WatchEvent("pio_end", now, self._retraction(tr)))
@@ -834,10 +835,12 @@ class LiveDetector:
         ]
         return d
 
-    def _measure(self, tr: LiveEpisode) -> None:
-        """Measure an ended episode on all the data kept (one more offline run, bounded)."""
+    def _measure(self, tr: LiveEpisode) -> tuple[Episode, ...]:
+        """Measure an ended episode on all the data kept (one more offline run, bounded): it
+        becomes the first offline episode overlapping it. The later ones it overlapped too (its
+        live view, held across the gap between them, covered them) are returned."""
         if len(self._att) < 4 or len(self._stick) < 4:
-            return
+            return ()
         kept = self.window_record()
         self.saturation = self._measure_saturation(kept)
         result = detect_in_record(
@@ -848,16 +851,45 @@ class LiveDetector:
             saturation_intervals_s=self._saturation_intervals(),
         )
         kept_from = float(self._att.time_s[0])
-        for ep in result.episodes:
-            if ep.start_s <= tr.end_s and ep.end_s >= tr.start_s:
-                start = max(ep.start_s, self._floor(tr))
-                if math.isnan(tr.onset_start_s):  # measured once more after a measurement
-                    tr.onset_start_s = tr.start_s  # that found it going on: the onset's start
-                tr.latest = replace(ep, start_s=start)
-                tr.start_s = start
-                tr.end_s = ep.end_s
-                tr.truncated = ep.start_s <= kept_from + 0.5 * self.config.hop_s
-                return
+        found = [e for e in result.episodes if e.start_s <= tr.end_s and e.end_s >= tr.start_s]
+        if not found:
+            return ()
+        ep = found[0]
+        start = max(ep.start_s, self._floor(tr))
+        if math.isnan(tr.onset_start_s):  # measured once more after a measurement that found
+            tr.onset_start_s = tr.start_s  # it going on: the onset's start stays
+        tr.latest = replace(ep, start_s=start)
+        tr.start_s = start
+        tr.end_s = ep.end_s
+        tr.truncated = ep.start_s <= kept_from + 0.5 * self.config.hop_s
+        return tuple(found[1:])
+
+    def _split_off(self, now: float, tr: LiveEpisode, later: Sequence[Episode]) -> list[WatchEvent]:
+        """The offline episodes after ended ``tr``'s own that its live view covered too (it was
+        held across the gap between them): each one not reported yet is an episode of its own,
+        warned now (``pio_onset``), from its offline start but never before ``tr``'s end, and
+        tracked and ended as any other."""
+        events: list[WatchEvent] = []
+        for ep in later:
+            if any(
+                o is not tr and not o.retracted and ep.start_s <= o.end_s and ep.end_s >= o.start_s
+                for o in self.episodes
+            ):
+                continue  # another episode already holds it
+            start = max(ep.start_s, tr.end_s)
+            new = LiveEpisode(
+                len(self.episodes) + 1,
+                start,
+                now,
+                replace(ep, start_s=start),
+                ep.end_s,
+                last_update_s=now,
+                floor_s=tr.end_s,
+                confirmed_at_s=now,
+            )
+            self.episodes.append(new)
+            events.append(WatchEvent("pio_onset", now, self._fields(new)))
+        return events
 
     def finish(self) -> list[WatchEvent]:
         """End of the stream: a last analysis of the newest samples, then close the open episodes."""
