@@ -694,14 +694,24 @@ class LiveDetector:
         return None
 
     def _near(self, ep: Episode, gap_s: float, retracted: bool) -> list[LiveEpisode]:
-        """The reported episodes within ``gap_s`` [s] of ``ep`` (the retracted ones too if asked)."""
+        """The reported episodes within ``gap_s`` [s] of ``ep`` (the retracted ones too if asked).
+        A held episode (:meth:`_held`) reaches to the end of the slowing run holding it: the
+        oscillation goes on there, so a view of it is this episode's, not a new one."""
         return [
             tr
             for tr in self.episodes
             if (retracted or not tr.retracted)
-            and ep.start_s <= tr.end_s + gap_s
+            and ep.start_s <= self._reach_s(tr) + gap_s
             and ep.end_s >= tr.start_s - gap_s
         ]
+
+    def _reach_s(self, tr: LiveEpisode) -> float:
+        """Where ``tr``'s oscillation is known to go on to [s]: its end, or, while it is open
+        and held (:meth:`_held`), the end of the slowing run that holds it."""
+        run = self._slowing
+        if run is not None and tr.open and self._held(tr, self.now_s):
+            return max(tr.end_s, run[1])
+        return tr.end_s
 
     def _early(self, now: float, features: Features) -> list[WatchEvent]:
         """Provisional onsets of the early rule; an open one's end follows its run."""
@@ -801,10 +811,17 @@ class LiveDetector:
             unconfirmed = not tr.confirmed and now > tr.detected_at_s + delay
             if not (unconfirmed or tr.end_s < now - delay) or self._held(tr, now):
                 continue  # still going on (or going on slower: the slow pass may take it over)
-            tr.ended_at_s = now
             if tr.confirmed:
-                events.append(self._end_measured(tr, now))
+                later = self._measure(tr)
+                if tr.end_s >= now - self.config.close_delay_s(tr.latest.frequency_rad_s):
+                    # measured on all the data kept, it goes on (the offline rules bridge a gap
+                    # the window saw): not over yet, and a later episode in it is its own
+                    continue
+                tr.ended_at_s = now
+                events.append(self._end_measured(tr, now, measured=True))
+                events += self._split_off(now, tr, later)
             else:
+                tr.ended_at_s = now
                 events.append(WatchEvent("pio_end", now, self._retraction(tr)))
         return events
 
@@ -818,10 +835,12 @@ class LiveDetector:
         ]
         return d
 
-    def _measure(self, tr: LiveEpisode) -> None:
-        """Measure an ended episode on all the data kept (one more offline run, bounded)."""
+    def _measure(self, tr: LiveEpisode) -> tuple[Episode, ...]:
+        """Measure an ended episode on all the data kept (one more offline run, bounded): it
+        becomes the first offline episode overlapping it. The later ones it overlapped too (its
+        live view, held across the gap between them, covered them) are returned."""
         if len(self._att) < 4 or len(self._stick) < 4:
-            return
+            return ()
         kept = self.window_record()
         self.saturation = self._measure_saturation(kept)
         result = detect_in_record(
@@ -832,15 +851,45 @@ class LiveDetector:
             saturation_intervals_s=self._saturation_intervals(),
         )
         kept_from = float(self._att.time_s[0])
-        for ep in result.episodes:
-            if ep.start_s <= tr.end_s and ep.end_s >= tr.start_s:
-                start = max(ep.start_s, self._floor(tr))
-                tr.onset_start_s = tr.start_s
-                tr.latest = replace(ep, start_s=start)
-                tr.start_s = start
-                tr.end_s = ep.end_s
-                tr.truncated = ep.start_s <= kept_from + 0.5 * self.config.hop_s
-                return
+        found = [e for e in result.episodes if e.start_s <= tr.end_s and e.end_s >= tr.start_s]
+        if not found:
+            return ()
+        ep = found[0]
+        start = max(ep.start_s, self._floor(tr))
+        if math.isnan(tr.onset_start_s):  # measured once more after a measurement that found
+            tr.onset_start_s = tr.start_s  # it going on: the onset's start stays
+        tr.latest = replace(ep, start_s=start)
+        tr.start_s = start
+        tr.end_s = ep.end_s
+        tr.truncated = ep.start_s <= kept_from + 0.5 * self.config.hop_s
+        return tuple(found[1:])
+
+    def _split_off(self, now: float, tr: LiveEpisode, later: Sequence[Episode]) -> list[WatchEvent]:
+        """The offline episodes after ended ``tr``'s own that its live view covered too (it was
+        held across the gap between them): each one not reported yet is an episode of its own,
+        warned now (``pio_onset``), from its offline start but never before ``tr``'s end, and
+        tracked and ended as any other."""
+        events: list[WatchEvent] = []
+        for ep in later:
+            if any(
+                o is not tr and not o.retracted and ep.start_s <= o.end_s and ep.end_s >= o.start_s
+                for o in self.episodes
+            ):
+                continue  # another episode already holds it
+            start = max(ep.start_s, tr.end_s)
+            new = LiveEpisode(
+                len(self.episodes) + 1,
+                start,
+                now,
+                replace(ep, start_s=start),
+                ep.end_s,
+                last_update_s=now,
+                floor_s=tr.end_s,
+                confirmed_at_s=now,
+            )
+            self.episodes.append(new)
+            events.append(WatchEvent("pio_onset", now, self._fields(new)))
+        return events
 
     def finish(self) -> list[WatchEvent]:
         """End of the stream: a last analysis of the newest samples, then close the open episodes."""
@@ -861,12 +910,14 @@ class LiveDetector:
                 events.append(event)
         return events
 
-    def _end_measured(self, tr: LiveEpisode, now: float) -> WatchEvent:
-        """The ``pio_end`` of a confirmed episode, measured on all the data kept. Where that
-        measurement leaves it nothing of its own (an earlier episode, measured the same way,
-        now holds the whole oscillation: its start would be that one's end), it is not a second
-        episode: its warning is retracted, saying which episode holds it."""
-        self._measure(tr)
+    def _end_measured(self, tr: LiveEpisode, now: float, measured: bool = False) -> WatchEvent:
+        """The ``pio_end`` of a confirmed episode, measured on all the data kept (``measured``:
+        it just was). Where that measurement leaves it nothing of its own (an earlier episode,
+        measured the same way, now holds the whole oscillation: its start would be that one's
+        end), it is not a second episode: its warning is retracted, saying which episode holds
+        it."""
+        if not measured:
+            self._measure(tr)
         if tr.end_s > tr.start_s:
             return WatchEvent("pio_end", now, tr.to_dict())
         holder = max(
