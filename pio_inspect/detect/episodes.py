@@ -17,6 +17,7 @@ from typing import Literal
 
 import numpy as np
 
+from ..order_stats import mean_1d, median_1d, quantile_1d
 from .config import DetectConfig
 from .features import BoolArray, Features, FloatArray, circular_mean_deg
 from .stick import stick_oscillation_rad, stick_threshold_rad
@@ -231,7 +232,7 @@ def episode_track(
         if length <= 0:
             continue
         t = float(0.5 * (a0[g[0]] + b1[g[-1]]))
-        out.append((t, math.degrees(float(np.mean(amp[g]))), 2.0 * math.pi * g.size / length))
+        out.append((t, math.degrees(mean_1d(amp[g])), 2.0 * math.pi * g.size / length))
     return tuple(out)
 
 
@@ -373,15 +374,15 @@ def build_episodes(
         mid = 0.5 * (hc.start_s + hc.end_s)
         hsel = (mid >= start) & (mid <= end)
         if np.any(hsel):
-            freq = float(np.median(hc.frequency_rad_s[hsel]))
+            freq = median_1d(hc.frequency_rad_s[hsel])
         else:
-            freq = float(np.median([d.frequency_rad_s for d in group]))
+            freq = median_1d([d.frequency_rad_s for d in group])
         stick_osc = stick_oscillation_rad(t, features.stick, start, end, freq)
         why = _screen(start, end, freq, stick_osc, need, config)
         if why:
             rejected.append(Rejection(start, end, freq, why))
             continue
-        amp = float(np.percentile(features.response_amplitude_rad[inside], 90))
+        amp = quantile_1d(features.response_amplitude_rad[inside], 90 / 100)
         amp_p90 = amp
         track = episode_track(hc.start_s, hc.end_s, hc.response_amplitude_rad, start, end)
         onset = math.nan
@@ -398,9 +399,9 @@ def build_episodes(
             k = int(np.argmax(cand))
             amp = math.radians(track[k][1])
             near = [w for _, _, w in track[max(k - 1, 0) : k + 2]]
-            peak_freq = float(np.median(near))
+            peak_freq = median_1d(near)
             onset = track[0][2]
-        stick_amp = float(np.percentile(features.stick_amplitude_rad[inside], 90))
+        stick_amp = quantile_1d(features.stick_amplitude_rad[inside], 90 / 100)
         lag = circular_mean_deg(features.lag_deg[inside], weights=features.stick_amplitude_rad[inside])
         frac = math.nan
         category: Category | None = None
@@ -421,7 +422,7 @@ def build_episodes(
                 severity=_severity(amp, config),
                 detectors=names,
                 stick_amplitude_deg=math.degrees(stick_amp),
-                stick_rate_rms_deg_s=math.degrees(float(np.mean(features.stick_rate_rms_rad_s[inside]))),
+                stick_rate_rms_deg_s=math.degrees(mean_1d(features.stick_rate_rms_rad_s[inside])),
                 stick_oscillation_deg=math.degrees(stick_osc),
                 onset_frequency_rad_s=onset,
                 track=track,

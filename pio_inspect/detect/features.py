@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal as sps
 
+from ..order_stats import median_1d
 from .config import DetectConfig
 from .stick import stick_noise_rad
 
@@ -66,7 +67,7 @@ class SampledSignal:
         """Median sample rate. [Hz] (0.0 when it cannot be told)."""
         dt = np.diff(self.time_s)
         dt = dt[dt > 0]
-        return float(1.0 / np.median(dt)) if dt.size else 0.0
+        return 1.0 / median_1d(dt) if dt.size else 0.0
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..order_stats import median_1d
 from .config import DetectConfig
 from .episodes import Detection
 from .features import BoolArray, Features
@@ -66,7 +67,7 @@ def rover_detect(features: Features, config: DetectConfig) -> list[Detection]:
                 Detection(
                     start_s=float(hc.start_s[k]),
                     end_s=float(hc.end_s[j]),
-                    frequency_rad_s=float(np.median(hc.frequency_rad_s[k : j + 1])),
+                    frequency_rad_s=median_1d(hc.frequency_rad_s[k : j + 1]),
                     detector="rover",
                 )
             )

@@ -25,6 +25,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal as sps
 
+from ..order_stats import median_1d
 from .config import DetectConfig
 from .episodes import Detection
 from .features import BoolArray, Features, FloatArray, TargetLines, wrap_lag_deg
@@ -211,7 +212,7 @@ def scalogram_detect(
                 Detection(
                     start_s=float(sg.time_s[k]) - half_hop,
                     end_s=float(sg.time_s[j]) + half_hop,
-                    frequency_rad_s=float(np.median(sg.peak_frequency_rad_s[k : j + 1])),
+                    frequency_rad_s=median_1d(sg.peak_frequency_rad_s[k : j + 1]),
                     detector="scalogram",
                 )
             )

@@ -17,6 +17,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from ..order_stats import mean_1d, median_1d
+
 FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["stick_noise_rad", "stick_oscillation_rad", "stick_threshold_rad"]
@@ -42,7 +44,7 @@ def stick_noise_rad(values: FloatArray) -> float:
     if x.size < 8:
         return math.nan
     d2 = np.diff(x, 2)
-    mad = float(np.median(np.abs(d2 - np.median(d2))))
+    mad = median_1d(np.abs(d2 - median_1d(d2)))
     return 1.4826 * mad / math.sqrt(6.0)
 
 
@@ -65,7 +67,7 @@ def stick_threshold_rad(
 
 
 def _sine_amplitude(t: FloatArray, x: FloatArray, w: float) -> float:
-    tc = t - float(np.mean(t))
+    tc = t - mean_1d(t)
     a = np.column_stack([np.ones_like(tc), tc, np.cos(w * tc), np.sin(w * tc)])
     coef, *_ = np.linalg.lstsq(a, x, rcond=None)
     return float(math.hypot(coef[2], coef[3]))
@@ -113,4 +115,4 @@ def stick_oscillation_rad(
         a += _STEP_CYCLES * period
     if not amps:
         return _sine_amplitude(t, x, frequency_rad_s)
-    return float(np.median(amps))
+    return median_1d(amps)

@@ -19,6 +19,7 @@ import numpy as np
 from parsers import LogRecord
 from parsers.record import FloatArray
 
+from ..order_stats import median_1d
 from .model import EventsConfig, Evidence, FlightEvent
 from .runs import BoolArray, at_times, departures, finite_values, flying_at, gaps, wrap
 
@@ -237,9 +238,17 @@ def divergence_departures(
     fly = flying_at(t, flying_t, flying)
     broken = gaps(t, config.max_gap_s)
     out: list[FlightEvent] = []
+    first_s = float(np.nanmin(t)) if t.size and not np.isnan(t).all() else math.nan
     for e in sorted(episodes, key=lambda e: e.start_s):
         amp = math.radians(e.amplitude_deg)
         if not (math.isfinite(amp) and amp > 0 and math.isfinite(e.frequency_rad_s)):
+            continue
+        cycle_s = 2.0 * math.pi / e.frequency_rad_s if e.frequency_rad_s > 0 else 0.0
+        follow_s = max(config.divergence_follow_min_s, config.divergence_follow_cycles * cycle_s)
+        if e.end_s + follow_s < first_s:
+            # over before the record's first sample, follow-up included: no sample lies inside
+            # it and no departure can start within it (an hour-long stream's old episodes
+            # cost nothing here)
             continue
         inside_ep = (t >= e.start_s) & (t <= e.end_s)
         if ref is not None:
@@ -248,7 +257,8 @@ def divergence_departures(
         else:
             if not inside_ep.any():
                 continue
-            centre = float(np.nanmedian(x[inside_ep]))
+            inner = x[inside_ep]
+            centre = median_1d(inner[~np.isnan(inner)])  # np.nanmedian's value
             d = np.abs(wrap(x - centre))
             kind = "episode median"
         d = np.nan_to_num(d, nan=0.0)
@@ -257,8 +267,6 @@ def divergence_departures(
         if ref is None:
             with np.errstate(invalid="ignore"):
                 far &= np.abs(x) > angle_max_rad
-        cycle_s = 2.0 * math.pi / e.frequency_rad_s if e.frequency_rad_s > 0 else 0.0
-        follow_s = max(config.divergence_follow_min_s, config.divergence_follow_cycles * cycle_s)
         window = (e.start_s, e.end_s + follow_s)
         found = departures(
             t, far & fly, (d > amp) & fly, d <= amp, broken, config.departure_min_s,

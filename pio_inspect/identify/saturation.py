@@ -28,6 +28,8 @@ import numpy as np
 from parsers import Signal
 from parsers.record import FloatArray
 
+from ..order_stats import median_1d, quantile_1d
+
 __all__ = [
     "AutopilotEvidence",
     "SaturationReport",
@@ -158,7 +160,7 @@ def finite_rates(
     pos = dt > 0
     if not pos.any():
         return np.empty(0), np.empty(0)
-    med = float(np.median(dt[pos]))
+    med = median_1d(dt[pos])
     if t.size <= lag:
         return np.empty(0), np.empty(0)
     span = t[lag:] - t[:-lag]
@@ -191,7 +193,7 @@ def rate_quantum(sig: Signal, start_s: float = -math.inf, end_s: float = math.in
     ratio = steps / smallest
     if float(np.mean(np.abs(ratio - np.round(ratio)) < 0.02)) < 0.9:
         return 0.0
-    return smallest / float(np.median(dt))
+    return smallest / median_1d(dt)
 
 
 def sorted_quantiles(sorted_values: FloatArray, q: FloatArray) -> FloatArray:
@@ -260,7 +262,7 @@ def estimate_rate_limit(
     if not ok.any():
         return None
     best = int(np.argmax(np.where(ok, n_in, -1)))  # the fullest band; the lowest such on a tie
-    return float(np.median(a[lo[best] : hi[best]]))
+    return median_1d(a[lo[best] : hi[best]])
 
 
 def _intervals(
@@ -343,7 +345,7 @@ def saturation_report(
     a = np.abs(r)
     notes: list[str] = []
     quantum = rate_quantum(surface, start_s, end_s)
-    scale = float(np.quantile(a, 0.99)) if a.size else 0.0
+    scale = quantile_1d(a, 0.99) if a.size else 0.0
     quantised = quantum > 0 and scale > 0 and quantum > 0.5 * tolerance * scale
     estimated = rate_limit_per_s is None
     if rate_limit_per_s is not None:
@@ -391,9 +393,10 @@ def saturation_report(
             cmd_peak = float(np.max(np.abs(rc)))
             if limit is not None:
                 cmd_beyond = float(np.mean(np.abs(rc) > limit * (1 + tolerance)))
-    if surface.rate_hz and surface.rate_hz < 5.0:
+    rate_hz = surface.rate_hz  # computed on each access: once
+    if rate_hz and rate_hz < 5.0:
         notes.append(
-            f"the surface is logged at {surface.rate_hz:.1f} Hz: finite differences at that rate "
+            f"the surface is logged at {rate_hz:.1f} Hz: finite differences at that rate "
             "understate the actuator's rate, so saturation is undercounted."
         )
     return SaturationReport(
