@@ -27,7 +27,7 @@ import binascii
 import functools
 import struct
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from parsers._mavlink_dialect import crc_extra_table, dialect
 
@@ -67,9 +67,9 @@ def x25(data: bytes, extra: int = -1) -> int:
     return (_REVERSED[crc & 0xFF] << 8) | _REVERSED[crc >> 8]
 
 
-@dataclass(frozen=True)
-class Frame:
-    """One checked frame.
+class Frame(NamedTuple):
+    """One checked frame (immutable; a named tuple, which a stream makes a hundred thousand times
+    faster than a frozen dataclass would be made).
 
     Attributes
     ----------
@@ -154,16 +154,21 @@ class FrameSplitter:
         datagram
             True when ``data`` is one whole datagram: a frame cut off at its end is dropped.
         """
-        buf = self._buf
-        buf += data
+        self._buf += data
+        # one copy per call: its slices are the frames' bytes at once (a bytearray's would be
+        # copied twice)
+        buf = bytes(self._buf)
         out: list[Frame] = []
         pos = 0
         n = len(buf)
         counts = self.counts
         while True:
-            a = buf.find(b"\xfe", pos)
-            b = buf.find(b"\xfd", pos)
-            start = min(a if a >= 0 else n, b if b >= 0 else n)
+            if pos < n and (buf[pos] == _V1 or buf[pos] == _V2):
+                start = pos  # the usual case: the next frame right behind the last one
+            else:
+                a = buf.find(b"\xfe", pos)
+                b = buf.find(b"\xfd", pos)
+                start = min(a if a >= 0 else n, b if b >= 0 else n)
             counts.garbage_bytes += start - pos
             pos = start
             if pos >= n:
@@ -189,12 +194,12 @@ class FrameSplitter:
                 continue
             crc_end = pos + head + plen
             crc = buf[crc_end] | (buf[crc_end + 1] << 8)
-            if x25(bytes(buf[pos + 1 : crc_end]), extra) != crc:
+            if x25(buf[pos + 1 : crc_end], extra) != crc:
                 counts.bad_checksum += int(datagram or self._in_step)
                 counts.garbage_bytes += 1
                 pos += 1
                 continue
-            raw = bytes(buf[pos : pos + length])
+            raw = buf[pos : pos + length]
             if marker == _V1:
                 out.append(Frame(msgid, raw[3], raw[4], raw[2], 1, raw[6 : 6 + plen], raw))
             else:
@@ -210,7 +215,7 @@ class FrameSplitter:
         elif rest > _BUFFER_LIMIT:
             counts.garbage_bytes += rest
             pos = n
-        del buf[:pos]
+        del self._buf[:pos]
         return out
 
 
@@ -252,8 +257,10 @@ def decode(frame: Frame) -> dict[str, Any] | None:
     if layout is None:
         return None
     unpacker, index, names = layout
-    payload = frame.payload[: unpacker.size].ljust(unpacker.size, b"\0")
+    payload, size = frame.payload, unpacker.size
+    if len(payload) != size:
+        payload = payload[:size].ljust(size, b"\0")
     values = unpacker.unpack(payload)
     if names is not None:
-        return dict(zip(names, values, strict=True))
+        return dict(zip(names, values))  # as many names as values: the layout's own
     return {name: values[i] for name, i in index.items()}
