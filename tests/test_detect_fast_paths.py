@@ -187,3 +187,29 @@ def test_the_watchers_window_is_a_read_only_view_giving_what_a_copy_gives() -> N
     on_copy = detect_in_record(copied, stick_sign=1.0)
     assert on_view.pio  # the sample's second PIO lies in the window
     assert on_view.to_dict() == on_copy.to_dict()
+
+
+@pytest.mark.parametrize("shape", [(1501,), (1, 1500), (2, 1499), (3, 1501), (2, 2, 700)])
+def test_the_filter_core_equals_scipys_sosfilt(shape: tuple[int, ...]) -> None:
+    """:func:`sosfilt_rows` (scipy's compiled core, called directly) against scipy's public
+    ``sosfilt`` with the same initial state, bit for bit, and the analytic signal against
+    ``scipy.signal.hilbert``, on odd and even lengths."""
+    from pio_inspect.detect.features import analytic_rows, sosfilt_rows
+
+    rng = np.random.default_rng(11)
+    x = np.cumsum(rng.standard_normal(shape), axis=-1)
+    sos = np.array(sps.butter(2, [0.1, 2.4], btype="bandpass", fs=50.0, output="sos"))
+    zi = np.asarray(sps.sosfilt_zi(sos))
+    zi_rows = zi.reshape(zi.shape[0], *([1] * (x.ndim - 1)), 2) * x[..., :1][None]
+    before = zi_rows.copy()
+    ours = sosfilt_rows(sos, x, zi_rows)
+    assert zi_rows.tobytes() == before.tobytes()  # the caller's state is left alone
+    ref, _ = sps.sosfilt(sos, x, axis=-1, zi=zi_rows)
+    assert ours.shape == x.shape
+    assert ours.tobytes() == np.ascontiguousarray(ref).tobytes()
+    reversed_rows = ours[..., ::-1]  # a strided view, as the backward pass gives it
+    again = sosfilt_rows(sos, reversed_rows, zi_rows * reversed_rows[..., :1][None])
+    ref2, _ = sps.sosfilt(sos, reversed_rows, axis=-1, zi=zi_rows * reversed_rows[..., :1][None])
+    assert again.tobytes() == np.ascontiguousarray(ref2).tobytes()
+    a = analytic_rows(ours)
+    assert a.tobytes() == np.ascontiguousarray(sps.hilbert(ours, axis=-1)).tobytes()

@@ -19,9 +19,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+import scipy.fft as sp_fft
 from scipy import signal as sps
 
 from ..order_stats import median_1d
+
+try:  # the compiled core of scipy.signal.sosfilt (see sosfilt_rows)
+    from scipy.signal._sosfilt import _sosfilt as _SOSFILT_CORE
+except ImportError:  # pragma: no cover - another scipy layout: its public function then
+    _SOSFILT_CORE = None
 from .config import DetectConfig
 from .stick import stick_noise_rad
 
@@ -311,6 +317,37 @@ def _bandpass_design(band_rad_s: tuple[float, float], fs_hz: float) -> tuple[Flo
     return sos, zi
 
 
+def sosfilt_rows(sos: FloatArray, x: FloatArray, zi: FloatArray) -> FloatArray:
+    """``scipy.signal.sosfilt(sos, x, axis=-1, zi=zi)[0]``, value for value, through scipy's
+    compiled core: the wrapper's checks, axis moves and copies cost four times the filtering on
+    the watcher's 1500-sample rows. ``sos`` writable, float64 throughout, ``zi`` shaped
+    ``(sections, *x.shape[:-1], 2)`` as scipy takes it; scipy's own function where its core
+    cannot be imported or the inputs are not float64 (``tests/test_detect_fast_paths.py``
+    holds the two equal)."""
+    if _SOSFILT_CORE is None or x.dtype != np.float64 or zi.dtype != np.float64:
+        return np.asarray(sps.sosfilt(sos, x, axis=-1, zi=zi)[0], dtype=float)
+    shape = x.shape
+    y = np.array(x.reshape(-1, shape[-1]), dtype=np.float64, order="C")  # filtered in place
+    z = np.array(np.moveaxis(zi, 0, -2).reshape(-1, sos.shape[0], 2), order="C")  # a copy: updated
+    _SOSFILT_CORE(sos, y, z)
+    return y.reshape(shape)
+
+
+def analytic_rows(x: FloatArray) -> npt.NDArray[np.complex128]:
+    """``scipy.signal.hilbert(x, axis=-1)``, value for value: the same transforms and the same
+    in-place weighting of the spectrum, without its per-call checks (``tests/
+    test_detect_fast_paths.py`` holds the two equal)."""
+    n = x.shape[-1]
+    spec = sp_fft.fft(x, n, axis=-1)
+    if n % 2 == 0:
+        spec[..., 1 : n // 2] *= 2.0
+        spec[..., n // 2 + 1 : n] = 0.0
+    else:
+        spec[..., 1 : (n + 1) // 2] *= 2.0
+        spec[..., (n + 1) // 2 : n] = 0.0
+    return np.asarray(sp_fft.ifft(spec, axis=-1), dtype=np.complex128)
+
+
 def _bandpass(x: FloatArray, band_rad_s: tuple[float, float], fs_hz: float) -> FloatArray:
     """Zero-phase band-pass: :func:`scipy.signal.sosfiltfilt` with its defaults (odd extension of
     three times the filter's taps), its initial state designed once per band and rate. ``x`` is
@@ -329,9 +366,9 @@ def _bandpass(x: FloatArray, band_rad_s: tuple[float, float], fs_hz: float) -> F
     )
     # the state for each row: zi scaled by the row's first value (zi's rows are the sections)
     zi_rows = zi.reshape(zi.shape[0], *([1] * (ext.ndim - 1)), 2)
-    y, _ = sps.sosfilt(sos, ext, axis=-1, zi=zi_rows * ext[..., :1][None])
+    y = sosfilt_rows(sos, ext, zi_rows * ext[..., :1][None])
     y = y[..., ::-1]
-    y, _ = sps.sosfilt(sos, y, axis=-1, zi=zi_rows * y[..., :1][None])
+    y = sosfilt_rows(sos, y, zi_rows * y[..., :1][None])
     return np.asarray(y[..., ::-1][..., edge:-edge], dtype=float)
 
 
@@ -515,7 +552,7 @@ def channel_features(
     fband = (fband[0], max(fband[1], band[1]))
     rows = [g.x, g.y] if g.target is None else [g.x, g.y, g.target]
     filtered = _bandpass(np.stack(rows), fband, fs)
-    analytic = sps.hilbert(filtered, axis=-1)
+    analytic = analytic_rows(filtered)
     xb, yb = filtered[0], filtered[1]
     za, zb = analytic[0], analytic[1]
     tb: FloatArray | None = None
