@@ -160,10 +160,11 @@ def rate_departures(
     fly = flying_at(t, flying_t, flying)
     broken = gaps(t, config.max_gap_s)
     out: list[FlightEvent] = []
+    trigger = (ratio > config.rate_envelope_factor) & fly
+    if not trigger.any():
+        return []  # no run of the trigger: no departure
     back = (ratio > 1.0) & fly
-    found = departures(
-        t, (ratio > config.rate_envelope_factor) & fly, back, ratio <= 1.0, broken, config.rate_min_s
-    )
+    found = departures(t, trigger, back, ratio <= 1.0, broken, config.rate_min_s)
     for dep in found:
         a, b, start, settle = dep.first, dep.last, dep.start, dep.settle
         end = float(t[settle]) if settle is not None else float(t[-1])
@@ -236,6 +237,13 @@ def divergence_departures(
         ref_sig, ref_kind = record.signals.get(f"{axis}_target"), "target"
     ref = at_times(ref_sig, t, angle=True) if ref_sig is not None else None
     fly = flying_at(t, flying_t, flying)
+    if ref is None:
+        with np.errstate(invalid="ignore"):
+            beyond = (np.abs(x) > angle_max_rad) & fly
+        if not beyond.any():
+            # without a command, a departure needs the attitude beyond the limit while flying:
+            # nowhere in the record, so no episode's trigger can hold
+            return []
     broken = gaps(t, config.max_gap_s)
     out: list[FlightEvent] = []
     first_s = float(np.nanmin(t)) if t.size and not np.isnan(t).all() else math.nan
@@ -268,8 +276,11 @@ def divergence_departures(
             with np.errstate(invalid="ignore"):
                 far &= np.abs(x) > angle_max_rad
         window = (e.start_s, e.end_s + follow_s)
+        trigger = far & fly
+        if not trigger.any():
+            continue  # no run of the trigger: no departure
         found = departures(
-            t, far & fly, (d > amp) & fly, d <= amp, broken, config.departure_min_s,
+            t, trigger, (d > amp) & fly, d <= amp, broken, config.departure_min_s,
             starts_within_s=window,
         )  # fmt: skip
         for dep in found:
