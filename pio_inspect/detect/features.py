@@ -25,9 +25,9 @@ from scipy import signal as sps
 from ..order_stats import median_1d
 
 try:  # the compiled core of scipy.signal.sosfilt (see sosfilt_rows)
-    from scipy.signal._sosfilt import _sosfilt as _SOSFILT_CORE
+    from scipy.signal._sosfilt import _sosfilt as _sosfilt_core
 except ImportError:  # pragma: no cover - another scipy layout: its public function then
-    _SOSFILT_CORE = None
+    _sosfilt_core = None
 from .config import DetectConfig
 from .stick import stick_noise_rad
 
@@ -324,12 +324,12 @@ def sosfilt_rows(sos: FloatArray, x: FloatArray, zi: FloatArray) -> FloatArray:
     ``(sections, *x.shape[:-1], 2)`` as scipy takes it; scipy's own function where its core
     cannot be imported or the inputs are not float64 (``tests/test_detect_fast_paths.py``
     holds the two equal)."""
-    if _SOSFILT_CORE is None or x.dtype != np.float64 or zi.dtype != np.float64:
+    if _sosfilt_core is None or x.dtype != np.float64 or zi.dtype != np.float64:
         return np.asarray(sps.sosfilt(sos, x, axis=-1, zi=zi)[0], dtype=float)
     shape = x.shape
     y = np.array(x.reshape(-1, shape[-1]), dtype=np.float64, order="C")  # filtered in place
     z = np.array(np.moveaxis(zi, 0, -2).reshape(-1, sos.shape[0], 2), order="C")  # a copy: updated
-    _SOSFILT_CORE(sos, y, z)
+    _sosfilt_core(sos, y, z)
     return y.reshape(shape)
 
 

@@ -12,8 +12,6 @@ by at most ``max_period_ratio``). The thresholds are ours (see :mod:`.config`).
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..order_stats import median_1d
 from .config import DetectConfig
 from .episodes import Detection

@@ -262,5 +262,5 @@ def decode(frame: Frame) -> dict[str, Any] | None:
         payload = payload[:size].ljust(size, b"\0")
     values = unpacker.unpack(payload)
     if names is not None:
-        return dict(zip(names, values))  # as many names as values: the layout's own
+        return dict(zip(names, values, strict=False))  # the layout's names: one per value
     return {name: values[i] for name, i in index.items()}
