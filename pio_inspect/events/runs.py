@@ -118,6 +118,14 @@ def flying_at(time_s: FloatArray, flying_t: FloatArray, flying: BoolArray) -> Bo
     outside the span of ``flying_t``."""
     if flying_t.size == 0:
         return np.zeros(time_s.size, dtype=bool)
+    if (
+        flying.size == flying_t.size
+        and (time_s is flying_t or np.array_equal(time_s, flying_t))
+        and bool(np.all(np.diff(flying_t) > 0))
+    ):
+        # its own strictly increasing times (the attitude's, which the mask is made on): each
+        # sample's state is its own, and every sample lies inside the span
+        return np.array(flying, dtype=bool)
     idx = np.clip(np.searchsorted(flying_t, time_s, side="right") - 1, 0, flying_t.size - 1)
     out: BoolArray = flying[idx] & (time_s >= flying_t[0]) & (time_s <= flying_t[-1])
     return out
