@@ -179,5 +179,6 @@ def test_flying_at_on_its_own_times_equals_the_search(kind: str) -> None:
     fly = rng.uniform(size=ft.size) > 0.3
     t = {"same": ft, "other": ft[::2] + 0.005}.get(kind, ft.copy())
     got = flying_at(t, ft, fly)
-    assert got.dtype == bool and got is not fly
+    assert got.dtype == bool
+    assert got is not fly
     assert np.array_equal(got, _flying_at_by_search(t, ft, fly))
