@@ -212,4 +212,6 @@ def test_the_filter_core_equals_scipys_sosfilt(shape: tuple[int, ...]) -> None:
     ref2, _ = sps.sosfilt(sos, reversed_rows, axis=-1, zi=zi_rows * reversed_rows[..., :1][None])
     assert again.tobytes() == np.ascontiguousarray(ref2).tobytes()
     a = analytic_rows(ours)
-    assert a.tobytes() == np.ascontiguousarray(sps.hilbert(ours, axis=-1)).tobytes()
+    # value for value (a scipy that weights the spectrum by multiplying, not in place, may give
+    # a zero another sign)
+    assert np.array_equal(a, sps.hilbert(ours, axis=-1))

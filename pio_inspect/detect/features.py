@@ -335,7 +335,7 @@ def sosfilt_rows(sos: FloatArray, x: FloatArray, zi: FloatArray) -> FloatArray:
 
 def analytic_rows(x: FloatArray) -> npt.NDArray[np.complex128]:
     """``scipy.signal.hilbert(x, axis=-1)``, value for value: the same transforms and the same
-    in-place weighting of the spectrum, without its per-call checks (``tests/
+    in-place weighting of the spectrum (scipy 1.17's), without its per-call checks (``tests/
     test_detect_fast_paths.py`` holds the two equal)."""
     n = x.shape[-1]
     spec = sp_fft.fft(x, n, axis=-1)
