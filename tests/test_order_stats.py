@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import Any
 
 import numpy as np
 import pytest
@@ -31,12 +32,15 @@ def _samples() -> list[np.ndarray]:
 
 
 @pytest.mark.parametrize("x", _samples(), ids=lambda x: f"n{x.size}")
-def test_median_equals_numpy(x: np.ndarray) -> None:
+@pytest.mark.parametrize(
+    ("ours", "numpys"), [(median_1d, np.median), (mean_1d, np.mean)], ids=["median", "mean"]
+)
+def test_median_and_mean_equal_numpy(x: np.ndarray, ours: Any, numpys: Any) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        ref = float(np.median(x))
-        assert _same(median_1d(x), ref)
-        assert _same(median_1d(list(x)), ref)
+        ref = float(numpys(x))
+        assert _same(ours(x), ref)
+        assert _same(ours(list(x)), ref)
 
 
 @pytest.mark.parametrize("x", _samples(), ids=lambda x: f"n{x.size}")
@@ -49,14 +53,6 @@ def test_quantile_equals_numpy(x: np.ndarray, q: float) -> None:
         assert _same(quantile_1d(x, q), ref)
         if q == 0.9:
             assert _same(quantile_1d(x, 90 / 100), ref_p)
-
-
-@pytest.mark.parametrize("x", _samples(), ids=lambda x: f"n{x.size}")
-def test_mean_equals_numpy(x: np.ndarray) -> None:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        ref = float(np.mean(x))
-        assert _same(mean_1d(x), ref)
 
 
 def test_empty() -> None:
