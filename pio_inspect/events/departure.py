@@ -19,6 +19,7 @@ import numpy as np
 from parsers import LogRecord
 from parsers.record import FloatArray
 
+from ..order_stats import median_1d
 from .model import EventsConfig, Evidence, FlightEvent
 from .runs import BoolArray, at_times, departures, finite_values, flying_at, gaps, wrap
 
@@ -159,10 +160,11 @@ def rate_departures(
     fly = flying_at(t, flying_t, flying)
     broken = gaps(t, config.max_gap_s)
     out: list[FlightEvent] = []
+    trigger = (ratio > config.rate_envelope_factor) & fly
+    if not trigger.any():
+        return []  # no run of the trigger: no departure
     back = (ratio > 1.0) & fly
-    found = departures(
-        t, (ratio > config.rate_envelope_factor) & fly, back, ratio <= 1.0, broken, config.rate_min_s
-    )
+    found = departures(t, trigger, back, ratio <= 1.0, broken, config.rate_min_s)
     for dep in found:
         a, b, start, settle = dep.first, dep.last, dep.start, dep.settle
         end = float(t[settle]) if settle is not None else float(t[-1])
@@ -235,11 +237,26 @@ def divergence_departures(
         ref_sig, ref_kind = record.signals.get(f"{axis}_target"), "target"
     ref = at_times(ref_sig, t, angle=True) if ref_sig is not None else None
     fly = flying_at(t, flying_t, flying)
+    if ref is None:
+        with np.errstate(invalid="ignore"):
+            beyond = (np.abs(x) > angle_max_rad) & fly
+        if not beyond.any():
+            # without a command, a departure needs the attitude beyond the limit while flying:
+            # nowhere in the record, so no episode's trigger can hold
+            return []
     broken = gaps(t, config.max_gap_s)
     out: list[FlightEvent] = []
+    first_s = float(np.nanmin(t)) if t.size and not np.isnan(t).all() else math.nan
     for e in sorted(episodes, key=lambda e: e.start_s):
         amp = math.radians(e.amplitude_deg)
         if not (math.isfinite(amp) and amp > 0 and math.isfinite(e.frequency_rad_s)):
+            continue
+        cycle_s = 2.0 * math.pi / e.frequency_rad_s if e.frequency_rad_s > 0 else 0.0
+        follow_s = max(config.divergence_follow_min_s, config.divergence_follow_cycles * cycle_s)
+        if e.end_s + follow_s < first_s:
+            # over before the record's first sample, follow-up included: no sample lies inside
+            # it and no departure can start within it (an hour-long stream's old episodes
+            # cost nothing here)
             continue
         inside_ep = (t >= e.start_s) & (t <= e.end_s)
         if ref is not None:
@@ -248,7 +265,8 @@ def divergence_departures(
         else:
             if not inside_ep.any():
                 continue
-            centre = float(np.nanmedian(x[inside_ep]))
+            inner = x[inside_ep]
+            centre = median_1d(inner[~np.isnan(inner)])  # np.nanmedian's value
             d = np.abs(wrap(x - centre))
             kind = "episode median"
         d = np.nan_to_num(d, nan=0.0)
@@ -257,11 +275,12 @@ def divergence_departures(
         if ref is None:
             with np.errstate(invalid="ignore"):
                 far &= np.abs(x) > angle_max_rad
-        cycle_s = 2.0 * math.pi / e.frequency_rad_s if e.frequency_rad_s > 0 else 0.0
-        follow_s = max(config.divergence_follow_min_s, config.divergence_follow_cycles * cycle_s)
         window = (e.start_s, e.end_s + follow_s)
+        trigger = far & fly
+        if not trigger.any():
+            continue  # no run of the trigger: no departure
         found = departures(
-            t, far & fly, (d > amp) & fly, d <= amp, broken, config.departure_min_s,
+            t, trigger, (d > amp) & fly, d <= amp, broken, config.departure_min_s,
             starts_within_s=window,
         )  # fmt: skip
         for dep in found:
