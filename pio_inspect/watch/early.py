@@ -96,10 +96,11 @@ class EarlyRule:
     """The early-warning rule's own settings (all others are the detector's).
 
     The defaults (3 half-cycles, the third counted at its peak and read at least as the one
-    before it, growth 1, amplitude x3 lowered by 0.25 per further qualifying half-cycle, one
-    weak half-cycle bridged, the stick holding or growing, no novelty condition) were chosen on
-    the tuning set (``benchmarks/screen_watch_early.py``; docs/watch.md, "How the rule was
-    chosen").
+    before it, growth 1, amplitude x3, the stick holding or growing, no amplitude step, no weak
+    half-cycle, no novelty condition) were chosen on the tuning set
+    (``benchmarks/screen_watch_early.py``; docs/watch.md, "How the rule was chosen"). The
+    tuning set's later choice of an amplitude step of 0.25 with one weak half-cycle was not
+    adopted: it warned a calm held-out session (docs/watch.md, "Latency and consistency").
 
     Attributes
     ----------
@@ -329,12 +330,13 @@ class EarlyRun:
         return int(np.count_nonzero(~self.qualifying))
 
 
-def _bridged(features: Features, config: DetectConfig, rule: EarlyRule) -> list[Detection]:
-    """Runs of consistent half-cycles that qualify but for up to ``rule.weak_half_cycles``,
-    each weak one between two qualifying ones and of a length consistent with both; a run
-    inside a longer one is not listed."""
+def _bridged(
+    features: Features, config: DetectConfig, rule: EarlyRule, ok: npt.NDArray[np.bool_]
+) -> list[Detection]:
+    """Runs of consistent half-cycles that qualify (``ok``, the half-cycle tests' verdicts)
+    but for up to ``rule.weak_half_cycles``, each weak one between two qualifying ones and of a
+    length consistent with both; a run inside a longer one is not listed."""
     hc = features.half_cycles
-    ok = rover_half_cycle_pass(features, config)
     ratio = config.rover.max_period_ratio
     length = hc.end_s - hc.start_s
     one = replace(config, rover=replace(config.rover, min_half_cycles=1))
@@ -402,8 +404,8 @@ def early_runs(
     """
     hc = features.half_cycles
     if rule.weak_half_cycles > 0:
-        found = _bridged(features, config, rule)
         ok = rover_half_cycle_pass(features, config)
+        found = _bridged(features, config, rule, ok)
     else:
         short = replace(config, rover=replace(config.rover, min_half_cycles=rule.half_cycles))
         found = rover_detect(features, short)
