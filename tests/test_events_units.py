@@ -158,17 +158,11 @@ def test_a_recovered_departure_and_a_second_one() -> None:
     assert locs[0].end_s == pytest.approx(22.0, abs=0.15)
 
 
-def _flying_at_by_search(time_s: np.ndarray, flying_t: np.ndarray, flying: np.ndarray) -> np.ndarray:
-    """The state in force at each time, searched (flying_at's general path, restated)."""
-    idx = np.clip(np.searchsorted(flying_t, time_s, side="right") - 1, 0, flying_t.size - 1)
-    return flying[idx] & (time_s >= flying_t[0]) & (time_s <= flying_t[-1])
-
-
 @pytest.mark.parametrize("kind", ["same", "equal copy", "duplicates", "nan", "other"])
 def test_flying_at_on_its_own_times_equals_the_search(kind: str) -> None:
     """flying_at's shortcut (the mask's own strictly increasing times: the mask itself) gives
-    what the search gives; repeated or NaN times, or other times, take the search."""
-    from pio_inspect.events.runs import flying_at
+    what the search, its reference, gives; repeated or NaN times, or other times, take the search."""
+    from pio_inspect.events.runs import flying_at, flying_by_search
 
     rng = np.random.default_rng(5)
     ft = np.cumsum(rng.uniform(0.01, 0.03, 500))
@@ -181,4 +175,4 @@ def test_flying_at_on_its_own_times_equals_the_search(kind: str) -> None:
     got = flying_at(t, ft, fly)
     assert got.dtype == bool
     assert got is not fly
-    assert np.array_equal(got, _flying_at_by_search(t, ft, fly))
+    assert np.array_equal(got, flying_by_search(t, ft, fly))

@@ -17,6 +17,7 @@ __all__ = [
     "departures",
     "finite_values",
     "flying_at",
+    "flying_by_search",
     "gaps",
     "run_end",
     "runs",
@@ -126,6 +127,12 @@ def flying_at(time_s: FloatArray, flying_t: FloatArray, flying: BoolArray) -> Bo
         # its own strictly increasing times (the attitude's, which the mask is made on): each
         # sample's state is its own, and every sample lies inside the span
         return np.array(flying, dtype=bool)
+    return flying_by_search(time_s, flying_t, flying)
+
+
+def flying_by_search(time_s: FloatArray, flying_t: FloatArray, flying: BoolArray) -> BoolArray:
+    """:func:`flying_at`'s general path and the reference of its shortcut: the state in force
+    at each time, searched on ``flying_t`` (non-empty), False outside its span."""
     idx = np.clip(np.searchsorted(flying_t, time_s, side="right") - 1, 0, flying_t.size - 1)
     out: BoolArray = flying[idx] & (time_s >= flying_t[0]) & (time_s <= flying_t[-1])
     return out
