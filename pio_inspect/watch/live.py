@@ -67,6 +67,8 @@ from .vehicle import VehicleStream, extra_source
 __all__ = ["FlightEventHook", "LiveConfig", "LiveDetector", "LiveEpisode"]
 
 _FLIGHT_EVENTS_KEPT = 256  # flight events remembered (for the summary and to report each once)
+#: The most samples a second kept for the stick's sense (:func:`_thinned`). [Hz]
+_SIGN_HISTORY_HZ = 10.0
 
 
 @dataclass(frozen=True)
@@ -86,7 +88,8 @@ class LiveConfig:
     sign_history_s
         How much decimated history the stick's sense is estimated on. [s]
     sign_every_s
-        How often the stick's sense is re-estimated. [s]
+        How often the stick's sense is re-estimated (until it is told, more often on a shorter
+        history: :meth:`LiveDetector._update_sign`). [s]
     summary_window_s
         How much is kept for the measurement of an episode when it ends (an episode longer
         than this is measured on its latest part). [s]
@@ -244,6 +247,22 @@ def _frozen(a: FloatArray) -> FloatArray:
     return v
 
 
+def _thinned(
+    samples: list[tuple[float, float]], last_bin: float
+) -> tuple[list[tuple[float, float]], float]:
+    """The first sample in each bin of stream time ``1 / _SIGN_HISTORY_HZ`` long after bin
+    ``last_bin``, and the newest bin kept. A 50 Hz stream on a regular clock keeps every 5th
+    sample; a stream slower than 10 Hz keeps every sample (thinned by count, a 4 Hz telemetry
+    link kept 0.8 Hz, and the stick's sense needed 20 s of it)."""
+    kept = []
+    for t, v in samples:
+        b = math.floor(t * _SIGN_HISTORY_HZ + 1e-6)  # (a time on a 0.1 s step may read 0.0999..)
+        if b > last_bin:
+            kept.append((t, v))
+            last_bin = b
+    return kept, last_bin
+
+
 class _Ring:
     """Time-stamped samples, oldest dropped: amortised O(1) append, a contiguous view."""
 
@@ -332,9 +351,11 @@ class LiveDetector:
         #: The surface's rate saturation on the data kept (None: no surface command yet).
         self.saturation: SaturationReport | None = None
         self._next_saturation_s = -math.inf
-        self._hist_att = _Ring(int(self.config.sign_history_s * 10) + 16)
-        self._hist_stick = _Ring(int(self.config.sign_history_s * 10) + 16)
-        self._decimate = 0
+        self._hist_att = _Ring(int(self.config.sign_history_s * _SIGN_HISTORY_HZ) + 16)
+        self._hist_stick = _Ring(int(self.config.sign_history_s * _SIGN_HISTORY_HZ) + 16)
+        #: The newest bin of stream time (1 / _SIGN_HISTORY_HZ long) each history holds a sample of.
+        self._hist_att_bin = -math.inf
+        self._hist_stick_bin = -math.inf
         self._next_step_s = math.nan
         self._next_sign_s = math.nan
         self._next_flight_s = -math.inf
@@ -363,10 +384,12 @@ class LiveDetector:
         self._att.extend(attitude)
         self._stick.extend(stick_pwm)
         self._surface.extend(surface_pwm or [])
-        # every 5th sample kept for the stick's sense (50 Hz in: 10 Hz kept)
-        self._hist_att.extend(attitude[self._decimate % 5 :: 5])
-        self._hist_stick.extend(stick_pwm[::5])
-        self._decimate += len(attitude)
+        # at most 10 Hz kept for the stick's sense, on the stream clock: a slower stream (a
+        # 2-5 Hz telemetry link) keeps every sample
+        kept, self._hist_att_bin = _thinned(attitude, self._hist_att_bin)
+        self._hist_att.extend(kept)
+        kept, self._hist_stick_bin = _thinned(stick_pwm, self._hist_stick_bin)
+        self._hist_stick.extend(kept)
         if attitude:
             self.now_s = attitude[-1][0]
 
@@ -433,9 +456,23 @@ class LiveDetector:
         )
 
     def _update_sign(self, now: float) -> None:
+        """Estimate the stick's sense on the history every ``sign_every_s``; until it is told,
+        sooner, as often as the history's length allows at the same work per second (every
+        ``sign_every_s`` times the history's share of ``sign_history_s``, at least ``hop_s``:
+        every hop while it holds 15 s, so that the sense is known as soon as the flight tells
+        it, not up to ``sign_every_s`` later)."""
         if not (now >= self._next_sign_s) and not math.isnan(self._next_sign_s):
             return
-        self._next_sign_s = now + self.config.sign_every_s
+        cfg = self.config
+        self._next_sign_s = now + cfg.sign_every_s
+        self._estimate_sign()
+        if self.stick_sign is None:
+            held = now - float(self._hist_att.time_s[0]) if len(self._hist_att) else 0.0
+            share = min(max(held, 0.0) / cfg.sign_history_s, 1.0)
+            self._next_sign_s = now + max(cfg.hop_s, cfg.sign_every_s * share) - 1e-9
+
+    def _estimate_sign(self) -> None:
+        """The stick's sense on the history, where it tells (else the sense found before)."""
         if len(self._hist_att) < 16 or len(self._hist_stick) < 16:
             return
         full = self.config.detect.stick_full_scale_rad if self.stream.stick_unit == "1" else 1.0
@@ -472,8 +509,8 @@ class LiveDetector:
         hist_lo = now - self.config.sign_history_s
         self._hist_att.drop_before(hist_lo)
         self._hist_stick.drop_before(hist_lo)
-        self._hist_att.compact(int(self.config.sign_history_s * 10))
-        self._hist_stick.compact(int(self.config.sign_history_s * 10))
+        self._hist_att.compact(int(self.config.sign_history_s * _SIGN_HISTORY_HZ))
+        self._hist_stick.compact(int(self.config.sign_history_s * _SIGN_HISTORY_HZ))
         self._update_sign(now)
         if len(self._att) < 4 or len(self._stick) < 4:
             self.state = "waiting"
