@@ -119,8 +119,7 @@ def _rates(stream: Stream) -> str:
 
 def _watch(tlog: Path, sense: float | None) -> tuple[list[object], float | None]:
     """The watcher's onsets on a replay of ``tlog`` and its final stick sense."""
-    from pio_inspect.watch import ReplayLink, WatchEvent, WatchOptions, WatchSession
-    from pio_inspect.watch import live
+    from pio_inspect.watch import ReplayLink, WatchEvent, WatchOptions, WatchSession, live
 
     if sense is not None:  # the sense given from the first sample (as if it were known)
 
@@ -142,9 +141,7 @@ def _offline(tlog: Path) -> list[tuple[float, float, float]]:
     from parsers import read_log
     from pio_inspect.detect import detect_in_record
 
-    return [
-        (e.start_s, e.end_s, e.frequency_rad_s) for e in detect_in_record(read_log(tlog)).episodes
-    ]
+    return [(e.start_s, e.end_s, e.frequency_rad_s) for e in detect_in_record(read_log(tlog)).episodes]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -153,6 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sense", type=float, default=None, help="give the watcher this stick sense")
     ap.add_argument("--base", type=Path, default=None, help="another checkout's watcher")
     ap.add_argument("--streams", default="link,times,firmware,50", help="which streams")
+    ap.add_argument("--keep", type=Path, default=None, help="keep each stream's tlog here")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(args.base.resolve() if args.base else ROOT))
     which = set(args.streams.split(","))
@@ -161,7 +159,9 @@ def main(argv: list[str] | None = None) -> int:
         t0, t1 = float(link.att[0][0]), float(link.att[0][-1])
         streams = [link] if "link" in which else []
         if "times" in which:
-            streams.append(_fed(flight / "truth.npz", offset, "fed at link times", link.att[0], link.rc[0]))
+            streams.append(
+                _fed(flight / "truth.npz", offset, "fed at link times", link.att[0], link.rc[0])
+            )
         if "firmware" in which:
             streams.append(
                 _fed(
@@ -174,20 +174,29 @@ def main(argv: list[str] | None = None) -> int:
             )
         if "50" in which:
             streams.append(
-                _fed(flight / "truth.npz", offset, "fed at 50 Hz", _grid(t0, t1, 50.0), _grid(t0 + 0.01, t1, 50.0))
+                _fed(
+                    flight / "truth.npz",
+                    offset,
+                    "fed at 50 Hz",
+                    _grid(t0, t1, 50.0),
+                    _grid(t0 + 0.01, t1, 50.0),
+                )
             )
         ref = _offline(flight / "rec.tlog")
         print(f"== {flight}")
         print(f"   link: {_rates(link)}")
-        print(f"   offline episodes of the recording: {[(round(a, 2), round(b, 2), round(w, 3)) for a, b, w in ref]}")
+        print(
+            f"   offline episodes of the recording: {[(round(a, 2), round(b, 2), round(w, 3)) for a, b, w in ref]}"
+        )
         if not ref:
             continue
         start, _, w = max(ref, key=lambda e: e[1] - e[0])
         period = 2 * math.pi / w
-        origin = t0  # the stream clock's 0: the first ATTITUDE
         with tempfile.TemporaryDirectory() as tmp:
-            for s in streams:
-                tlog = _write(s, offset, Path(tmp) / "s.tlog")
+            for k, s in enumerate(streams):
+                keep = args.keep or Path(tmp)
+                keep.mkdir(parents=True, exist_ok=True)
+                tlog = _write(s, offset, keep / f"{flight.name}_{k}.tlog")
                 onsets, sign = _watch(tlog, args.sense)
                 own = _offline(tlog)
                 first = onsets[0] if onsets else None
@@ -196,14 +205,12 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     at = first.detected_at_s  # type: ignore[attr-defined]
                     rule = first.data.get("rule")  # type: ignore[attr-defined]
-                    lat = at - (start - 0.0)
+                    lat = at - start
                     said = f"onset at {at:6.2f} s ({rule}), {lat:5.2f} s = {lat / period:4.2f} cycles"
                 print(
                     f"   {s.name:20} {said}; sense {sign}; its offline episodes "
-                    f"{[(round(a - 0.0, 2), round(b, 2), round(fw, 3)) for a, b, fw in own]}"
-                    + ("" if s is link else "")
+                    f"{[(round(a, 2), round(b, 2), round(fw, 3)) for a, b, fw in own]}"
                 )
-        del origin
     return 0
 
 

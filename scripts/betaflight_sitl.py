@@ -401,7 +401,8 @@ class Truth:
     #: When the SITL armed, on the host's clock (``time.time()``) [s].
     armed_wall_s: float = math.nan
     #: (host time [s], how long [s]) of each stretch in which the host did not run the bridge for
-    #: more than :data:`STALL_S`: no state reached the SITL, and the physics paused.
+    #: more than :data:`STALL_S` (no state reached the SITL), or, once it had armed, the SITL
+    #: (no motor outputs came back): the physics and the pilot's clock paused.
     stalls: list[tuple[float, float]] = field(default_factory=list)
 
 
@@ -438,14 +439,32 @@ class Bridge:
         motors: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
         n = 0
         stick = 1500.0
+        # when the SITL's last motor packet came [s, monotonic], how long it has been silent
+        # while the bridge ran [s], and the flight clock's pauses for its silences [s]
+        heard = prev = t0
+        silent = paused = 0.0
         while not self._stop.is_set():
             now = time.monotonic()
-            t = now - t0
+            got = False
             with contextlib.suppress(BlockingIOError):
                 while True:
                     data = self._recv.recv(64)
                     if len(data) >= 16:
                         motors = struct.unpack("<4f", data[:16])
+                        got = True
+            # the SITL answers every state packet with its motors; when the host has not run it
+            # for a while (0.6 s at a load of 8 on two cores, after which the pitch ran into its
+            # limit on the motors of before), the flight pauses as for the bridge's own stalls:
+            # no physics step, and the pilot's clock stands still
+            if got:
+                if silent > STALL_S:
+                    self.truth.stalls.append((time.time(), silent))
+                heard, silent = now, 0.0
+            elif not math.isnan(self.truth.armed_at_s) and now - heard > STALL_S:
+                silent = now - heard
+                paused += now - prev
+            prev = now
+            t = now - t0 - paused
             armed = motors[0] > 0.0  # disarmed, the SITL's motor outputs are 0
             if armed and math.isnan(self.truth.armed_at_s):
                 self.truth.armed_at_s = t
@@ -454,7 +473,7 @@ class Bridge:
             if not armed and not math.isnan(self.truth.armed_at_s):
                 self.truth.disarmed_at_s = min(self.truth.disarmed_at_s, t)
             flying = armed and t > self.truth.armed_at_s + 1.0
-            if flying:
+            if flying and silent == 0.0:
                 self.quad.step([max(0.0, min(1.0, m)) for m in motors], dt)
             q = self.quad
             gyro = (q.roll_rate_rad_s, q.pitch_rate_rad_s, 0.0)

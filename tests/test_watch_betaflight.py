@@ -176,6 +176,7 @@ def _fly_locked(
         armed_at_s=tr.armed_at_s,
         armed_wall_s=tr.armed_wall_s,
         stalls=np.array(tr.stalls, dtype=float).reshape(-1, 2),
+        motors=np.array(tr.motors, dtype=float).reshape(-1, 4),
     )
     assert watch.returncode == 0, err
     lines = [json.loads(x) for x in events.read_text().splitlines()]
@@ -336,11 +337,47 @@ def _truth_oscillation(truth: object, t0: float, t1: float) -> tuple[np.ndarray,
     x = pitch - pitch.mean()
     up = grid[1:][(x[:-1] < 0) & (x[1:] >= 0)]
     w = 2.0 * math.pi / np.diff(up)
+    if w.size == 0:  # not an oscillation about its mean (a flight that ran into its limit)
+        return w, math.nan
     basis = np.column_stack(
         [np.sin(np.median(w) * grid), np.cos(np.median(w) * grid), np.ones_like(grid)]
     )
     (ps, pc, _), (ss, sc, _) = (np.linalg.lstsq(basis, y, rcond=None)[0] for y in (pitch, stick))
     return w, float(np.degrees(np.angle(complex(ps, pc) / complex(ss, sc))))
+
+
+def _flown_as_meant(truth: object) -> bool:
+    """Whether a ``pio`` flight is the one the PIO test is about, on the fed flight alone: from
+    6 s after the step (at 12 s) to its end, at least three cycles about the pitch's mean, each
+    within 25% of their median, and the host's stalls of the bridge or the SITL short
+    (:data:`MAX_STALL_S`, :data:`MAX_STALLED_S`)."""
+    armed = float(truth.armed_wall_s)  # type: ignore[attr-defined]
+    stalls = [gap for t, gap in truth.stalls if t > armed]  # type: ignore[attr-defined]
+    w_fed, _ = _truth_oscillation(truth, armed + 19.0, truth.t_s[-1])  # type: ignore[attr-defined]
+    steady = w_fed.size >= 3 and bool(np.all(np.abs(w_fed / np.median(w_fed) - 1.0) < 0.25))
+    return steady and sum(stalls) < MAX_STALLED_S and max(stalls, default=0.0) < MAX_STALL_S
+
+
+def test_a_pio_flight_that_ran_into_its_limit_is_flown_again() -> None:
+    """Seen twice at a load of 8 on two cores: the host did not run the SITL for 0.6 s, the
+    physics went on with its last motor outputs, and the pitch ran to its 69 deg limit and
+    stayed there for 14 s. The fed pitch then crosses its mean once: the re-fly check says
+    "fly again" (it raised LinAlgError: the median of no cycles), and a steady flight passes."""
+    t = np.arange(0.0, 64.0, 0.004)
+    pitch = np.radians(10.0 + 7.0 * np.sin(1.25 * t))
+    gone = (t > 39.0) & (t < 53.0)
+    departed = np.where(gone, np.radians(60.0), pitch)
+
+    def truth(p: np.ndarray, stalls: list[tuple[float, float]]) -> BF.Truth:
+        stick = 1500.0 - 30.0 * np.sign(np.sin(1.25 * t - 2.0))
+        return BF.Truth(
+            t_s=list(t), pitch_rad=list(p), stick_us=list(stick), armed_wall_s=9.0, stalls=stalls
+        )
+
+    assert not _flown_as_meant(truth(departed, []))
+    assert _flown_as_meant(truth(pitch, []))
+    assert not _flown_as_meant(truth(pitch, [(20.0, 1.2)]))  # one long stall
+    assert not _flown_as_meant(truth(pitch, [(20.0 + k, 0.4) for k in range(8)]))  # 3.2 s in all
 
 
 @needs_sitl
@@ -355,16 +392,12 @@ def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_pat
         flight_dir = tmp_path / f"flight{attempt}"
         flight_dir.mkdir()
         lines, rec, truth = _fly(flight_dir, "pio", 55.0)
-        stalls = [gap for t, gap in truth.stalls if t > truth.armed_wall_s]
-        # the fed flight from 6 s after the step (at 12 s) to its end, whatever the watcher saw
-        w_fed, _ = _truth_oscillation(truth, truth.armed_wall_s + 19.0, truth.t_s[-1])
-        steady = w_fed.size >= 3 and bool(np.all(np.abs(w_fed / np.median(w_fed) - 1.0) < 0.25))
-        if steady and sum(stalls) < MAX_STALLED_S and max(stalls, default=0.0) < MAX_STALL_S:
+        if _flown_as_meant(truth):
             break
-        # the host did not run the physics for a while, or the fed oscillation was not steady
-        # (after stalls of 0.1-0.2 s a cycle ran 26% fast): not the flight this test is about
-        # (decided on the fed flight alone, not on what the watcher made of it); flown again
-        # once, then judged
+        # the host did not run the physics or the SITL for a while, or the fed oscillation was
+        # not steady (after stalls of 0.1-0.2 s a cycle ran 26% fast): not the flight this test
+        # is about (decided on the fed flight alone, not on what the watcher made of it); flown
+        # again once, then judged
     assert not math.isnan(truth.armed_at_s), "the SITL never armed"
     onsets = [e for e in lines if e["event"] == "pio_onset"]
     assert onsets, [e["event"] for e in lines]
@@ -467,6 +500,89 @@ def test_every_message_of_the_vehicle_is_tallied_by_name() -> None:
     assert stream.pre_vehicle == {
         f"{m} from system 0": 1 for m in ("HEARTBEAT", "VFR_HUD", "SYS_STATUS")
     }
+
+
+def _sensed_flight(
+    att_dt_s: tuple[float, float], rc_dt_s: tuple[float, float], seed: int = 3
+) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+    """60 s of a vehicle whose pitch rate is minus the stick (forward, high PWM, is nose down, as
+    on Betaflight): the stick still for 8 s, then a pilot's slow corrections (three sines below
+    1 rad/s); ATTITUDE and RC samples at irregular intervals drawn from the given ranges [s]."""
+    rng = np.random.default_rng(seed)
+    fine = np.arange(0.0, 60.0, 0.004)
+    cmd = np.where(
+        fine >= 8.0,
+        0.3 * np.sin(0.41 * fine) + 0.2 * np.sin(0.83 * fine + 1.0) + 0.1 * np.sin(0.23 * fine),
+        0.0,
+    )
+    pitch = -np.cumsum(cmd) * 0.004 * 0.5  # [rad]: the stick commands the rate, sense -1
+
+    def times(dt: tuple[float, float]) -> np.ndarray:
+        return np.cumsum(rng.uniform(*dt, size=int(60.0 / dt[0])))
+
+    ta, tr = times(att_dt_s), times(rc_dt_s)
+    ta, tr = ta[ta < 59.9], tr[tr < 59.9]
+    att = list(zip(ta.tolist(), np.interp(ta, fine, pitch).tolist(), strict=True))
+    pwm = np.round(1500.0 + 400.0 * np.interp(tr, fine, cmd))
+    return att, list(zip(tr.tolist(), pwm.tolist(), strict=True))
+
+
+@pytest.mark.parametrize(
+    ("att_dt_s", "rc_dt_s"),
+    [((0.18, 0.30), (0.36, 0.55)), ((0.019, 0.021), (0.019, 0.021))],
+    ids=["betaflight_rates", "50_hz"],
+)
+def test_the_sticks_sense_is_known_as_soon_as_the_stream_tells_it(
+    att_dt_s: tuple[float, float], rc_dt_s: tuple[float, float]
+) -> None:
+    """The watcher's history for the stick's sense keeps at most 10 Hz of the stream clock: at
+    Betaflight's telemetry rates (ATTITUDE at 3.3-5.6 Hz, RC at 1.8-2.8 Hz) every sample, at 50 Hz
+    every 5th. It knows the sense (-1, by construction) within a hop of the first moment the
+    offline estimate on everything received so far tells it. (Thinned by count, every 5th
+    sample, a 4 Hz link kept 0.8 Hz of attitude, and the sense was re-tried only every 10 s: on
+    the SITL's flights it came at 20 to 30 s, and the PIO's phase read 180 deg off until then.)"""
+    from pio_inspect.detect import SampledSignal, estimate_stick_sign
+    from pio_inspect.watch import LiveDetector
+
+    att, rc = _sensed_flight(att_dt_s, rc_dt_s)
+    det = LiveDetector(VehicleStream())
+    known_at = math.nan
+    t_end = 0.5
+    while t_end < 60.0 and math.isnan(known_at):
+        det.push(
+            [a for a in att if t_end - 0.5 < a[0] <= t_end],
+            [r for r in rc if t_end - 0.5 < r[0] <= t_end],
+        )
+        det.step()
+        if det.stick_sign is not None:
+            known_at = det.now_s
+        t_end += 0.5
+    assert det.stick_sign == -1.0
+    # what the data received tells, on the same estimate (the stick's sense needs no calibration)
+    told_at = math.nan
+    for end in np.arange(10.0, 60.0, 0.1):
+        ta = np.array([t for t, _ in att if t <= end])
+        tr = np.array([t for t, _ in rc if t <= end])
+        sense = estimate_stick_sign(
+            SampledSignal(tr, np.array([v for t, v in rc if t <= end])),
+            SampledSignal(ta, np.array([v for t, v in att if t <= end])),
+        )
+        if sense is not None:
+            assert sense == -1.0
+            told_at = float(end)
+            break
+    assert 10.0 < told_at < 20.0, told_at  # the still stick tells nothing
+    # within a hop (the next analysis) where every sample is kept; where the history is thinned
+    # to 10 Hz its estimate may tell one hop later than the full stream's near the vote's
+    # threshold (a 0.1 correlation, here at 10.1 s on 2 s of corrections)
+    late = det.config.hop_s * (1 if att_dt_s[0] > 0.1 else 2)
+    assert told_at - 0.2 <= known_at <= told_at + late + 0.3, (told_at, known_at)
+    kept = len(det._hist_att)
+    received = sum(1 for t, _ in att if t <= det.now_s)
+    if att_dt_s[0] > 0.1:
+        assert kept == received  # slower than 10 Hz: every sample
+    else:
+        assert kept == pytest.approx(det.now_s * 10.0, abs=2)  # 10 Hz of a 50 Hz stream
 
 
 def test_body_rates_that_are_never_sent_are_not_a_series() -> None:
