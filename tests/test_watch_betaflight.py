@@ -768,3 +768,39 @@ def test_a_second_view_of_the_same_oscillation_is_not_a_second_episode(tmp_path:
     assert summary["retracted_warnings"] == [2]
     (end2,) = [e for e in lines if e["event"] == "pio_end" and e.get("episode") == 2]
     assert "the same oscillation as episode 1" in end2["notes"][0]
+
+
+def test_the_decisions_do_not_depend_on_how_the_link_cuts_the_stream() -> None:
+    """The same frames of a Betaflight PIO flight (the firmware's MAVLink, recorded) as one frame
+    per read and as 64 frames per read: the same decisions at the same stream times, and the
+    same stick sense. The watcher depends on the stream's own clock only. (The stick's sense
+    history was thinned by count within each read: its samples, and so when the sense was known,
+    depended on how many frames each read held, which on a live link is the host's timing; a
+    replay of one flight warned at 30.6 s at full speed and at 25.0 s in real time.)"""
+    from test_watch import ListLink
+
+    from pio_inspect.watch import WatchOptions, WatchSession
+    from pio_inspect.watch.replay import tlog_entries
+
+    frames = [frame for _, frame in tlog_entries(PIO_TWO_VIEWS)]
+
+    def decisions(per_read: int) -> list[tuple[object, ...]]:
+        reads = [b"".join(frames[i : i + per_read]) for i in range(0, len(frames), per_read)]
+        events: list[tuple[object, ...]] = []
+
+        def keep(e: object) -> None:
+            d = e.to_dict()  # type: ignore[attr-defined]
+            if d["event"].startswith("pio_") or d["event"] == "summary":
+                events.append(
+                    (d["event"], d["detected_at_s"], d.get("episode"), d.get("start_s"),
+                     d.get("end_s"), d.get("frequency_rad_s"), d.get("stick_sign"))
+                )  # fmt: skip
+
+        WatchSession(ListLink(reads), WatchOptions(), on_event=keep).run()
+        return events
+
+    one = decisions(1)
+    assert [e for e in one if e[0] == "pio_onset"]  # the PIO is warned of
+    assert one[-1][0] == "summary"
+    assert one[-1][-1] == -1.0  # Betaflight's stick: forward (high PWM) is nose down
+    assert decisions(64) == one
