@@ -401,9 +401,11 @@ class Truth:
     #: When the SITL armed, on the host's clock (``time.time()``) [s].
     armed_wall_s: float = math.nan
     #: (host time [s], how long [s]) of each stretch in which the host did not run the bridge for
-    #: more than :data:`STALL_S` (no state reached the SITL), or, once it had armed, the SITL
-    #: (no motor outputs came back): the physics and the pilot's clock paused.
+    #: more than :data:`STALL_S`: no state reached the SITL, and the physics paused.
     stalls: list[tuple[float, float]] = field(default_factory=list)
+    #: The same for the SITL, once it had armed: no motor outputs came back for more than
+    #: :data:`STALL_S` while the bridge ran, and the physics and the pilot's clock paused.
+    silences: list[tuple[float, float]] = field(default_factory=list)
 
 
 class Bridge:
@@ -458,7 +460,7 @@ class Bridge:
             # no physics step, and the pilot's clock stands still
             if got:
                 if silent > STALL_S:
-                    self.truth.stalls.append((time.time(), silent))
+                    self.truth.silences.append((time.time(), silent))
                 heard, silent = now, 0.0
             elif not math.isnan(self.truth.armed_at_s) and now - heard > STALL_S:
                 silent = now - heard

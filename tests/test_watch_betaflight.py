@@ -176,6 +176,7 @@ def _fly_locked(
         armed_at_s=tr.armed_at_s,
         armed_wall_s=tr.armed_wall_s,
         stalls=np.array(tr.stalls, dtype=float).reshape(-1, 2),
+        silences=np.array(tr.silences, dtype=float).reshape(-1, 2),
         motors=np.array(tr.motors, dtype=float).reshape(-1, 4),
     )
     assert watch.returncode == 0, err
@@ -350,9 +351,13 @@ def _flown_as_meant(truth: object) -> bool:
     """Whether a ``pio`` flight is the one the PIO test is about, on the fed flight alone: from
     6 s after the step (at 12 s) to its end, at least three cycles about the pitch's mean, each
     within 25% of their median, and the host's stalls of the bridge or the SITL short
-    (:data:`MAX_STALL_S`, :data:`MAX_STALLED_S`)."""
+    (:data:`MAX_STALL_S`, :data:`MAX_STALLED_S`; ``Truth.stalls`` and ``Truth.silences``)."""
     armed = float(truth.armed_wall_s)  # type: ignore[attr-defined]
-    stalls = [gap for t, gap in truth.stalls if t > armed]  # type: ignore[attr-defined]
+    stalls = [
+        gap
+        for t, gap in (*truth.stalls, *truth.silences)  # type: ignore[attr-defined]
+        if t > armed
+    ]
     w_fed, _ = _truth_oscillation(truth, armed + 19.0, truth.t_s[-1])  # type: ignore[attr-defined]
     steady = w_fed.size >= 3 and bool(np.all(np.abs(w_fed / np.median(w_fed) - 1.0) < 0.25))
     return steady and sum(stalls) < MAX_STALLED_S and max(stalls, default=0.0) < MAX_STALL_S
@@ -378,6 +383,9 @@ def test_a_pio_flight_that_ran_into_its_limit_is_flown_again() -> None:
     assert _flown_as_meant(truth(pitch, []))
     assert not _flown_as_meant(truth(pitch, [(20.0, 1.2)]))  # one long stall
     assert not _flown_as_meant(truth(pitch, [(20.0 + k, 0.4) for k in range(8)]))  # 3.2 s in all
+    silent = truth(pitch, [(20.0, 0.4)] * 4)
+    silent.silences = [(30.0, 0.4)] * 4  # the SITL's silences count with the bridge's stalls
+    assert not _flown_as_meant(silent)
 
 
 @needs_sitl
@@ -412,8 +420,12 @@ def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_pat
     t_first = _pymavlink_frames(rec)["ATTITUDE"][0][0]
     w, truth_phase = _truth_oscillation(truth, t_first + live["start_s"], t_first + live["end_s"])
     truth_w = float(np.median(w))
-    assert w.size >= 3, (w, truth.stalls)
-    assert np.all(np.abs(w / truth_w - 1.0) < 0.25), (w, truth.stalls)  # steady, cycle by cycle
+    assert w.size >= 3, (w, truth.stalls, truth.silences)
+    assert np.all(np.abs(w / truth_w - 1.0) < 0.25), (
+        w,
+        truth.stalls,
+        truth.silences,
+    )  # steady, cycle by cycle
     assert 0.8 < truth_w < 1.8, truth_w  # within what 2 Hz of stick resolves
     assert -180.0 < truth_phase < -100.0, truth_phase  # a PIO by the detector's phase rule
     # within the detector's own frequency resolution: 10%, or the spectrum's 2 pi / duration
