@@ -18,8 +18,9 @@ frame once, in order, as a link delivers it) four times, all on the recording's 
 - ``fed at 50 Hz``: both at 50 Hz (what a fast link would give of the same flight).
 
 Printed per flight: the streams' rates and gaps, the offline episodes of the recording (the
-reference start), and per stream the watcher's first onset (time, rule), its latency after the
-reference start in seconds and in cycles of the reference's frequency, the stick's sense, and
+reference is its first episode's start), and per stream the watcher's first onset of that
+episode (time, rule), its latency after the reference start in seconds and in cycles of the
+reference's frequency, the stick's sense, and
 the offline episodes of that stream. ``--sense`` gives the watcher the stick's sense from the
 first sample (what the sense's estimate costs); ``--base PATH`` runs another checkout's watcher
 (its ``pio_inspect``) in place of this one, for a before/after.
@@ -190,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         if not ref:
             continue
-        start, _, w = max(ref, key=lambda e: e[1] - e[0])
+        start, end, w = ref[0]  # the PIO's start: the recording's first episode
         period = 2 * math.pi / w
         with tempfile.TemporaryDirectory() as tmp:
             for k, s in enumerate(streams):
@@ -199,7 +200,11 @@ def main(argv: list[str] | None = None) -> int:
                 tlog = _write(s, offset, keep / f"{flight.name}_{k}.tlog")
                 onsets, sign = _watch(tlog, args.sense)
                 own = _offline(tlog)
-                first = onsets[0] if onsets else None
+                # the first warning of that episode (its onset from before its end)
+                first = next(
+                    (e for e in onsets if e.data["start_s"] <= end + 3.0),  # type: ignore[attr-defined, operator]
+                    None,
+                )
                 if first is None:
                     said = "no onset"
                 else:
