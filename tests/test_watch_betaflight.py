@@ -353,6 +353,8 @@ def _flown_as_meant(truth: object) -> bool:
     within 25% of their median, and the host's stalls of the bridge or the SITL short
     (:data:`MAX_STALL_S`, :data:`MAX_STALLED_S`; ``Truth.stalls`` and ``Truth.silences``)."""
     armed = float(truth.armed_wall_s)  # type: ignore[attr-defined]
+    if math.isnan(armed):
+        return False
     stalls = [
         gap
         for t, gap in (*truth.stalls, *truth.silences)  # type: ignore[attr-defined]
@@ -400,12 +402,21 @@ def test_watch_warns_of_a_pio_on_betaflight_with_a_sluggish_command_path(tmp_pat
         flight_dir = tmp_path / f"flight{attempt}"
         flight_dir.mkdir()
         lines, rec, truth = _fly(flight_dir, "pio", 55.0)
-        if _flown_as_meant(truth):
-            break
+        if math.isnan(truth.armed_at_s) or _flown_as_meant(truth):
+            break  # (a SITL that never armed fails below)
         # the host did not run the physics or the SITL for a while, or the fed oscillation was
         # not steady (after stalls of 0.1-0.2 s a cycle ran 26% fast): not the flight this test
         # is about (decided on the fed flight alone, not on what the watcher made of it); flown
-        # again once, then judged
+        # again once
+    else:
+        # twice not the flight this test is about: seen at a load of 22 on two cores (13.6 and
+        # 33 s of the bridge's stalls in the two 55 s flights; the second one's watcher got no
+        # frame at all); what the watcher made of it says nothing about the watcher
+        stalled = sum(g for _, g in (*truth.stalls, *truth.silences))
+        pytest.skip(
+            f"the host did not fly the PIO flight as meant twice (the last: {stalled:.1f} s of "
+            "stalls of the bridge or the SITL, or no steady oscillation); run it on a less busy host"
+        )
     assert not math.isnan(truth.armed_at_s), "the SITL never armed"
     onsets = [e for e in lines if e["event"] == "pio_onset"]
     assert onsets, [e["event"] for e in lines]
