@@ -10,8 +10,8 @@ frame once, in order, as a link delivers it) four times, all on the recording's 
 
 - ``link``: the recording itself (the SITL's telemetry as it arrived);
 - ``fed at link times``: the fed pitch and stick sampled at the recording's own ATTITUDE and
-  RC_CHANNELS_RAW times (the link's sampling without its 0.1 deg and 1 us quantisation: it
-  should give the link's result);
+  RC_CHANNELS_RAW times (the link's sampling without the firmware's 0.1 deg, its other messages
+  and its order of sending: it should give about the link's result);
 - ``fed at 8.3 / 4.5 Hz``: at the rates Betaflight's telemetry table gives on a flight
   controller whose telemetry task runs its 50 Hz schedule (ATTITUDE every 6th call, RC every
   11th);
@@ -197,7 +197,12 @@ def main(argv: list[str] | None = None) -> int:
             for k, s in enumerate(streams):
                 keep = args.keep or Path(tmp)
                 keep.mkdir(parents=True, exist_ok=True)
-                tlog = _write(s, offset, keep / f"{flight.name}_{k}.tlog")
+                # the link is the recording itself; the others are written as Betaflight packs them
+                tlog = (
+                    flight / "rec.tlog"
+                    if s is link
+                    else _write(s, offset, keep / f"{flight.name}_{k}.tlog")
+                )
                 onsets, sign = _watch(tlog, args.sense)
                 own = _offline(tlog)
                 # the first warning of that episode (its onset from before its end)
