@@ -47,6 +47,7 @@ from parsers import read_log  # noqa: E402
 from parsers._mavlink_dialect import dialect  # noqa: E402
 from parsers.writers import FlightHistory  # noqa: E402
 from parsers.writers.tlog import write_tlog  # noqa: E402
+from pio_inspect.detect import features as detect_features  # noqa: E402
 from pio_inspect.watch import ReplayLink, WatchEvent, WatchSession, tlog_entries  # noqa: E402
 from pio_inspect.watch.flight_events import flight_event_hook  # noqa: E402
 
@@ -158,6 +159,11 @@ def main() -> int:
         "the watcher at each tenth of the stream: " + ", ".join(f"{m:.0f}" for m in rss) + " MB"
     )
     print(f"peak resident memory of this process: {resident_mb()[1]:.0f} MB")
+    fast = detect_features._sosfilt_core is not None
+    print(
+        "band-pass core: "
+        + ("scipy's compiled sosfilt (fast path)" if fast else "public scipy sosfilt (fallback, slower)")
+    )
     return 0
 
 

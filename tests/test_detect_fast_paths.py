@@ -189,6 +189,20 @@ def test_the_watchers_window_is_a_read_only_view_giving_what_a_copy_gives() -> N
     assert on_view.to_dict() == on_copy.to_dict()
 
 
+def test_the_filter_core_is_scipys_compiled_one_on_the_scipy_installed() -> None:
+    """:func:`sosfilt_rows` reaches scipy's compiled core through a private name
+    (``scipy.signal._sosfilt._sosfilt``) and falls back to the public ``sosfilt`` when that import
+    fails. The results are equal either way (the test below), so only this one notices a scipy
+    whose layout moved the name: the watcher would be on the slow path (benchmarks/bench_watch.py
+    prints which), correct but slower. If this fails after a scipy upgrade, find the core's new
+    name or drop the shortcut."""
+    from pio_inspect.detect import features
+
+    assert features._sosfilt_core is not None, (
+        "scipy.signal._sosfilt._sosfilt is gone: sosfilt_rows is on its public-sosfilt fallback"
+    )
+
+
 @pytest.mark.parametrize("shape", [(1501,), (1, 1500), (2, 1499), (3, 1501), (2, 2, 700)])
 def test_the_filter_core_equals_scipys_sosfilt(shape: tuple[int, ...]) -> None:
     """:func:`sosfilt_rows` (scipy's compiled core, called directly) against scipy's public
