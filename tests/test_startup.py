@@ -173,6 +173,42 @@ def test_an_output_that_is_a_folder_or_under_a_file_is_refused(
     assert not (a_file.parent / "sub").exists()
 
 
+def test_an_output_never_overwrites_an_input(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An output named as the log, the config or the map the command reads (by its path, another
+    spelling of it or a symbolic link to it) is refused before any work, and the input is left
+    byte for byte as it was; two outputs naming one file are refused too."""
+    _forbid_work(monkeypatch)
+    log = tmp_path / "flight.tlog"
+    log.write_bytes((ROOT / "sample_logs" / "pio_flight.tlog").read_bytes())
+    before = log.read_bytes()
+    link = tmp_path / "link.tlog"
+    link.symlink_to(log)
+    config = tmp_path / "paper.toml"
+    config.write_bytes(PAPER.read_bytes())
+    cases = [
+        ["analyse", str(log), "--json", str(log)],
+        ["analyse", str(log), "--report", str(link)],
+        ["info", str(log), "--json", str(tmp_path / "." / "flight.tlog")],
+        ["score", str(log), "--pilot", "p", "--report", str(log)],
+        ["batch", str(log), "--out", str(tmp_path / "out"), "--json", str(link)],
+        ["watch", "--replay", str(log), "--speed", "0", "--quiet", "--record", str(log)],
+        ["watch", "--replay", str(link), "--speed", "0", "--quiet", "--report", str(log)],
+        ["whatif", str(config), "--json", str(config)],
+        ["optimise", str(config), "--json", str(config)],
+        ["hq", str(config), "--json", str(config)],
+    ]
+    for argv in cases:
+        assert main(argv) == 1, argv
+        _one_error_line(capsys.readouterr().err, "which this command reads", "choose another path")
+    assert log.read_bytes() == before
+    assert config.read_bytes() == PAPER.read_bytes()
+    twice = str(tmp_path / "out.json")
+    assert main(["watch", "--replay", str(log), "--quiet", "--json", twice, "--report", twice]) == 1
+    _one_error_line(capsys.readouterr().err, "--json names the same file")
+
+
 def test_a_good_output_path_still_works(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "info.json"
     assert main(["info", str(SAMPLE), "--json", str(out)]) == 0

@@ -129,12 +129,24 @@ def _check_folder(folder: Path, what: str) -> None:
         raise PioInspectError(f"{what}: the folder {folder} is not writable; choose another path.")
 
 
-def check_output_paths(**paths: str | None) -> None:
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether two paths name one file (the same path, a link to it, or the same inode)."""
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+        return a.resolve() == b.resolve()
+    except OSError:
+        return False
+
+
+def check_output_paths(*, inputs: tuple[str | None, ...] = (), **paths: str | None) -> None:
     """Check, before any work, that each output file named by an option can be written.
 
     Keywords are option names (``report="r.html"`` is ``--report``; ``-`` and None are skipped).
-    A file can be written when it is not a folder, its folder exists and is writable, and it is
-    writable itself if it exists already. Nothing is created.
+    A file can be written when it is not a folder, its folder exists and is writable, it is
+    writable itself if it exists already, it is none of the command's ``inputs`` (the log, the
+    config or the map it reads: writing there would destroy it, through a link too) and no other
+    option names it. Nothing is created.
 
     Raises
     ------
@@ -142,17 +154,32 @@ def check_output_paths(**paths: str | None) -> None:
         One line naming the path, the option and what to do (status 1):
         ``r.html: cannot write the report (--report): the folder d does not exist; ...``.
     """
+    named: list[tuple[str, Path]] = []
     for option, path in paths.items():
         if path is None or path == "-":
             continue
+        flag = f"--{option.replace('_', '-')}"
         thing = _OUTPUTS.get(option, "the output")
-        what = f"{path}: cannot write {thing} (--{option.replace('_', '-')})"
+        what = f"{path}: cannot write {thing} ({flag})"
         target = Path(path)
         if target.is_dir():
             raise PioInspectError(f"{what}: it is a folder; give a file name.")
+        read = next(
+            (src for src in inputs if src is not None and src != "-" and _same_file(target, Path(src))),
+            None,
+        )
+        if read is not None:
+            raise PioInspectError(
+                f"{what}: it is {read}, which this command reads (writing would destroy it); "
+                "choose another path."
+            )
+        for other, seen in named:
+            if _same_file(target, seen):
+                raise PioInspectError(f"{what}: {other} names the same file; give each its own.")
         _check_folder(target.parent if str(target.parent) else Path("."), what)
         if target.exists() and not os.access(target, os.W_OK):
             raise PioInspectError(f"{what}: the file is not writable; choose another path.")
+        named.append((flag, target))
 
 
 def check_output_dir(option: str, path: str) -> None:

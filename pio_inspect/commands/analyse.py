@@ -112,7 +112,11 @@ def options_from_args(args: argparse.Namespace) -> AnalyseOptions:
 
 def run(args: argparse.Namespace) -> int:
     options = options_from_args(args)
-    _output.check_output_paths(json=args.json, report=getattr(args, "report", None))
+    _output.check_output_paths(
+        inputs=(args.log, getattr(args, "map", None)),
+        json=args.json,
+        report=getattr(args, "report", None),
+    )
     from ..api import analyse, write_report
 
     record = read_for_command(args)

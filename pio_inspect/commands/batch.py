@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     if args.pilot and not pilot:
         raise _output.UsageError("--pilot must name the pilot (it is blank).")
     _output.check_output_dir("out", args.out)
-    _output.check_output_paths(json=args.json)
+    _output.check_output_paths(inputs=tuple(args.paths), json=args.json)
     from ..analysis import AnalyseOptions
     from ..batch import run_batch
 

@@ -72,7 +72,7 @@ def build_document(
 
 
 def run(args: argparse.Namespace) -> int:
-    _output.check_output_paths(json=args.json)
+    _output.check_output_paths(inputs=(args.config,), json=args.json)
     from ..config import load_model_config
     from ..hq.levels import load_levels
 

@@ -42,7 +42,7 @@ def read_for_command(args: argparse.Namespace) -> LogRecord:
 
 
 def run(args: argparse.Namespace) -> int:
-    _output.check_output_paths(json=args.json)
+    _output.check_output_paths(inputs=(args.log, getattr(args, "map", None)), json=args.json)
     record = read_for_command(args)
     if args.json:
         _output.write_json(record.to_dict(), args.json)

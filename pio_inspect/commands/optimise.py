@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         raise _output.UsageError("--free-pcd and --no-pcd exclude each other; give one.")
     if args.seed < 0:
         raise _output.UsageError(f"--seed must not be negative, got {args.seed}.")
-    _output.check_output_paths(json=args.json)
+    _output.check_output_paths(inputs=(args.config,), json=args.json)
     names = compensator_names(getattr(args, "compensator", None))
     from ..config import load_model_config
     from ..optimise import optimise_pilot

@@ -120,7 +120,9 @@ def _score_one(
 def run(args: argparse.Namespace) -> int:
     if not args.pilot.strip():
         raise _output.UsageError("--pilot must name the pilot (it is empty).")
-    _output.check_output_paths(json=args.json, report=args.report)
+    _output.check_output_paths(
+        inputs=(*args.logs, getattr(args, "map", None)), json=args.json, report=args.report
+    )
     from ..analysis import AnalyseOptions
     from ..batch.runner import find_logs
     from ..score import write_trainer_report

@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         raise _output.UsageError(f"--duration must be in (0, 36000] s, got {args.duration}.")
     if not (math.isfinite(args.csv_step) and args.csv_step > 0):
         raise _output.UsageError(f"--csv-step must be > 0, got {args.csv_step}.")
-    _output.check_output_paths(json=args.json, csv=args.csv)
+    _output.check_output_paths(inputs=(args.config,), json=args.json, csv=args.csv)
     names = compensator_names(getattr(args, "compensator", None))
     from ..config import load_model_config
     from ..whatif import whatif
