@@ -208,6 +208,14 @@ class AnalysisResult:
         return () if self.detection is None else self.detection.episodes
 
     @property
+    def judged_episodes(self) -> tuple[Episode, ...] | None:
+        """The PIO episodes found, or None when detection was not possible (no stick, too short
+        a log): then there is no verdict on a PIO, not a "no PIO"."""
+        if self.detection is None or not self.detection.supported:
+            return None
+        return self.detection.episodes
+
+    @property
     def damaged(self) -> bool:
         """True when the input log was damaged."""
         return any(d.damage for d in self.diagnostics)

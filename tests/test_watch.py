@@ -497,11 +497,97 @@ def test_cli_replay_json_lines_and_report(tmp_path: Path) -> None:
     assert "PIO" in report.read_text(encoding="utf-8")
 
 
-def test_cli_needs_one_source() -> None:
+def test_cli_needs_one_source(capsys: pytest.CaptureFixture[str]) -> None:
     from pio_inspect.cli import main
 
     assert main(["watch"]) == 2
+    err = capsys.readouterr().err
+    assert "give a CONNECTION to watch" in err
+    assert "not both" not in err
     assert main(["watch", "udpin:127.0.0.1:1", "--replay", str(SAMPLE)]) == 2
+    assert "not both" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("speed", ["1e-9", "0.001", "-1", "nan"])
+def test_a_replay_speed_too_slow_to_end_is_a_usage_error(
+    speed: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A factor so small that the replay would never end in practice (1e-9: 120 s of log in
+    four thousand years) is refused, as a negative or non-number one is; 0 (as fast as possible)
+    and 0.01 are taken."""
+    from pio_inspect.cli import main
+
+    assert main(["watch", "--replay", str(SAMPLE), "--speed", speed]) == 2
+    assert "--speed" in capsys.readouterr().err
+    from pio_inspect.commands.watch import _speed
+
+    assert _speed("0") == 0.0
+    assert _speed("0.01") == 0.01
+
+
+def _cli(*argv: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "pio_inspect.cli", "watch", *argv],
+        capture_output=True,
+        text=True,
+        timeout=170,
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+
+
+def test_a_damaged_stream_gives_status_3_with_the_counts(tmp_path: Path) -> None:
+    """As ``analyse`` does for a damaged log: the result from the valid frames, status 3, and one
+    warning line with what was skipped; the counts are the splitter's (a corrupted byte in every
+    97th frame of the sample, so that each such frame fails its checksum and is skipped)."""
+    frames = _frames(SAMPLE)
+    damaged = tmp_path / "damaged.tlog"
+    entries = list(tlog_entries(SAMPLE))
+    with damaged.open("wb") as fh:
+        for k, (stamp_us, frame) in enumerate(entries):
+            if k % 97 == 50:
+                frame = frame[:-3] + bytes([frame[-3] ^ 0xFF]) + frame[-2:]
+            fh.write(struct.pack(">Q", stamp_us) + frame)
+    out = _cli("--replay", str(damaged), "--speed", "0", "--quiet", "--json", str(tmp_path / "e.jsonl"))
+    assert out.returncode == 3, out.stderr
+    summary = json.loads((tmp_path / "e.jsonl").read_text(encoding="utf-8").splitlines()[-1])
+    corrupted = len(range(50, len(frames), 97))
+    assert summary["frames"]["frames"] == len(frames) - corrupted  # every other frame is kept
+    bad = summary["frames"]["bad_checksum"]
+    assert bad >= corrupted  # a resync may try a false start inside a corrupted frame too
+    (line,) = [x for x in out.stderr.splitlines() if "damaged" in x]
+    assert line.startswith("pio-inspect: warning: watch: the stream was damaged")
+    assert f"{bad} bad checksums" in line
+    assert summary["pio"] is True  # the PIO is still found on what was valid
+    clean = _cli("--replay", str(SAMPLE), "--speed", "0", "--quiet")
+    assert clean.returncode == 0, clean.stderr
+
+
+def test_a_stream_without_a_stick_is_not_judged(tmp_path: Path) -> None:
+    """ATTITUDE but no RC_CHANNELS: the summary says the PIO was not judged, and why (what the
+    stream lacks), never "PIO no"; the JSON summary has ``judged`` false with the reason, and
+    the frames seen before the vehicle was known (the sample's PARAM_VALUEs) are counted."""
+    names = {dialect().MAVLINK_MSG_ID_RC_CHANNELS, dialect().MAVLINK_MSG_ID_RC_CHANNELS_RAW}
+    no_stick = tmp_path / "no_stick.tlog"
+    with no_stick.open("wb") as fh:
+        for stamp_us, frame in tlog_entries(SAMPLE):
+            msgid = frame[7] if frame[0] == 0xFD else frame[5]
+            if msgid not in names:
+                fh.write(struct.pack(">Q", stamp_us) + frame)
+    out = _cli("--replay", str(no_stick), "--speed", "0", "--quiet", "--json", str(tmp_path / "e.jsonl"))
+    assert out.returncode == 0, out.stderr
+    assert "PIO        not judged: no RC_CHANNELS or RC_CHANNELS_RAW from system 1" in out.stdout
+    assert "PIO        no (" not in out.stdout
+    summary = json.loads((tmp_path / "e.jsonl").read_text(encoding="utf-8").splitlines()[-1])
+    assert summary["judged"] is False
+    assert summary["pio"] is False
+    assert "the stick is missing" in summary["not_judged_reason"]
+    assert summary["before_vehicle"].get("PARAM_VALUE from system 1", 0) > 0
+    sample = _cli("--replay", str(SAMPLE), "--speed", "0", "--quiet", "--json", "-")
+    events = [json.loads(x) for x in sample.stdout.splitlines()]
+    assert events[0]["text"] == "replaying pio_flight.tlog as fast as possible"
+    assert events[-1]["judged"] is True
+    assert events[-1]["not_judged_reason"] is None
 
 
 def test_notify_sends_a_statustext_back() -> None:
@@ -544,6 +630,49 @@ def test_view_shows_the_warning() -> None:
     assert "PIO" in text
     assert "rad/s" in text
     assert "episodes" in text
+
+
+def test_the_view_says_when_the_oscillation_has_stopped() -> None:
+    """Between the end of the sample's first PIO (77.75 s offline) and its close about 12 s later,
+    the red warning gives way to "fading" (not seen for N s, over if it stays away): never while
+    the oscillation goes on (the warning to 77.75 s), always from 5 s after its end until it
+    closes; and the view draws it."""
+    import io
+
+    from rich.console import Console
+
+    from pio_inspect.watch.view import fading_s
+
+    seen: list[tuple[float, int, bool]] = []
+    holder: list[WatchSession] = []
+
+    def tick() -> None:
+        det = holder[0].detector
+        for e in det.episodes:
+            if e.open and e.number == 1:
+                seen.append((det.now_s, e.number, fading_s(e, det.now_s, det.config) is not None))
+
+    session = WatchSession(ListLink(_frames(SAMPLE)), on_tick=tick)
+    holder.append(session)
+    session.run()
+    end = _offline(SAMPLE)[0][1]
+    during = [f for t, _, f in seen if t <= end]
+    after = [f for t, _, f in seen if t >= end + 5.0]
+    assert during
+    assert not any(during)
+    assert after
+    assert all(after)
+    buf = io.StringIO()
+    view = TerminalView(Console(file=buf, force_terminal=True, width=140))
+    cut = next(
+        i for i, (s, _) in enumerate(tlog_entries(SAMPLE)) if (s - 1_699_999_999_999_000) / 1e6 > end + 6
+    )
+    short = WatchSession(ListLink(_frames(SAMPLE)[:cut]), on_event=view.on_event)
+    with view:
+        short.run()
+        short.detector.episodes[0].ended_at_s = float("nan")  # as seen before the replay's end
+        view.refresh(short, force=True)
+    assert "PIO #1 fading: not seen for" in buf.getvalue()
 
 
 def test_udpout_announces_itself_and_reads_the_replies() -> None:

@@ -22,7 +22,7 @@ def verdict_lines(result: AnalysisResult, clock: Clock) -> list[str]:
 
     safe = _output.terminal_safe
     fe = result.flight_events
-    head = headline(result.episodes, fe, clock)
+    head = headline(result.judged_episodes, fe, clock)
     lines = [f"verdict   {safe(head.text, 300)}"]
     if fe is None:
         return lines

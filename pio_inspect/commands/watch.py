@@ -26,8 +26,17 @@ def _positive(text: str) -> float:
     return _finite(text, zero_ok=False)
 
 
+#: The slowest replay: 100 s of log per 10,000 s; slower is a mistyped factor, not a replay.
+_MIN_SPEED = 0.01
+
+
 def _speed(text: str) -> float:
-    return _finite(text, zero_ok=True)
+    value = _finite(text, zero_ok=True)
+    if 0 < value < _MIN_SPEED:
+        raise argparse.ArgumentTypeError(
+            f"expected 0 (as fast as possible) or a factor of at least {_MIN_SPEED:g}, got {text!r}"
+        )
+    return value
 
 
 def register(sub: Any) -> None:
@@ -76,7 +85,9 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--report", metavar="PATH.html", help="on exit, write the offline report of what was received"
     )
-    p.add_argument("--quiet", action="store_true", help="no terminal view (events and the summary only)")
+    p.add_argument(
+        "--quiet", action="store_true", help="no terminal view and no event lines: the summary only"
+    )
     p.add_argument("--bell", action="store_true", help="ring the terminal bell at each PIO onset")
     p.add_argument(
         "--notify",
@@ -97,7 +108,11 @@ def run(args: argparse.Namespace) -> int:
     from ..watch.replay import ReplayLink
     from . import _output
 
-    if (args.connection is None) == (args.replay is None):
+    if args.connection is None and args.replay is None:
+        raise _output.UsageError(
+            "give a CONNECTION to watch (e.g. udpin:0.0.0.0:14550) or --replay LOG."
+        )
+    if args.connection is not None and args.replay is not None:
         raise _output.UsageError(
             "give either CONNECTION (e.g. udpin:0.0.0.0:14550) or --replay LOG, not both."
         )
@@ -105,7 +120,9 @@ def run(args: argparse.Namespace) -> int:
         raise _output.UsageError(
             f"--system-id must be a MAVLink system id, 1-255, got {args.system_id}."
         )
-    _output.check_output_paths(json=args.json, record=args.record, report=args.report)
+    _output.check_output_paths(
+        inputs=(args.replay, args.map), json=args.json, record=args.record, report=args.report
+    )
     mapping = None
     if args.map:
         from ..watch.mapped import load_live_map
@@ -215,9 +232,31 @@ def _watch(
             view.refresh(session, force=True)
     else:
         summary = session.run()
+    doc = summary.to_dict()
     if args.json != "-":
-        sys.stdout.write(format_summary(summary.to_dict()))
-    return 0
+        sys.stdout.write(format_summary(doc))
+    return _damage_status(doc)
+
+
+def _damage_status(summary: dict[str, Any]) -> int:
+    """Status 3 (a result from damaged input, as ``analyse`` gives it) when frames were skipped,
+    with one line on standard error saying how many; 0 otherwise."""
+    from . import _output
+
+    frames = summary.get("frames") or {}
+    bad = {
+        "bad checksums": int(frames.get("bad_checksum", 0)),
+        "garbage bytes": int(frames.get("garbage_bytes", 0)),
+        "truncated frames": int(frames.get("truncated", 0)),
+    }
+    if not any(bad.values()):
+        return _output.EXIT_OK
+    counted = ", ".join(f"{n} {what}" for what, n in bad.items() if n)
+    _output.warn(
+        f"watch: the stream was damaged; the result uses the {frames.get('frames', 0)} valid "
+        f"frames ({counted} skipped)."
+    )
+    return _output.EXIT_DAMAGED
 
 
 def _flight_event_hook(axis: str) -> Any:
@@ -256,6 +295,8 @@ def _event_line(event: Any) -> str:
 
 def format_summary(summary: dict[str, Any]) -> str:
     """The text printed on exit."""
+    from ._output import terminal_safe
+
     eps = summary.get("episodes") or []
     frames = summary.get("frames") or {}
     dur = summary.get("duration_s")
@@ -270,7 +311,9 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"  frames     {frames.get('frames', 0)} valid, {frames.get('bad_checksum', 0)} bad checksums, "
         f"{frames.get('garbage_bytes', 0)} garbage bytes, {frames.get('truncated', 0)} truncated",
         f"  late/dup   {summary.get('late_or_duplicate', 0)} samples dropped",
-        f"  PIO        {'yes' if eps else 'no'} ({len(eps)} episode{'' if len(eps) == 1 else 's'})",
+        f"  PIO        {'yes' if eps else 'no'} ({len(eps)} episode{'' if len(eps) == 1 else 's'})"
+        if eps or summary.get("judged", True)
+        else f"  PIO        not judged: {terminal_safe(str(summary.get('not_judged_reason')), 300)}",
     ]
     for e in eps:
         lines.append(

@@ -30,13 +30,16 @@ class Headline:
     text: str
 
 
-def headline(episodes: Sequence[Episode], events: FlightEvents | None, clock: Clock) -> Headline:
+def headline(episodes: Sequence[Episode] | None, events: FlightEvents | None, clock: Clock) -> Headline:
     """The verdict: loss of control first; a PIO before it is named with it.
 
     ``"PIO at 1.35 rad/s from 102.8 s; control lost at 227.6 s"`` when a PIO episode starts
     before the loss of control, ``"control lost at ..."`` alone otherwise (a PIO after it is
-    part of the departure, not a cause shown here).
+    part of the departure, not a cause shown here). ``episodes`` None: the detection could not
+    run (no stick, too short a log), so the verdict says the PIO was not judged, never "no PIO".
     """
+    judged = episodes is not None
+    episodes = episodes or ()
     loc = events.loss_of_control if events is not None else None
     first = min(episodes, key=lambda e: e.start_s) if episodes else None
     if loc is not None:
@@ -67,5 +70,7 @@ def headline(episodes: Sequence[Episode], events: FlightEvents | None, clock: Cl
         if fails:
             parts.append(f"{len(fails)} attitude tracking failure(s)")
         if parts:
-            return Headline("warn", "no PIO; " + ", ".join(parts))
+            return Headline("warn", ("no PIO; " if judged else "PIO not judged; ") + ", ".join(parts))
+    if not judged:
+        return Headline("warn", "PIO not judged (the detection could not run); no flight event")
     return Headline("ok", "no PIO and no flight event")

@@ -33,7 +33,7 @@ def write_analysis_report(
         The file cannot be written (the message names it).
     """
     shown = clock or Clock(result.time_origin_s, result.time_origin_clock)
-    head = headline(result.episodes, result.flight_events, shown)
+    head = headline(result.judged_episodes, result.flight_events, shown)
     html = render_report(
         report_input_from_analysis(record, result, tool_version=__version__, clock=shown, headline=head)
     )

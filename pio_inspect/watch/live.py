@@ -347,6 +347,8 @@ class LiveDetector:
         self.now_s = math.nan
         self.state = "waiting"
         self.reason = ""
+        #: Whether a window has been analysed at all (False: no verdict on a PIO, not "no PIO").
+        self.judged = False
         self.last_result_episodes: tuple[Episode, ...] = ()
 
     # -- samples ---------------------------------------------------------------------------
@@ -502,6 +504,7 @@ class LiveDetector:
             self.last_result_episodes = ()
             events += self._close(now, ())
         else:
+            self.judged = True
             self.reason = self._window_reason(now, result)
             self.last_result_episodes = result.episodes
             events += self._track(now, lo, result.episodes)

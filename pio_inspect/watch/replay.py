@@ -135,6 +135,9 @@ class ReplayLink:
             )
         self.speed = speed
         self.connection = Connection("udpin", host="replay", port=0)
+        pace = "as fast as possible" if speed == 0 else f"at {speed:g}x real time"
+        #: What the session says where a link says "listening on ...".
+        self.listening_text = f"replaying {self.path.name} {pace}"
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         source = self.path
         if not _is_tlog(self.path):

@@ -179,7 +179,8 @@ class WatchSession:
     def run(self, stop: threading.Event | None = None) -> WatchEvent:
         """Watch until the link ends (a replay, a closed TCP connection), ``idle_exit_s`` of silence,
         ``stop`` or Ctrl-C; close the open episodes and return the summary (also emitted)."""
-        self._link("listening", f"listening on {self.link.connection}")
+        text = getattr(self.link, "listening_text", None) or f"listening on {self.link.connection}"
+        self._link("listening", text)
         try:
             self._loop(stop)
         except KeyboardInterrupt:
@@ -326,6 +327,11 @@ class WatchSession:
                 self._link("missing", missing, waited_s=waited)
         return opt.idle_exit_s is not None and silence > opt.idle_exit_s
 
+    def _not_judged_reason(self) -> str:
+        """Why no window could be analysed: what the stream lacks, or the detector's reason."""
+        missing = self._missing().removesuffix("; still waiting")
+        return missing or self.detector.reason or "no window could be analysed"
+
     def _missing(self) -> str:
         seen = self.stream.counts.messages
         others = self.stream.counts.other_systems
@@ -369,6 +375,8 @@ class WatchSession:
         sc = self.stream.counts
         return {
             "pio": bool(eps),
+            "judged": self.detector.judged,
+            "not_judged_reason": None if self.detector.judged else self._not_judged_reason(),
             "episodes": eps,
             "retracted_warnings": retracted,
             "flight_events": list(self.detector.flight_events_seen.values()),
@@ -381,6 +389,7 @@ class WatchSession:
             "analyses": self.detector.analyses,
             "frames": self.splitter.counts.to_dict(),
             "messages": dict(sc.messages),
+            "before_vehicle": dict(self.stream.pre_vehicle),
             "other_systems": {str(k): v for k, v in sc.other_systems.items()},
             "late_or_duplicate": sc.late_or_duplicate,
             "clock_resets": sc.clock_resets,

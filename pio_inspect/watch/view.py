@@ -19,9 +19,10 @@ from parsers.record import FloatArray
 from .events import WatchEvent
 
 if TYPE_CHECKING:
+    from .live import LiveConfig, LiveEpisode
     from .session import WatchSession
 
-__all__ = ["TerminalView", "sparkline"]
+__all__ = ["TerminalView", "fading_s", "sparkline"]
 
 _BARS = "▁▂▃▄▅▆▇█"
 _SPARK_S = 20.0
@@ -42,6 +43,18 @@ def sparkline(values: FloatArray, width: int = _SPARK_WIDTH) -> str:
         return str(_BARS[0] * int(v.size))
     k = np.clip(((v - lo) / (hi - lo) * (len(_BARS) - 1)).round().astype(int), 0, len(_BARS) - 1)
     return "".join(_BARS[int(i)] for i in k)
+
+
+def fading_s(episode: LiveEpisode, now_s: float, config: LiveConfig) -> float | None:
+    """How long an open episode's oscillation has not been seen, once that is longer than it
+    is while the oscillation goes on (two of its cycles, at least the merge gap: the window's
+    newest half-cycles are not closed yet); None while it goes on. The episode is over when that
+    reaches :meth:`LiveConfig.close_delay_s`. [s]"""
+    quiet = now_s - episode.end_s
+    cycle = 2 * math.pi / max(episode.latest.frequency_rad_s, 1e-9)
+    if not quiet > max(config.detect.merge_gap_s, 2 * cycle):
+        return None
+    return quiet
 
 
 def _span(values: FloatArray, unit: str) -> str:
@@ -144,17 +157,23 @@ class TerminalView:
         open_eps = [e for e in det.episodes if e.open]
         if open_eps:
             e = open_eps[-1]
-            parts.append(
-                Panel(
-                    Text(
-                        f"PIO  {e.latest.frequency_rad_s:.2f} rad/s  {e.latest.amplitude_deg:.1f} deg  "
-                        f"since {e.start_s:.1f} s ({e.latest.severity})"
-                        + ("" if e.confirmed else "  early warning"),
-                        style="bold white on red",
-                    ),
-                    style="red",
+            quiet_s = fading_s(e, t_now, det.config)
+            if quiet_s is None:
+                text, style = (
+                    f"PIO  {e.latest.frequency_rad_s:.2f} rad/s  {e.latest.amplitude_deg:.1f} deg  "
+                    f"since {e.start_s:.1f} s ({e.latest.severity})"
+                    + ("" if e.confirmed else "  early warning"),
+                    "red",
                 )
-            )
+            else:
+                left = det.config.close_delay_s(e.latest.frequency_rad_s) - quiet_s
+                text, style = (
+                    f"PIO #{e.number} fading: not seen for {quiet_s:.0f} s (since {e.start_s:.1f} s, "
+                    f"{e.latest.frequency_rad_s:.2f} rad/s); over if it stays away"
+                    + (f" {left:.0f} s more" if left >= 1 else ""),
+                    "dark_orange",
+                )
+            parts.append(Panel(Text(text, style=f"bold white on {style}"), style=style))
         else:
             parts.append(
                 Text(
