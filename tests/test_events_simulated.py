@@ -12,17 +12,20 @@ record of the mixer at its limit.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from parsers import LogRecord, Signal
+from parsers import LogRecord, Signal, read_log
 from pio_inspect.clock import Clock
 from pio_inspect.config import ActuatorConfig, InputConfig, ModelConfig, PilotConfig, VehicleConfig
 from pio_inspect.detect import Episode
 from pio_inspect.events import find_flight_events
 from pio_inspect.events.headline import headline
 from pio_inspect.sim import GainSchedule, SimulationResult, simulate
+
+ROOT = Path(__file__).resolve().parents[1]
 
 DEG = math.pi / 180.0
 GAIN_UP_S = 30.0
@@ -396,3 +399,28 @@ def test_the_analysis_gives_the_detector_its_episodes(diverging: SimulationResul
     assert h.text.startswith(
         f"PIO at {ep.frequency_rad_s:.2f} rad/s from {ep.start_s:.1f} s; control lost at "
     )
+
+
+def test_a_log_without_a_stick_is_not_judged_never_no_pio(tmp_path: Path) -> None:
+    """Where the detection could not run (a log with an attitude but no stick), the verdict says
+    the PIO was not judged, at the warning level, never "no PIO"; with the stick, the same
+    calm flight is "no PIO"."""
+    from pio_inspect.analysis import AnalyseOptions, analyse_record
+    from pio_inspect.commands._events_summary import verdict_lines
+
+    t = np.arange(0.0, 60.0, 0.02)
+    path = tmp_path / "no_stick.csv"
+    rows = "\n".join(f"{a:.2f},{2.0 * np.sin(0.5 * a):.4f}" for a in t)
+    path.write_text("time_s,pitch_deg\n" + rows + "\n", encoding="utf-8")
+    res = analyse_record(read_log(path), AnalyseOptions(whatif=False))
+    assert res.judged_episodes is None
+    h = headline(res.judged_episodes, res.flight_events, Clock())
+    assert h.level == "warn"
+    assert h.text.startswith("PIO not judged")
+    assert "no PIO" not in h.text
+    assert verdict_lines(res, Clock())[0].startswith("verdict   PIO not judged")
+    calm = analyse_record(
+        read_log(ROOT / "sample_logs" / "calm_flight.csv"), AnalyseOptions(whatif=False)
+    )
+    assert calm.judged_episodes == ()
+    assert headline(calm.judged_episodes, calm.flight_events, Clock()).text.startswith("no PIO")
