@@ -736,6 +736,7 @@ def test_the_rest_of_a_frame_at_a_streams_start_is_not_a_bad_checksum() -> None:
     assert sp.counts.bad_checksum == 0
     assert sp.counts.unknown_id == 0
     assert sp.counts.garbage_bytes == 25
+    assert sp.counts.leading_bytes == 25  # the rest of a frame: not damage
     assert sum(len(f.raw) for f in frames) + 25 == len(data)  # every other byte is a whole frame
     # pymavlink rejects the false start too, and from the first whole frame on reads the same frames
     mav = v10.MAVLink(None)
@@ -757,10 +758,47 @@ def test_the_rest_of_a_frame_at_a_streams_start_is_not_a_bad_checksum() -> None:
     sp = FrameSplitter()
     sp.feed(data + bytes(damaged) + frames[4].raw)
     assert sp.counts.bad_checksum == 1
+    assert sp.counts.leading_bytes == 25  # the damaged frame's bytes are not
     # a datagram has no earlier part: a bad candidate in it is a bad checksum from the start
     sp = FrameSplitter()
     sp.feed(bytes(damaged), datagram=True)
     assert sp.counts.bad_checksum == 1
+    sp.feed(frames[4].raw, datagram=True)
+    assert sp.counts.leading_bytes == 0  # (nor on a datagram link)
+
+
+def test_the_rest_of_a_frame_at_a_tcp_streams_start_is_not_a_damaged_stream(tmp_path: Path) -> None:
+    """``watch tcp:`` against a server sending Betaflight's own backlog (cut inside a frame):
+    status 0, the 25 bytes counted as garbage and as ``leading_bytes``, no "damaged" warning;
+    the same with one corrupted frame after the first valid one: status 3 and the warning
+    (exit status 3 on every Betaflight TCP connection was the first rule's reading of them)."""
+    import threading
+
+    data = BACKLOG.read_bytes()
+    whole = FrameSplitter().feed(data)
+    damaged = bytearray(whole[3].raw)
+    damaged[8] ^= 0x01
+    for payload, status in ((data, 0), (data + bytes(damaged) + whole[4].raw, 3)):
+        server = socket.create_server((BF.HOST, 0))
+        port = server.getsockname()[1]
+
+        def serve(srv: socket.socket = server, out: bytes = payload) -> None:
+            with srv, srv.accept()[0] as conn:
+                conn.sendall(out)
+
+        t = threading.Thread(target=serve, daemon=True)
+        t.start()
+        events = tmp_path / f"events{status}.jsonl"
+        cmd = [sys.executable, "-m", "pio_inspect.cli", "watch", f"tcp:{BF.HOST}:{port}"]
+        cmd += ["--json", str(events), "--quiet", "--idle-exit", "3"]
+        env = {**os.environ, "PYTHONPATH": str(ROOT)}
+        done = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+        t.join(10)
+        assert done.returncode == status, done.stderr
+        frames = json.loads(events.read_text().splitlines()[-1])["frames"]
+        assert frames["garbage_bytes"] >= 25
+        assert frames["leading_bytes"] == 25
+        assert ("damaged" in done.stderr) == (status == 3), done.stderr
 
 
 #: The watcher's recording of a ``pio`` flight on Betaflight's SITL (the firmware's MAVLink, 423

@@ -240,13 +240,16 @@ def _watch(
 
 def _damage_status(summary: dict[str, Any]) -> int:
     """Status 3 (a result from damaged input, as ``analyse`` gives it) when frames were skipped,
-    with one line on standard error saying how many; 0 otherwise."""
+    with one line on standard error saying how many; 0 otherwise. The rest of a frame at a byte
+    stream's start (``leading_bytes``: the sender was sending it when the link opened, as
+    Betaflight's TCP port does on every connection) is not damage."""
     from . import _output
 
     frames = summary.get("frames") or {}
+    garbage = int(frames.get("garbage_bytes", 0)) - int(frames.get("leading_bytes", 0))
     bad = {
         "bad checksums": int(frames.get("bad_checksum", 0)),
-        "garbage bytes": int(frames.get("garbage_bytes", 0)),
+        "garbage bytes": garbage,
         "truncated frames": int(frames.get("truncated", 0)),
     }
     if not any(bad.values()):

@@ -31,7 +31,7 @@ from typing import Any, NamedTuple
 
 from parsers._mavlink_dialect import crc_extra_table, dialect
 
-__all__ = ["WATCHED", "Frame", "FrameCounts", "FrameSplitter", "decode", "x25"]
+__all__ = ["MAX_FRAME_BYTES", "WATCHED", "Frame", "FrameCounts", "FrameSplitter", "decode", "x25"]
 
 #: Messages :func:`decode` unpacks.
 WATCHED: tuple[str, ...] = (
@@ -47,6 +47,9 @@ WATCHED: tuple[str, ...] = (
 )
 _V1, _V2 = 0xFE, 0xFD
 _BUFFER_LIMIT = 1 << 20  # bytes kept waiting for the rest of a frame on a byte stream
+#: The longest MAVLink frame: a MAVLink 2 header (10), a 255-byte payload, the checksum (2) and a
+#: signature (13). [bytes]
+MAX_FRAME_BYTES = 10 + 255 + 2 + 13
 
 
 #: Each byte with its bits reversed.
@@ -110,6 +113,10 @@ class FrameCounts:
         skipped as garbage); on a byte stream, from its first valid frame on.
     truncated
         Frames cut off at the end of a datagram.
+    leading_bytes
+        Of ``garbage_bytes``, those before the first valid frame of a byte stream, where they are
+        at most one frame long (:data:`MAX_FRAME_BYTES`): the rest of a frame the sender was
+        sending when the link opened, not damage.
     """
 
     frames: int = 0
@@ -117,6 +124,7 @@ class FrameCounts:
     bad_checksum: int = 0
     unknown_id: int = 0
     truncated: int = 0
+    leading_bytes: int = 0
 
     @property
     def damaged(self) -> int:
@@ -130,6 +138,7 @@ class FrameCounts:
             "bad_checksum": self.bad_checksum,
             "unknown_id": self.unknown_id,
             "truncated": self.truncated,
+            "leading_bytes": self.leading_bytes,
         }
 
 
@@ -205,6 +214,8 @@ class FrameSplitter:
             else:
                 out.append(Frame(msgid, raw[5], raw[6], raw[4], 2, raw[10 : 10 + plen], raw))
             counts.frames += 1
+            if not (datagram or self._in_step) and counts.garbage_bytes <= MAX_FRAME_BYTES:
+                counts.leading_bytes = counts.garbage_bytes  # the rest of one frame
             self._in_step = True
             pos += length
         rest = n - pos
