@@ -121,3 +121,64 @@ def test_the_zoom_script_zooms_every_time_history(tmp_path: Path) -> None:
     assert "50" in ticks
     assert "90" in ticks
     assert "120" not in ticks
+
+
+#: Measures the live page after its own script ran: the episodes table's and the first zoom
+#: button's horizontal extent against the page's (a heading spans the text column), then clicks
+#: that button and reads the zoom line. Only in a copy of the page without its CSP.
+_MEASURE = """<script>(function () {
+  var box = function (el) { var r = el.getBoundingClientRect(); return [r.left, r.right]; };
+  var btn = document.querySelector("button.zoom-ep");
+  var out = { table: box(document.getElementById("episodes")), page: box(document.querySelector("h2")),
+              button: box(btn) };
+  btn.click();
+  out.state = document.getElementById("zoom-state").textContent;
+  document.documentElement.setAttribute("data-layout", JSON.stringify(out));
+})();</script>"""
+
+
+def _measured(page: Path, profile: Path, width: int) -> dict[str, object]:
+    import html as html_lib
+    import json
+
+    text = re.sub(r'<meta http-equiv="Content-Security-Policy"[^>]*>', "", page.read_text("utf-8"))
+    probe = page.with_name(f"probe-{width}.html")
+    probe.write_text(text.replace("</body>", _MEASURE + "</body>"), encoding="utf-8")
+    res = _run(probe, profile, "--hide-scrollbars", f"--window-size={width},1600", "--dump-dom")
+    assert res.returncode == 0, res.stderr[-2000:]
+    m = re.search(r'data-layout="([^"]*)"', res.stdout)
+    assert m, "the probe did not run"
+    out: dict[str, object] = json.loads(html_lib.unescape(m.group(1)))
+    return out
+
+
+@pytest.mark.parametrize("width", [1300, 900])
+def test_the_episodes_table_fits_the_page_and_its_zoom_still_works(width: int, tmp_path: Path) -> None:
+    record = record_from_history(pio_history(), file="sample_logs/pio_flight.csv")
+    doc = analysis_doc(time_origin_s=1234.5, time_origin_clock="boot clock (TimeUS)")
+    # the widest row the report writes: a long detectors list and a long mode (both capped)
+    ep = dict(
+        doc["episodes"][0],
+        detectors=["rover", "scalogram", "hilbert_envelope", "phase_margin", "rate_limit"],
+        mode="FLY_BY_WIRE_A_AUTOTUNE_X",
+    )
+    doc["episodes"] = [ep, dict(ep, start_s=ep["end_s"] + 5.0, end_s=ep["end_s"] + 12.0)]
+    page = write_report(report_input_from_result(record, doc), tmp_path / "r.html")
+    got = _measured(page, tmp_path / "profile", width)
+    table, text, button = got["table"], got["page"], got["button"]
+    assert isinstance(table, list) and isinstance(text, list) and isinstance(button, list)
+    # within the margins of every other section (a pixel for rounding)
+    assert table[0] >= text[0] - 1 and table[1] <= text[1] + 1, (table, text)
+    assert button[1] > button[0] and button[1] <= text[1] + 1, (button, text)
+    # the zoom: the first episode with a quarter of its length either side (at least 2 s),
+    # on t from the first sample with the log's clock beside it
+    a, b = ep["start_s"], ep["end_s"]
+    pad = max(0.25 * (b - a), 2.0)
+    lo, hi = max(0.0, a - pad), min(record.duration_s, b + pad)
+    o = 1234.5
+    m = re.fullmatch(
+        r"showing ([\d.]+) s to ([\d.]+) s \(log ([\d.]+) s to ([\d.]+) s\)", str(got["state"])
+    )
+    assert m, got["state"]
+    shown = [float(v) for v in m.groups()]
+    assert shown == pytest.approx([lo, hi, lo + o, hi + o], abs=0.051)

@@ -37,7 +37,7 @@ def test_caveat_mode_and_set_aside_are_shown_and_escaped() -> None:
     page = render_report(report_input_from_result(rec, _doc()))
     assert PAYLOAD not in page
     text = html_lib.unescape(page)
-    assert "<td>LOITER</td>" in page
+    assert ">LOITER</td>" in page  # the mode column
     assert f"Episode 1 (LOITER): in LOITER the stick commands a velocity {PAYLOAD}" in text
     assert f"95.3-97.8 s at 1.52 rad/s: stick still {PAYLOAD}" in text  # times as the clock writes them
     assert "flown in LOITER, with a caveat below" in text

@@ -25,7 +25,8 @@ from .derive import (
     pilot_fit,
     pio_criteria,
 )
-from .model import ReportInput, Section, WhatIfSummary, kp_unit_text
+from ..clock import Clock
+from .model import ReportInput, Section, WhatIfSummary, kp_unit_text, task_span
 from .safety import display_text
 from .svg import Band, ChartFrame, Series, line_chart
 
@@ -115,6 +116,9 @@ class ReportContent:
     flight_events_more: int = 0
     time_history_count: int = 4
     clock_note: str = ""
+    #: The log's clock at t = 0 where the charts run from t = 0 and the log's clock differs
+    #: (the zoom line then gives both), else None. [s]
+    log_offset_s: float | None = None
 
 
 def _num(v: float, fmt: str = ".2f", unit: str = "") -> str:
@@ -130,6 +134,51 @@ def _kp_unit(inp: ReportInput) -> str:
 
 def _pct(v: float) -> str:
     return "n/a" if not math.isfinite(v) else f"{100.0 * v:.0f}%"
+
+
+def _time_axis_label(clock: Clock, what: str = "") -> str:
+    """A chart's time axis label that says which clock the axis is on.
+
+    ``"time on the log's clock [s]"``, ``"time from t = 0 [s] (log clock = t + 10.000 s)"`` where
+    the log's clock differs from t, else ``"time [s]"``; ``what`` follows the unit
+    (``", window centres"``).
+    """
+    if clock.on_log:
+        return f"time on the log's clock [s]{what}"
+    if clock.differs:
+        return f"time from t = 0 [s]{what} (log clock = t + {clock.origin_s or 0.0:.3f} s)"
+    return f"time [s]{what}"
+
+
+def _shifted(bands: list[Band], shift_s: float) -> list[Band]:
+    """Bands moved onto a chart's time axis (the log's clock: ``shift_s`` is its origin). [s]"""
+    return [Band(b.x0 + shift_s, b.x1 + shift_s, b.kind, b.label) for b in bands]
+
+
+def _replay_span_s(inp: ReportInput) -> tuple[float, float] | None:
+    """The stretch of the log the what-if replayed, from t = 0, where its runs are at hand. [s]"""
+    w = inp.whatif_replay
+    if w is None or w.log_start_s is None or not math.isfinite(w.log_start_s) or not w.time_s.size:
+        return None
+    return w.log_start_s + float(w.time_s[0]), w.log_start_s + float(w.time_s[-1])
+
+
+def _task_text(inp: ReportInput) -> str:
+    """The what-if task as shown, the stretch it names on the report's clock.
+
+    ``"regulation reference 29-78 s (log 39-88 s) with the log's remnant"``: the task names its
+    stretch from t = 0 to the second; the replay's own start and end are used where its runs
+    are at hand (they round to the task's), so the log's clock is not off by a rounding.
+    """
+    task = inp.whatif.task if inp.whatif is not None else ""
+    named = task_span(task)
+    if named is None:
+        return display_text(task, 120)
+    a, b, first, last = named
+    exact = _replay_span_s(inp)
+    if exact is not None and abs(exact[0] - a) <= 0.5 + 1e-6 and abs(exact[1] - b) <= 0.5 + 1e-6:
+        a, b = exact
+    return display_text(task[:first] + inp.clock.span(a, b, 0) + task[last:], 160)
 
 
 def _verdict(inp: ReportInput) -> tuple[str, str]:
@@ -246,7 +295,7 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
                     ("VAF", _pct(fit.vaf)),
                     (
                         "fit window",
-                        f"{window[0]:.1f}–{window[1]:.1f} s"
+                        inp.clock.span(window[0], window[1])
                         if all(math.isfinite(x) for x in window)
                         else "n/a",
                     ),
@@ -317,7 +366,7 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
         else:
             verdict = f"amplitude ratio {_num(w.suppression_ratio, '.2f')}"
             tone = "neutral"
-        task = f" (task: {display_text(w.task, 120)})" if w.task else ""
+        task = f" (task: {_task_text(inp)})" if w.task else ""
         table, after = _corrector_table(w)
         out.append(
             Finding(
@@ -370,13 +419,7 @@ def _episode_rows(inp: ReportInput) -> tuple[dict[str, str], ...] | None:
         rows.append(
             {
                 "n": str(i + 1),
-                "start": f"{inp.clock.value(e.start_s):.1f}",
-                "end": f"{inp.clock.value(e.end_s):.1f}"
-                + (
-                    f" (log {e.start_s + (inp.clock.origin_s or 0.0):.1f}–{e.end_s + (inp.clock.origin_s or 0.0):.1f})"
-                    if inp.clock.differs and not inp.clock.on_log
-                    else ""
-                ),
+                "time": inp.clock.span(e.start_s, e.end_s),
                 "duration": f"{e.end_s - e.start_s:.1f}",
                 "frequency": _num(e.frequency_rad_s, ".2f"),
                 "hz": _num(e.frequency_rad_s / (2 * math.pi), ".2f"),
@@ -483,7 +526,7 @@ def _time_histories(inp: ReportInput, bands: list[Band]) -> tuple[list[Chart], d
     crash_s = loc[0].start_s if loc else None
     charts: list[Chart] = []
     frames: dict[str, ChartFrame] = {}
-    shifted = [Band(b.x0 + shift, b.x1 + shift, b.kind, b.label) for b in bands]
+    shifted = _shifted(bands, shift)
     for cid, title, wanted in panels:
         series = []
         units = set()
@@ -503,7 +546,7 @@ def _time_histories(inp: ReportInput, bands: list[Band]) -> tuple[list[Chart], d
         svg, frame = line_chart(
             series,
             title=f"{title} [{unit}]",
-            x_label="time on the log's clock [s]" if clock.on_log else "time [s]",
+            x_label=_time_axis_label(clock),
             y_label=unit,
             bands=shifted,
             x_range=x_range,
@@ -659,6 +702,8 @@ def _evidence(inp: ReportInput) -> Evidence:
             bands.append(Band(a, b, "saturated", "actuator at its rate limit"))
     bands.extend(_event_bands(inp))
     charts, frames = _time_histories(inp, bands)
+    # every chart against time is on the time histories' axis (the log's clock with --clock log)
+    shift = inp.clock.value(0.0)
 
     # pilot-model fit
     fit, why = inp.pilot_fit, inp.reason("pilot_fit")
@@ -670,11 +715,11 @@ def _evidence(inp: ReportInput) -> Evidence:
         scale = DEG if f.unit == "rad" else 1.0
         svg, _ = line_chart(
             [
-                Series("measured stick", f.time_s, f.measured * scale, "s0"),
-                Series("pilot model", f.time_s, f.model * scale, "s3"),
+                Series("measured stick", f.time_s + shift, f.measured * scale, "s0"),
+                Series("pilot model", f.time_s + shift, f.model * scale, "s3"),
             ],
             title=f"Pilot-model fit: the model's stick against the logged stick [{unit}]",
-            x_label="time [s]",
+            x_label=_time_axis_label(inp.clock),
             y_label=unit,
             chart_id="pilot-fit",
             zero_line=True,
@@ -687,7 +732,7 @@ def _evidence(inp: ReportInput) -> Evidence:
     if len(inp.pilot_windows) >= 2:
         series = []
         conf_styles = {"high": "s2", "medium": "s0", "low": "s4"}
-        mids = np.asarray([(w.window_s[0] + w.window_s[1]) / 2 for w in inp.pilot_windows])
+        mids = np.asarray([(w.window_s[0] + w.window_s[1]) / 2 + shift for w in inp.pilot_windows])
         kps = np.asarray([w.params.kp for w in inp.pilot_windows])
         series.append(Series("Kp", mids, kps, "s3"))
         for conf in ("high", "medium", "low"):
@@ -702,10 +747,10 @@ def _evidence(inp: ReportInput) -> Evidence:
         svg, _ = line_chart(
             series,
             title=f"Pilot gain Kp in sliding {length:.0f} s windows, by fit confidence",
-            x_label="time [s] (window centre)",
+            x_label=_time_axis_label(inp.clock, ", window centres"),
             y_label=f"Kp [{kp_unit}]" if (kp_unit := _kp_unit(inp)) else "Kp",
-            bands=[b for b in bands if b.kind == "episode"],
-            x_range=(0.0, x_end if x_end > 0 else 1.0),
+            bands=_shifted([b for b in bands if b.kind == "episode"], shift),
+            x_range=(shift, shift + (x_end if x_end > 0 else 1.0)),
             chart_id="pilot-windows",
             height=190.0,
         )
@@ -801,7 +846,8 @@ def _evidence(inp: ReportInput) -> Evidence:
     if inp.whatif_replay is not None:
         w = inp.whatif_replay
         on_log = w.log_start_s is not None and math.isfinite(w.log_start_s)
-        t = w.time_s + (w.log_start_s if on_log and w.log_start_s is not None else 0.0)
+        # from t = 0 on a stretch of the log, then onto the time histories' clock
+        t = w.time_s + (w.log_start_s + shift if on_log and w.log_start_s is not None else 0.0)
         styles = ["s5", "s0", "s1"]
         svg, _ = line_chart(
             [
@@ -818,25 +864,26 @@ def _evidence(inp: ReportInput) -> Evidence:
                 if w.correctors
                 else f"What-if replay: {inp.axis} attitude with and without the PCD [deg]"
             ),
-            x_label="log time [s]" if on_log else "time from the replay's start [s]",
+            x_label=_time_axis_label(inp.clock) if on_log else "time from the replay's start [s]",
             y_label="deg",
             chart_id="whatif",
-            bands=[b for b in bands if b.kind == "episode"] if on_log else (),
+            bands=_shifted([b for b in bands if b.kind == "episode"], shift) if on_log else (),
             zero_line=True,
             height=220.0,
         )
         task = inp.whatif.task if inp.whatif is not None else ""
         caption = (
             f"The identified pilot and vehicle replayed by the simulator on the task "
-            f"'{display_text(task, 120)}', with the actuator's rate limit."
+            f"'{_task_text(inp)}', with the actuator's rate limit."
             if task
             else "The identified pilot and vehicle replayed by the simulator."
         )
-        if on_log and t.size:
+        span = _replay_span_s(inp)
+        if on_log and span is not None:
             caption += (
-                f" Plotted on the log's time axis: the replay covers {t[0]:.1f}-{t[-1]:.1f} s of "
-                "the log (episodes shaded); the attitudes are relative to the logged attitude at "
-                "the replay's start."
+                f" Plotted on the time axis of the time histories: the replay covers "
+                f"{inp.clock.span(*span)} of the log (episodes shaded); the attitudes are relative "
+                "to the logged attitude at the replay's start."
             )
         else:
             caption += " Time runs from the replay's start (the replay is not a stretch of the log)."
@@ -953,7 +1000,9 @@ def build_content(inp: ReportInput) -> ReportContent:
         episodes_missing=inp.reason("episodes") if inp.episodes is None else "",
         episode_caveats=_episode_caveats(inp),
         set_aside=_set_aside_lines(inp),
-        episode_bounds_s=tuple((e.start_s, e.end_s) for e in inp.episodes or ()),
+        episode_bounds_s=tuple(
+            (inp.clock.value(e.start_s), inp.clock.value(e.end_s)) for e in inp.episodes or ()
+        ),
         damage=damage,
         notes=notes,
         evidence=evidence,
@@ -969,6 +1018,7 @@ def build_content(inp: ReportInput) -> ReportContent:
         flight_events_more=max(len(inp.flight_events or ()) - MAX_EVENTS, 0),
         time_history_count=sum(1 for ch in evidence.charts if ch.key.startswith("th-")),
         clock_note=display_text(inp.clock.header(), 300),
+        log_offset_s=inp.clock.origin_s if inp.clock.differs and not inp.clock.on_log else None,
     )
 
 

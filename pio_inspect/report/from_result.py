@@ -13,7 +13,6 @@ becomes "not available" with a reason, never an exception.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping
 from typing import Any, Literal
 
@@ -36,6 +35,7 @@ from .model import (
     ReportInput,
     SetAsideInterval,
     WhatIfSummary,
+    task_span,
 )
 
 __all__ = [
@@ -268,9 +268,6 @@ def _refusal(d: Any) -> str | None:
     return None
 
 
-_TASK_SPAN = re.compile(r"(\d+(?:\.\d+)?)-(\d+(?:\.\d+)?) s\b")
-
-
 def replay_log_start_s(whatif: Any, duration_s: float) -> float | None:
     """The log time at which the what-if replay starts, from the ``whatif`` document.
 
@@ -293,10 +290,10 @@ def replay_log_start_s(whatif: Any, duration_s: float) -> float | None:
     if isinstance(given, int | float) and not isinstance(given, bool) and math.isfinite(given):
         return float(given)
     # documents written before ``log_start_s`` existed: from the task's span
-    m = _TASK_SPAN.search(str(whatif.get("task") or ""))
-    if m is None:
+    named = task_span(str(whatif.get("task") or ""))
+    if named is None:
         return None
-    start, end = float(m.group(1)), float(m.group(2))
+    start, end = named[0], named[1]
     episode = whatif.get("episode")
     span = _pair(episode.get("window_s")) if isinstance(episode, Mapping) else None
     if span is not None and math.isfinite(duration_s) and abs(span[1] - end) <= 1.0:

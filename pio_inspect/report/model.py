@@ -14,6 +14,7 @@ renderer converts to degrees for display.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -41,6 +42,7 @@ __all__ = [
     "Section",
     "WhatIfReplay",
     "WhatIfSummary",
+    "task_span",
 ]
 
 ComplexArray = npt.NDArray[np.complex128]
@@ -125,6 +127,23 @@ def kp_unit_text(unit: str) -> str:
     """The pilot gain's unit as the text and the report write it: ``"1/rad"`` -> ``"/rad"``
     (normalised stick per rad of error), ``"rad/rad"`` kept, anything else ""."""
     return {"1/rad": "/rad", "rad/rad": "rad/rad"}.get(unit, "")
+
+
+#: The stretch of the log a what-if task names (``"regulation reference 29-78 s ..."``).
+_TASK_SPAN = re.compile(r"(\d+(?:\.\d+)?)-(\d+(?:\.\d+)?) s\b")
+
+
+def task_span(task: str) -> tuple[float, float, int, int] | None:
+    """The stretch of the log a what-if task names, and where it is in the text.
+
+    Returns ``(start_s, end_s, first, last)``: the stretch as written (from t = 0, to the
+    second) and the slice ``task[first:last]`` that writes it (``"29-78 s"``); None for a task
+    that names no stretch (a step input). [s]
+    """
+    m = _TASK_SPAN.search(task)
+    if m is None:
+        return None
+    return float(m.group(1)), float(m.group(2)), m.start(), m.end()
 
 
 @dataclass(frozen=True)

@@ -73,6 +73,7 @@ def render_report(inp: ReportInput) -> str:
         "frames": frames,
         "episodes": [[round(a, 2), round(b, 2)] for a, b in content.episode_bounds_s],
         "duration_s": next(iter(frames.values()))["x1"] if frames else 0.0,
+        "log_offset_s": content.log_offset_s,
     }
     html = (
         _environment()

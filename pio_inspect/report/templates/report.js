@@ -54,8 +54,14 @@
       });
     });
     if (state) {
-      var full = Object.keys(frames).length && Math.abs(b - a - (data.duration_s || 0)) < 1e-6 && a <= 0;
-      state.textContent = full ? "showing the whole log" : "showing " + a.toFixed(1) + " s to " + b.toFixed(1) + " s";
+      var r = fullRange(), off = data.log_offset_s;
+      var full = r && Math.abs(a - r[0]) < 1e-6 && Math.abs(b - r[1]) < 1e-6;
+      var shown = "showing " + a.toFixed(1) + " s to " + b.toFixed(1) + " s";
+      // the report's convention: t from the first sample, the log's clock beside it
+      if (typeof off === "number" && isFinite(off)) {
+        shown += " (log " + (a + off).toFixed(1) + " s to " + (b + off).toFixed(1) + " s)";
+      }
+      state.textContent = full ? "showing the whole log" : shown;
     }
   }
 
