@@ -166,10 +166,14 @@ def test_the_episodes_table_fits_the_page_and_its_zoom_still_works(width: int, t
     page = write_report(report_input_from_result(record, doc), tmp_path / "r.html")
     got = _measured(page, tmp_path / "profile", width)
     table, text, button = got["table"], got["page"], got["button"]
-    assert isinstance(table, list) and isinstance(text, list) and isinstance(button, list)
+    assert isinstance(table, list)
+    assert isinstance(text, list)
+    assert isinstance(button, list)
     # within the margins of every other section (a pixel for rounding)
-    assert table[0] >= text[0] - 1 and table[1] <= text[1] + 1, (table, text)
-    assert button[1] > button[0] and button[1] <= text[1] + 1, (button, text)
+    assert table[0] >= text[0] - 1, (table, text)
+    assert table[1] <= text[1] + 1, (table, text)
+    assert button[1] > button[0], button  # shown: the page's script ran
+    assert button[1] <= text[1] + 1, (button, text)
     # the zoom: the first episode with a quarter of its length either side (at least 2 s),
     # on t from the first sample with the log's clock beside it
     a, b = ep["start_s"], ep["end_s"]

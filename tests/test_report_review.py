@@ -120,8 +120,8 @@ def test_whatif_chart_of_the_sample_is_on_the_log_time_axis(tmp_path: Path) -> N
     page = out.read_text(encoding="utf-8")
     svg = _svg(page, "whatif")
     # on the time histories' axis, with their label (this CSV has no clock of its own: t from 0)
-    assert '>time [s]</text>' in svg
-    assert '>time [s]</text>' in _svg(page, "th-stick")
+    assert ">time [s]</text>" in svg
+    assert ">time [s]</text>" in _svg(page, "th-stick")
     ticks = [
         float(t)
         for t in re.findall(

@@ -71,7 +71,9 @@ def _x_label(svg: str) -> str:
 def _ticks(svg: str) -> list[float]:
     return [
         float(t)
-        for t in re.findall(r'<text class="tick" x="[^"]+" y="[^"]+" text-anchor="middle">([-\d.]+)<', svg)
+        for t in re.findall(
+            r'<text class="tick" x="[^"]+" y="[^"]+" text-anchor="middle">([-\d.]+)<', svg
+        )
     ]
 
 
@@ -113,7 +115,9 @@ def test_every_time_in_the_report_carries_the_log_clock_as_the_episodes_do(
     assert f"(task: {head}{a:.0f}-{b:.0f} s (log {a + o:.0f}-{b + o:.0f} s){tail})" in card
     # the replay chart's caption: from the replay's start (the JSON's log_start_s, from t = 0)
     caption = _text(_element(page, r'<svg[^>]*id="whatif".*?</svg><p class="hint">.*?</p>'))
-    m = re.search(r"the replay covers ([\d.]+)-([\d.]+) s \(log ([\d.]+)-([\d.]+) s\) of the log", caption)
+    m = re.search(
+        r"the replay covers ([\d.]+)-([\d.]+) s \(log ([\d.]+)-([\d.]+) s\) of the log", caption
+    )
     assert m, caption
     assert float(m.group(1)) == pytest.approx(doc["whatif"]["log_start_s"], abs=0.051)
     # the pilot model's fit window
@@ -140,7 +144,9 @@ def test_every_chart_against_time_says_which_clock_its_axis_is_on(
     # the what-if chart is on the time histories' axis: t from 0 over the replayed stretch
     _, a, b, _ = _task_parts(doc["whatif"]["task"])
     ticks = _ticks(_svg(page, "whatif"))
-    assert ticks and min(ticks) >= a - 5.0 and max(ticks) <= b + 5.0
+    assert ticks
+    assert min(ticks) >= a - 5.0
+    assert max(ticks) <= b + 5.0
 
 
 def test_on_the_log_clock_every_time_and_axis_is_the_log_clock(
@@ -159,7 +165,9 @@ def test_on_the_log_clock_every_time_and_axis_is_the_log_clock(
     for chart in ("th-stick", "pilot-fit", "whatif"):
         assert _x_label(_svg(page, chart)) == "time on the log's clock [s]", chart
     ticks = _ticks(_svg(page, "whatif"))
-    assert ticks and min(ticks) >= a + o - 5.0 and max(ticks) <= b + o + 5.0
+    assert ticks
+    assert min(ticks) >= a + o - 5.0
+    assert max(ticks) <= b + o + 5.0
     window_ticks = _ticks(_svg(page, "pilot-windows"))
     assert min(window_ticks) >= o
     # the zoom buttons' episodes are on the charts' (shifted) axis

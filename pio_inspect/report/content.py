@@ -15,6 +15,7 @@ from markupsafe import Markup
 
 from parsers import LogRecord, Signal
 
+from ..clock import Clock
 from ..detect.episodes import category_text
 from ..identify.pilot import PilotModelFit
 from .derive import (
@@ -25,7 +26,6 @@ from .derive import (
     pilot_fit,
     pio_criteria,
 )
-from ..clock import Clock
 from .model import ReportInput, Section, WhatIfSummary, kp_unit_text, task_span
 from .safety import display_text
 from .svg import Band, ChartFrame, Series, line_chart
