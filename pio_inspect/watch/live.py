@@ -608,18 +608,36 @@ class LiveDetector:
         half-cycle is below the channel's edge: an oscillation slowing into the low channel,
         which the slow pass may yet find. Its start and end [s], the newest half-cycle's
         frequency [rad/s] and ``now`` [s]; None without one. (:meth:`_slow` keeps a run's
-        earliest start while it goes on, as the window slides past it.)"""
+        earliest start while it goes on, as the window slides past it.)
+
+        The window's newest half-cycle is not judged while it is still at the window's edge
+        (:meth:`_at_edge`): there the zero-phase filter and the analytic signal shrink its
+        amplitude (a 1.6 deg oscillation's newest half-cycle read 0.66-1.26 deg, the ones before
+        it 1.5-1.6 deg), so one weak reading there would end the run for one analysis, and a
+        hold with it. Where it fails the gate, the run is the one ending before it; it counts
+        against the run once the window holds one of its own lengths after it."""
         hc = low.half_cycles
         strong = self._slow_strong(low)
+        if strong.size and not strong[-1] and self._at_edge(now, low, strong.size - 1):
+            strong = strong[:-1]
         if not strong.size or not strong[-1]:
             return None
-        freq = float(hc.frequency_rad_s[-1])
-        if freq >= self.config.detect.low_channel_below_rad_s or hc.end_s[-1] < now - 2 * math.pi / freq:
+        last = strong.size - 1
+        freq = float(hc.frequency_rad_s[last])
+        if freq >= self.config.detect.low_channel_below_rad_s or hc.end_s[last] < now - 2 * math.pi / freq:
             return None
-        first = strong.size - 1
+        first = last
         while first > 0 and strong[first - 1]:
             first -= 1
-        return float(hc.start_s[first]), float(hc.end_s[-1]), freq, now
+        return float(hc.start_s[first]), float(hc.end_s[last]), freq, now
+
+    @staticmethod
+    def _at_edge(now: float, low: Features, i: int) -> bool:
+        """Whether half-cycle ``i`` of ``low`` lies within one of its own lengths of the window's
+        newest sample ``now`` [s], where the band-pass filter's and the analytic signal's edge
+        still shrink its amplitude."""
+        hc = low.half_cycles
+        return bool(now - hc.end_s[i] < hc.end_s[i] - hc.start_s[i])
 
     def _held(self, tr: LiveEpisode, now: float) -> bool:
         """Whether ``tr``'s end (or retraction) waits for the slow pass: the newest main window
