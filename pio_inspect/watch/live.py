@@ -624,7 +624,10 @@ class LiveDetector:
             return None
         last = strong.size - 1
         freq = float(hc.frequency_rad_s[last])
-        if freq >= self.config.detect.low_channel_below_rad_s or hc.end_s[last] < now - 2 * math.pi / freq:
+        if (
+            freq >= self.config.detect.low_channel_below_rad_s
+            or hc.end_s[last] < now - 2 * math.pi / freq
+        ):
             return None
         first = last
         while first > 0 and strong[first - 1]:
