@@ -722,15 +722,21 @@ class LiveDetector:
             tr
             for tr in self.episodes
             if (retracted or not tr.retracted)
-            and ep.start_s <= self._reach_s(tr) + gap_s
+            and ep.start_s <= self._reach_s(tr, ep.frequency_rad_s) + gap_s
             and ep.end_s >= tr.start_s - gap_s
         ]
 
-    def _reach_s(self, tr: LiveEpisode) -> float:
-        """Where ``tr``'s oscillation is known to go on to [s]: its end, or, while it is open
-        and held (:meth:`_held`), the end of the slowing run that holds it."""
+    def _reach_s(self, tr: LiveEpisode, frequency_rad_s: float) -> float:
+        """Where ``tr``'s oscillation is known to go on to [s], for a view of it at
+        ``frequency_rad_s`` [rad/s]: its end, or, while it is open and held (:meth:`_held`), the
+        end of the slowing run that holds it. The run is the low channel's: it tells of an
+        oscillation inside that channel's filter (up to ``low_channel_below_rad_s`` times
+        ``filter_margin``, 1.5 rad/s), so it reaches only a view there (the slow oscillation, or
+        its faster view through the upper channel's edge), not a faster PIO after the held one."""
         run = self._slowing
-        if run is not None and tr.open and self._held(tr, self.now_s):
+        det = self.config.detect
+        inside = frequency_rad_s <= det.low_channel_below_rad_s * det.filter_margin
+        if run is not None and inside and tr.open and self._held(tr, self.now_s):
             return max(tr.end_s, run[1])
         return tr.end_s
 
