@@ -10,7 +10,7 @@ episode starts no earlier than its offline one (to a sample of the data kept); a
 open when the stream ends is measured on the 120 s kept, so at 0.55 rad/s its start can lie
 before the offline one (``early start``).
 
-Usage: ``python3 benchmarks/sweep_watch_hold.py`` (2-4 minutes; nothing is tuned on it).
+Usage: ``python3 benchmarks/sweep_watch_hold.py`` (about 5 minutes of CPU; nothing is tuned on it).
 """
 
 from __future__ import annotations
