@@ -611,18 +611,39 @@ class LiveDetector:
         half-cycle is below the channel's edge: an oscillation slowing into the low channel,
         which the slow pass may yet find. Its start and end [s], the newest half-cycle's
         frequency [rad/s] and ``now`` [s]; None without one. (:meth:`_slow` keeps a run's
-        earliest start while it goes on, as the window slides past it.)"""
+        earliest start while it goes on, as the window slides past it.)
+
+        The window's newest half-cycle is not judged while it is still at the window's edge
+        (:meth:`_at_edge`): there the zero-phase filter and the analytic signal shrink its
+        amplitude (a 1.6 deg oscillation's newest half-cycle read 0.66-1.26 deg, the ones before
+        it 1.5-1.6 deg), so one weak reading there would end the run for one analysis, and a
+        hold with it. Where it fails the gate, the run is the one ending before it; it counts
+        against the run once the window holds one of its own lengths after it."""
         hc = low.half_cycles
         strong = self._slow_strong(low)
+        if strong.size and not strong[-1] and self._at_edge(now, low, strong.size - 1):
+            strong = strong[:-1]
         if not strong.size or not strong[-1]:
             return None
-        freq = float(hc.frequency_rad_s[-1])
-        if freq >= self.config.detect.low_channel_below_rad_s or hc.end_s[-1] < now - 2 * math.pi / freq:
+        last = strong.size - 1
+        freq = float(hc.frequency_rad_s[last])
+        if (
+            freq >= self.config.detect.low_channel_below_rad_s
+            or hc.end_s[last] < now - 2 * math.pi / freq
+        ):
             return None
-        first = strong.size - 1
+        first = last
         while first > 0 and strong[first - 1]:
             first -= 1
-        return float(hc.start_s[first]), float(hc.end_s[-1]), freq, now
+        return float(hc.start_s[first]), float(hc.end_s[last]), freq, now
+
+    @staticmethod
+    def _at_edge(now: float, low: Features, i: int) -> bool:
+        """Whether half-cycle ``i`` of ``low`` lies within one of its own lengths of the window's
+        newest sample ``now`` [s], where the band-pass filter's and the analytic signal's edge
+        still shrink its amplitude."""
+        hc = low.half_cycles
+        return bool(now - hc.end_s[i] < hc.end_s[i] - hc.start_s[i])
 
     def _held(self, tr: LiveEpisode, now: float) -> bool:
         """Whether ``tr``'s end (or retraction) waits for the slow pass: the newest main window
@@ -704,15 +725,21 @@ class LiveDetector:
             tr
             for tr in self.episodes
             if (retracted or not tr.retracted)
-            and ep.start_s <= self._reach_s(tr) + gap_s
+            and ep.start_s <= self._reach_s(tr, ep.frequency_rad_s) + gap_s
             and ep.end_s >= tr.start_s - gap_s
         ]
 
-    def _reach_s(self, tr: LiveEpisode) -> float:
-        """Where ``tr``'s oscillation is known to go on to [s]: its end, or, while it is open
-        and held (:meth:`_held`), the end of the slowing run that holds it."""
+    def _reach_s(self, tr: LiveEpisode, frequency_rad_s: float) -> float:
+        """Where ``tr``'s oscillation is known to go on to [s], for a view of it at
+        ``frequency_rad_s`` [rad/s]: its end, or, while it is open and held (:meth:`_held`), the
+        end of the slowing run that holds it. The run is the low channel's: it tells of an
+        oscillation inside that channel's filter (up to ``low_channel_below_rad_s`` times
+        ``filter_margin``, 1.5 rad/s), so it reaches only a view there (the slow oscillation, or
+        its faster view through the upper channel's edge), not a faster PIO after the held one."""
         run = self._slowing
-        if run is not None and tr.open and self._held(tr, self.now_s):
+        det = self.config.detect
+        inside = frequency_rad_s <= det.low_channel_below_rad_s * det.filter_margin
+        if run is not None and inside and tr.open and self._held(tr, self.now_s):
             return max(tr.end_s, run[1])
         return tr.end_s
 
