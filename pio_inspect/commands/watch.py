@@ -235,29 +235,22 @@ def _watch(
     doc = summary.to_dict()
     if args.json != "-":
         sys.stdout.write(format_summary(doc))
-    return _damage_status(doc)
+    return _damage_status(session.splitter.counts)
 
 
-def _damage_status(summary: dict[str, Any]) -> int:
-    """Status 3 (a result from damaged input, as ``analyse`` gives it) when frames were skipped,
-    with one line on standard error saying how many; 0 otherwise. The rest of a frame at a byte
-    stream's start (``leading_bytes``: the sender was sending it when the link opened, as
-    Betaflight's TCP port does on every connection) is not damage."""
+def _damage_status(counts: Any) -> int:
+    """Status 3 (a result from damaged input, as ``analyse`` gives it) when frames were skipped as
+    damage (:meth:`~pio_inspect.watch.frames.FrameCounts.skipped`), with one line on standard
+    error saying how many; 0 otherwise."""
     from . import _output
 
-    frames = summary.get("frames") or {}
-    garbage = int(frames.get("garbage_bytes", 0)) - int(frames.get("leading_bytes", 0))
-    bad = {
-        "bad checksums": int(frames.get("bad_checksum", 0)),
-        "garbage bytes": garbage,
-        "truncated frames": int(frames.get("truncated", 0)),
-    }
-    if not any(bad.values()):
+    skipped = counts.skipped()
+    if not any(skipped.values()):
         return _output.EXIT_OK
-    counted = ", ".join(f"{n} {what}" for what, n in bad.items() if n)
+    counted = ", ".join(f"{n} {what}" for what, n in skipped.items() if n)
     _output.warn(
-        f"watch: the stream was damaged; the result uses the {frames.get('frames', 0)} valid "
-        f"frames ({counted} skipped)."
+        f"watch: the stream was damaged; the result uses the {counts.frames} valid frames "
+        f"({counted} skipped)."
     )
     return _output.EXIT_DAMAGED
 

@@ -131,6 +131,16 @@ class FrameCounts:
         """Candidate frames rejected (bad checksum, unknown id, truncated)."""
         return self.bad_checksum + self.unknown_id + self.truncated
 
+    def skipped(self) -> dict[str, int]:
+        """What was skipped as damage, by kind, for the exit status and the ``damaged`` link event:
+        garbage bytes but the leading ones, bad checksums and truncated frames (a frame of a
+        message outside the dialect, ``unknown_id``, is not damaged). [-]"""
+        return {
+            "garbage bytes": self.garbage_bytes - self.leading_bytes,
+            "bad checksums": self.bad_checksum,
+            "truncated frames": self.truncated,
+        }
+
     def to_dict(self) -> dict[str, int]:
         return {
             "frames": self.frames,

@@ -272,7 +272,7 @@ class WatchSession:
             if detector.due(stream.last_time_s):
                 self._analyse()
         self._analyse()
-        damaged = self.splitter.counts.damaged + self.splitter.counts.garbage_bytes
+        damaged = sum(self.splitter.counts.skipped().values()) + self.splitter.counts.unknown_id
         if damaged > self._damage_seen and now - self._damage_at >= self.options.damage_every_s:
             c = self.splitter.counts
             self._link(
@@ -324,13 +324,12 @@ class WatchSession:
             missing = self._missing()
             if missing:
                 self._missing_at = now
-                self._link("missing", missing, waited_s=waited)
+                self._link("missing", f"{missing}; still waiting", waited_s=waited)
         return opt.idle_exit_s is not None and silence > opt.idle_exit_s
 
     def _not_judged_reason(self) -> str:
         """Why no window could be analysed: what the stream lacks, or the detector's reason."""
-        missing = self._missing().removesuffix("; still waiting")
-        return missing or self.detector.reason or "no window could be analysed"
+        return self._missing() or self.detector.reason or "no window could be analysed"
 
     def _missing(self) -> str:
         seen = self.stream.counts.messages
@@ -341,18 +340,18 @@ class WatchSession:
                 or "no MAVLink frame"
             )
             who = f" from system {self.options.system_id}" if self.options.system_id is not None else ""
-            return f"no ATTITUDE{who} yet (received: {got}); still waiting"
+            return f"no ATTITUDE{who} yet (received: {got})"
         mapped = self.stream.mapping.stick if self.stream.mapping else None
         if mapped is not None and not self.stream.stick_samples:
             return (
                 f"no {mapped.source} for system {self.stream.system_id} (the --map stick): the "
-                "stick is missing, no PIO can be detected; still waiting"
+                "stick is missing, no PIO can be detected"
             )
         if mapped is None and not seen.get("RC_CHANNELS") and not seen.get("RC_CHANNELS_RAW"):
             extra = f"; frames from other systems {sorted(others)}" if others else ""
             return (
                 f"no RC_CHANNELS or RC_CHANNELS_RAW from system {self.stream.system_id}: the stick is "
-                f"missing, no PIO can be detected{extra}; still waiting"
+                f"missing, no PIO can be detected{extra}"
             )
         return ""
 
