@@ -24,7 +24,7 @@ from parsers import Diagnostic, LogRecord, Signal
 from .config import PCDConfig
 from .continuity import check_grid_span, continuous_window
 from .detect import DetectConfig, DetectionResult, Episode
-from .events import FlightEvents, find_flight_events
+from .events import EVENT_KINDS, FlightEvents, find_flight_events
 from .identify.grid import Grid, GridError, common_grid
 from .identify.loop import loop_margins
 from .identify.pilot import (
@@ -186,6 +186,17 @@ class AnalysisResult:
     airspeed_m_s: float | None = None
 
     @property
+    def flight_events_not_examined(self) -> tuple[tuple[str, str], ...]:
+        """``(kind, why)`` of each kind of flight event that was not looked for: the search's own
+        :attr:`~pio_inspect.events.FlightEvents.not_examined`, or every kind where the search did
+        not run (an empty window). A kind listed here is not "none found"."""
+        if self.flight_events is not None:
+            return tuple(self.flight_events.not_examined)
+        empty = self.window_s[1] <= self.window_s[0]
+        why = "the analysis window is empty" if empty else "the analysis did not search for them"
+        return tuple((k, why) for k in EVENT_KINDS)
+
+    @property
     def kp_unit(self) -> str:
         """Unit of the pilot's ``Kp``: ``"1/rad"`` (normalised stick per rad of error) or ``"rad/rad"``."""
         return {"1": "1/rad", "rad": "rad/rad"}.get(self.stick_unit, "")
@@ -270,6 +281,9 @@ class AnalysisResult:
             "flight_events": []
             if self.flight_events is None
             else [e.to_dict() for e in self.flight_events.events],
+            "flight_events_not_examined": [
+                {"kind": k, "reason": why} for k, why in self.flight_events_not_examined
+            ],
             "diagnostics": [d.to_dict() for d in self.diagnostics],
         }
 

@@ -42,10 +42,14 @@ def test_json_clock_and_events(analysed: tuple[dict[str, object], str]) -> None:
 def test_the_verdict_says_what_happened(analysed: tuple[dict[str, object], str]) -> None:
     _, text = analysed
     verdict = next(line for line in text.splitlines() if line.startswith("verdict"))
-    # the LOITER wobble first (it came first), then the tumble, both on both clocks
+    # the tumble first; the LOITER wobble 117 s before it is named apart from it (not as its
+    # cause) and not as a PIO (in LOITER the stick does not command the attitude)
+    assert verdict.startswith("verdict   control lost at 227.6 s (log 239.1 s), not recovered; ")
     assert (
-        "PIO at 1.35 rad/s from 102.8 s (log 114.2 s); control lost at 227.6 s (log 239.1 s)" in verdict
+        "earlier and apart from it (117 s before), oscillation in LOITER (an autopilot mode: not "
+        "necessarily pilot-induced) at 1.35 rad/s from 102.8 s (log 114.2 s)" in verdict
     )
+    assert "PIO" not in verdict
     assert "saturation surface rate limit not analysed" in text
 
 

@@ -40,7 +40,12 @@ def test_caveat_mode_and_set_aside_are_shown_and_escaped() -> None:
     assert ">LOITER</td>" in page  # the mode column
     assert f"Episode 1 (LOITER): in LOITER the stick commands a velocity {PAYLOAD}" in text
     assert f"95.3-97.8 s at 1.52 rad/s: stick still {PAYLOAD}" in text  # times as the clock writes them
-    assert "flown in LOITER, with a caveat below" in text
+    # in LOITER the stick does not command the attitude: the verdict names an oscillation in
+    # LOITER with the mode's caveat in short, not a PIO
+    verdict = text[text.index('id="verdict">') :].split("</p>", 1)[0]
+    assert "Oscillation in LOITER (an autopilot mode: not necessarily pilot-induced): 1 episode" in verdict
+    assert "Pilot-induced oscillation" not in verdict
+    assert "see its caveat below" in verdict
 
 
 def test_without_caveats_nothing_extra_is_shown() -> None:

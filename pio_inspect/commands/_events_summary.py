@@ -12,25 +12,39 @@ if TYPE_CHECKING:
 
 __all__ = ["verdict_lines"]
 
+#: The kinds, most serious first (:data:`pio_inspect.events.EVENT_KINDS`, kept here so that this
+#: module imports nothing heavy at its top).
+_KINDS = ("loss_of_control", "control_saturation", "attitude_tracking", "log_ends_in_flight")
 #: Events of one kind listed one a line at most; the rest are counted.
 _MAX_LISTED = 8
 
 
 def verdict_lines(result: AnalysisResult, clock: Clock) -> list[str]:
     """``verdict`` (one sentence) and ``events`` (one line each, the kind's most serious first)."""
-    from ..events.headline import headline
+    from ..events.headline import analysis_headline
 
     safe = _output.terminal_safe
     fe = result.flight_events
-    head = headline(result.judged_episodes, fe, clock)
+    unexamined = result.flight_events_not_examined
+    missing = unexamined[0][1] if fe is None and unexamined else ""
+    head = analysis_headline(result, clock)
     lines = [f"verdict   {safe(head.text, 300)}"]
-    if fe is None:
+    skipped = {k for k, _ in unexamined}
+    looked = [k.replace("_", " ") for k in _KINDS if k not in skipped]
+    why = "; ".join(f"{k.replace('_', ' ')} ({w})" for k, w in unexamined)
+    if fe is None or not fe.events:
+        if not looked and fe is None:
+            lines.append(f"events    not examined: {safe(missing, 300)}")
+        elif not looked:
+            lines.append(f"events    not examined: {safe(why, 400)}")
+        elif unexamined:
+            lines.append(f"events    none found ({', '.join(looked)}); not examined: {safe(why, 400)}")
+        else:
+            lines.append(f"events    none ({', '.join(looked)})")
         return lines
-    if not fe.events:
-        lines.append("events    none (loss of control, control saturation, attitude tracking, log end)")
-        return lines
+    assert fe is not None
     first = True
-    for kind in ("loss_of_control", "control_saturation", "attitude_tracking", "log_ends_in_flight"):
+    for kind in _KINDS:
         evs = list(fe.of_kind(kind))
         if not evs:
             continue
@@ -50,4 +64,6 @@ def verdict_lines(result: AnalysisResult, clock: Clock) -> list[str]:
             lines.append(
                 f"            ... {len(evs) - len(shown)} more (the JSON flight_events lists all)"
             )
+    if unexamined:
+        lines.append(f"          not examined: {safe(why, 400)}")
     return lines

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 from parsers import Event
 
-__all__ = ["mode_at", "mode_caveat", "mode_name", "stick_commands_attitude"]
+__all__ = ["mode_at", "mode_caveat", "mode_name", "mode_qualifier", "stick_commands_attitude"]
 
 #: Modes in which the stick commands an attitude, a body rate, or the surfaces directly.
 _ATTITUDE_MODES = frozenset(
@@ -103,3 +103,21 @@ def mode_caveat(mode: str | None, axis: str) -> str:
         f"the tool does not know whether the {axis} stick commands the attitude in mode {mode}; "
         "a PIO needs the pilot in the attitude loop"
     )
+
+
+def mode_qualifier(mode: str | None, axis: str) -> str:
+    """The caveat of :func:`mode_caveat` in a few words, for a verdict that names the mode.
+
+    ``"LOITER (an autopilot mode: not necessarily pilot-induced)"`` where the stick does not
+    command the attitude, ``"mode X (not known to the tool: perhaps not pilot-induced)"`` where
+    the tool does not know, ``""`` where the stick commands the attitude or no mode is known (the
+    oscillation is then named a PIO without a qualifier).
+    """
+    if mode is None:
+        return ""
+    known = stick_commands_attitude(mode, axis)
+    if known is True:
+        return ""
+    if known is False:
+        return f"{mode} (an autopilot mode: not necessarily pilot-induced)"
+    return f"mode {mode} (not known to the tool: perhaps not pilot-induced)"

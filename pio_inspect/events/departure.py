@@ -30,6 +30,7 @@ __all__ = [
     "RATE_PARAMETERS",
     "RateEnvelope",
     "divergence_departures",
+    "follow_window_s",
     "merge_departures",
     "rate_departures",
     "rate_envelope",
@@ -207,6 +208,13 @@ def rate_departures(
     return out
 
 
+def follow_window_s(frequency_rad_s: float, config: EventsConfig) -> float:
+    """How long after an episode at ``frequency_rad_s`` [rad/s] ends a departure still belongs to
+    it: ``divergence_follow_cycles`` of its cycles, at least ``divergence_follow_min_s``. [s]"""
+    cycle_s = 2.0 * math.pi / frequency_rad_s if frequency_rad_s > 0 else 0.0
+    return max(config.divergence_follow_min_s, config.divergence_follow_cycles * cycle_s)
+
+
 def divergence_departures(
     record: LogRecord,
     episodes: Sequence[Episode],
@@ -251,8 +259,7 @@ def divergence_departures(
         amp = math.radians(e.amplitude_deg)
         if not (math.isfinite(amp) and amp > 0 and math.isfinite(e.frequency_rad_s)):
             continue
-        cycle_s = 2.0 * math.pi / e.frequency_rad_s if e.frequency_rad_s > 0 else 0.0
-        follow_s = max(config.divergence_follow_min_s, config.divergence_follow_cycles * cycle_s)
+        follow_s = follow_window_s(e.frequency_rad_s, config)
         if e.end_s + follow_s < first_s:
             # over before the record's first sample, follow-up included: no sample lies inside
             # it and no departure can start within it (an hour-long stream's old episodes

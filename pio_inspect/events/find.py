@@ -20,11 +20,11 @@ from .departure import (
     rate_envelope,
 )
 from .ending import log_ends_in_flight
-from .model import EVENT_KINDS, EventsConfig, FlightEvent
+from .model import EVENT_KINDS, EventKind, EventsConfig, FlightEvent
 from .runs import gaps
 from .saturation import motor_clipping, motors_clipping_between, rate_output_pinned, surface_rate_limit
 from .state import flying_mask, motor_limits, motor_signals
-from .tracking import attitude_loop, loss_of_control, tracking_events
+from .tracking import AttitudeLoop, attitude_loop, loss_of_control, tracking_events
 
 if TYPE_CHECKING:
     from ..detect import Episode
@@ -48,6 +48,10 @@ class FlightEvents:
         ``"ANGLE_MAX"`` (or the parameter used), or the default's name.
     rate_envelope
         The body-rate envelope used (None when the log has no body rates).
+    not_examined
+        ``(kind, what the log lacks)`` of each kind of :data:`~pio_inspect.events.model.EVENT_KINDS`
+        that no check could examine on this log (``"no attitude"``), in that order: a kind
+        listed here was not looked for, so its absence from ``events`` says nothing.
     """
 
     events: tuple[FlightEvent, ...]
@@ -55,6 +59,7 @@ class FlightEvents:
     angle_max_rad: float
     angle_max_source: str
     rate_envelope: RateEnvelope | None = None
+    not_examined: tuple[tuple[EventKind, str], ...] = ()
 
     def of_kind(self, kind: str) -> tuple[FlightEvent, ...]:
         return tuple(e for e in self.events if e.kind == kind)
@@ -225,4 +230,38 @@ def find_flight_events(
         events.append(end)
     order = {k: i for i, k in enumerate(EVENT_KINDS)}
     events.sort(key=lambda e: (order[e.kind], e.start_s))
-    return FlightEvents(tuple(events), tuple(notes), angle_max, angle_src, envelope)
+    unexamined = _not_examined(
+        record, loop, envelope is not None, episodes, axis, bool(motors), surface, known
+    )
+    return FlightEvents(tuple(events), tuple(notes), angle_max, angle_src, envelope, unexamined)
+
+
+def _not_examined(
+    record: LogRecord,
+    loop: AttitudeLoop | None,
+    rates_examined: bool,
+    episodes: Sequence[Episode] | None,
+    axis: str,
+    has_motors: bool,
+    surface: SaturationReport | None,
+    known: Sequence[str],
+) -> tuple[tuple[EventKind, str], ...]:
+    """The kinds no check could look for, each with what the log lacks (the checks that ran
+    decide it: :func:`find_flight_events`)."""
+    attitude = record.signals.get("pitch")
+    no_attitude = "no attitude" if attitude is None or attitude.samples < 2 else "no desired attitude"
+    out: list[tuple[EventKind, str]] = []
+    divergence = episodes is not None and axis in record.signals
+    if loop is None and not rates_examined and not divergence:
+        out.append(("loss_of_control", f"{no_attitude}, no body rates, no PIO detection"))
+    if loop is None:
+        out.append(("attitude_tracking", no_attitude))
+    elif loop.desired_kind != "desired":
+        out.append(("attitude_tracking", "a tracking target, not an autopilot's desired attitude"))
+    rate_out = any(n in record.signals for n in ("pitch_rate_out", "roll_rate_out"))
+    surface_judged = surface is not None and surface.rate_limit_per_s is not None
+    if not has_motors and not rate_out and not surface_judged:
+        out.append(("control_saturation", "no motor, rate controller or surface rate output"))
+    if not known:
+        out.append(("log_ends_in_flight", "no armed, landed or motor state"))
+    return tuple(sorted(out, key=lambda kw: EVENT_KINDS.index(kw[0])))

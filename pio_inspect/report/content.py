@@ -17,6 +17,8 @@ from parsers import LogRecord, Signal
 
 from ..clock import Clock
 from ..detect.episodes import category_text
+from ..detect.modes import mode_qualifier
+from ..events.model import EVENT_KINDS
 from ..identify.pilot import PilotModelFit
 from .derive import (
     bandwidth_chart,
@@ -114,6 +116,10 @@ class ReportContent:
     flight_events_main: tuple[dict[str, str], ...] = ()
     flight_events_counts: str = ""
     flight_events_more: int = 0
+    #: What was found where no event was (``"No flight event found: no loss of control."``).
+    flight_events_none: str = ""
+    #: The kinds not looked for and why (``"Not examined: attitude tracking (no attitude)."``).
+    flight_events_not_examined: str = ""
     time_history_count: int = 4
     clock_note: str = ""
     #: The log's clock at t = 0 where the charts run from t = 0 and the log's clock differs
@@ -187,6 +193,10 @@ def _verdict(inp: ReportInput) -> tuple[str, str]:
     if loc and inp.headline is not None:
         return (f"Loss of control: {display_text(inp.headline.text, 300)}.", "bad")
     verdict, tone = _pio_verdict(inp)
+    if inp.flight_events_not_examined and not inp.flight_events and not _events_none(inp):
+        # no kind of event could be looked for: say so, never "no flight event"
+        unexamined = _events_not_examined(inp).replace("Not examined", "not examined", 1)
+        return (f"{verdict} Flight events {unexamined}", "unknown" if tone == "good" else tone)
     if tone == "good" and inp.headline is not None and inp.headline.level == "warn":
         return (f"{verdict} Flight events: {display_text(inp.headline.text, 300)}.", "unknown")
     return verdict, tone
@@ -199,8 +209,9 @@ def _pio_verdict(inp: ReportInput) -> tuple[str, str]:
         return (f"No PIO verdict: detection is not available ({inp.reason('episodes')}).", "unknown")
     if not inp.episodes:
         return (f"No pilot-induced oscillation found in {span}.", "good")
-    worst = max(inp.episodes, key=lambda e: e.amplitude_rad)
-    n = len(inp.episodes)
+    in_loop = [e for e in inp.episodes if not mode_qualifier(e.mode or None, inp.axis)]
+    worst = max(in_loop or inp.episodes, key=lambda e: e.amplitude_rad)
+    n = len(in_loop or inp.episodes)
     what = "1 episode" if n == 1 else f"{n} episodes"
     sev = f"{display_text(worst.severity, 20)} " if worst.severity else ""
     cat = f", Category {display_text(worst.category, 8)}" if worst.category else ""
@@ -214,6 +225,24 @@ def _pio_verdict(inp: ReportInput) -> tuple[str, str]:
     if worst.notes:
         in_mode = f" in {display_text(worst.mode, 24)}" if worst.mode else ""
         caveat = f"; flown{in_mode}, with a caveat below: it may not be pilot-induced"
+    others = len(inp.episodes) - len(in_loop)
+    if in_loop and others:
+        caveat += (
+            f"; also {others} oscillation{'s' if others != 1 else ''} in a mode where the pilot "
+            "may not be in the loop"
+        )
+    if not in_loop:
+        # every episode in a mode where the stick does not command the attitude: an
+        # oscillation, not a PIO for certain (the mode's caveat is the headline's, in short)
+        q = display_text(mode_qualifier(worst.mode or None, inp.axis), 120)
+        return (
+            f"Oscillation in {q}: {what} in {span}{where}: {sev}oscillation from "
+            f"{inp.clock.at(worst.start_s, 0)} to {inp.clock.at(worst.end_s, 0)} at "
+            f"{_num(worst.frequency_rad_s, '.1f')} rad/s "
+            f"({_num(worst.frequency_rad_s / (2 * math.pi), '.2f')} Hz), "
+            f"±{_num(worst.amplitude_rad * DEG, '.1f')}° in {inp.axis}{sat}{cat}; see its caveat below.",
+            "unknown",
+        )
     return (
         f"Pilot-induced oscillation: {what} in {span}{where}: {sev}oscillation from "
         f"{inp.clock.at(worst.start_s, 0)} to {inp.clock.at(worst.end_s, 0)} at "
@@ -681,6 +710,39 @@ def _event_counts(inp: ReportInput) -> str:
     return ("Flight events: " + ", ".join(parts) + ".") if parts else ""
 
 
+def _events_not_examined(inp: ReportInput) -> str:
+    """``Not examined: attitude tracking (no attitude); ...`` ("" when every kind was looked for).
+
+    Every kind for one reason (an empty window) is said once; a report whose input does not say
+    (a document without ``flight_events_not_examined``) and has no search says that."""
+    skipped = inp.flight_events_not_examined
+    reasons = {w for _, w in skipped}
+    if {k for k, _ in skipped} == set(EVENT_KINDS) and len(reasons) == 1:
+        return f"Not examined: {display_text(reasons.pop(), 200)}."
+    if inp.flight_events is None and not skipped:
+        return "Not examined: the analysis did not search for flight events."
+    parts = [
+        f"{display_text(k.replace('_', ' '), 30)} ({display_text(w, 120)})"
+        for k, w in inp.flight_events_not_examined
+    ]
+    return ("Not examined: " + "; ".join(parts) + ".") if parts else ""
+
+
+def _events_none(inp: ReportInput) -> str:
+    """The sentence where no event was found: the kinds looked for only ("" when none was)."""
+    skipped = {k for k, _ in inp.flight_events_not_examined}
+    looked = [k for k in EVENT_KINDS if k not in skipped]
+    if not looked or inp.flight_events is None:
+        return ""
+    names = {
+        "loss_of_control": "no loss of control",
+        "control_saturation": "no control saturation",
+        "attitude_tracking": "no attitude tracking failure",
+        "log_ends_in_flight": "the log does not end in flight",
+    }
+    return "No flight event found: " + ", ".join(names[k] for k in looked) + "."
+
+
 def _evidence_value(v: object) -> str:
     if isinstance(v, list):
         return ", ".join(str(x) for x in v) or "none"
@@ -1015,6 +1077,8 @@ def build_content(inp: ReportInput) -> ReportContent:
         flight_events=_event_rows(inp),
         flight_events_main=_main_event_rows(inp),
         flight_events_counts=_event_counts(inp),
+        flight_events_none=_events_none(inp),
+        flight_events_not_examined=_events_not_examined(inp),
         flight_events_more=max(len(inp.flight_events or ()) - MAX_EVENTS, 0),
         time_history_count=sum(1 for ch in evidence.charts if ch.key.startswith("th-")),
         clock_note=display_text(inp.clock.header(), 300),

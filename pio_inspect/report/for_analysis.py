@@ -11,7 +11,7 @@ from parsers import LogRecord
 from .. import __version__
 from ..clock import Clock
 from ..errors import PioInspectError
-from ..events.headline import headline
+from ..events.headline import analysis_headline
 from .from_analysis import report_input_from_analysis
 from .render import render_report
 
@@ -33,7 +33,7 @@ def write_analysis_report(
         The file cannot be written (the message names it).
     """
     shown = clock or Clock(result.time_origin_s, result.time_origin_clock)
-    head = headline(result.judged_episodes, result.flight_events, shown)
+    head = analysis_headline(result, shown)
     html = render_report(
         report_input_from_analysis(record, result, tool_version=__version__, clock=shown, headline=head)
     )

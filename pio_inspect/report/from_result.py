@@ -370,6 +370,7 @@ def report_input_from_result(
         runs=whatif_result,
         replay_log_start_s=replay_start,
         flight_events=_flight_events(doc.get("flight_events")),
+        flight_events_not_examined=_not_examined(doc.get("flight_events_not_examined")),
         headline=headline,
         clock=clock,
         tool_version=tool_version,
@@ -385,6 +386,15 @@ def _positive(raw: Any) -> float | None:
         return None
     v = float(raw)
     return v if math.isfinite(v) and v > 0 else None
+
+
+def _not_examined(raw: Any) -> tuple[tuple[str, str], ...]:
+    """The document's ``flight_events_not_examined`` as ``(kind, why)`` (bad entries left out)."""
+    return tuple(
+        (str(d["kind"]), str(d.get("reason", "")))
+        for d in _items(raw)
+        if isinstance(d, Mapping) and d.get("kind") in EVENT_KINDS
+    )
 
 
 def _flight_events(raw: Any) -> tuple[FlightEvent, ...] | None:

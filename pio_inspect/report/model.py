@@ -394,6 +394,9 @@ class ReportInput:
         The pio-inspect version that made the report.
     flight_events
         Loss of control, control saturation, attitude tracking, log end; None when not searched.
+    flight_events_not_examined
+        ``(kind, why)`` of the kinds that were not looked for (the analysis's
+        ``flight_events_not_examined``): their absence from ``flight_events`` says nothing.
     headline
         The verdict, most serious first (a loss of control outranks a PIO), where known.
     clock
@@ -419,6 +422,7 @@ class ReportInput:
     notes: tuple[str, ...] = ()
     tool_version: str = ""
     flight_events: tuple[FlightEvent, ...] | None = None
+    flight_events_not_examined: tuple[tuple[str, str], ...] = ()
     headline: Headline | None = None
     clock: Clock = field(default_factory=Clock)
     kp_unit: str = ""
