@@ -25,6 +25,7 @@ from .config import PCDConfig
 from .continuity import check_grid_span, continuous_window
 from .detect import DetectConfig, DetectionResult, Episode
 from .events import EVENT_KINDS, FlightEvents, find_flight_events
+from .hq.identified import IdentifiedCriteria, identified_criteria
 from .identify.grid import Grid, GridError, common_grid
 from .identify.loop import loop_margins
 from .identify.pilot import (
@@ -164,6 +165,9 @@ class AnalysisResult:
         The median of the log's ``airspeed`` signal over the window (true airspeed where the log
         gives it, else indicated), or None without one: the PIO criteria's normal acceleration
         (CAP, the Smith-Geddes phase parameter) needs it. [m/s]
+    pio_criteria
+        Neal-Smith, Smith-Geddes and CAP of the vehicle fit, with its caveat where the fit is
+        indicative (:func:`pio_inspect.hq.identified.identified_criteria`); None without a fit.
     """
 
     file: str
@@ -184,6 +188,7 @@ class AnalysisResult:
     time_origin_clock: str = ""
     flight_events: FlightEvents | None = None
     airspeed_m_s: float | None = None
+    pio_criteria: IdentifiedCriteria | None = None
 
     @property
     def flight_events_not_examined(self) -> tuple[tuple[str, str], ...]:
@@ -278,6 +283,7 @@ class AnalysisResult:
             "episodes": [e.to_dict() for e in self.episodes],
             "detection": None if self.detection is None else self.detection.to_dict(),
             "whatif": None if self.whatif is None else self.whatif.to_dict(),
+            "pio_criteria": None if self.pio_criteria is None else self.pio_criteria.to_dict(),
             "flight_events": []
             if self.flight_events is None
             else [e.to_dict() for e in self.flight_events.events],
@@ -416,7 +422,7 @@ def _vehicle(
             )
         )
         return None
-    if fit.vaf < 0.6:
+    if fit.indicative:
         fit = replace(
             fit,
             notes=(
@@ -717,6 +723,7 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
     )
     events = found.within(user_window[0], user_window[1])
     notes.extend(_note(f"flight events: {n}") for n in events.notes)
+    airspeed = log_airspeed(record, window)
     return AnalysisResult(
         file=record.file,
         format=record.format,
@@ -735,7 +742,8 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         time_origin_s=record.time_origin_s,
         time_origin_clock=record.time_origin_clock,
         flight_events=events,
-        airspeed_m_s=log_airspeed(record, window),
+        airspeed_m_s=airspeed,
+        pio_criteria=None if vehicle is None else identified_criteria(vehicle, airspeed),
     )
 
 

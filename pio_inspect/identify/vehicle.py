@@ -32,6 +32,7 @@ from ..loop.vehicle import Vehicle
 from .lti import delay, lsim_tf, lstsq
 
 __all__ = [
+    "INDICATIVE_VAF",
     "ActuatorFit",
     "SurfacePath",
     "VehicleModelFit",
@@ -43,6 +44,9 @@ __all__ = [
 
 VehicleOrder = Literal["first-order", "second-order"]
 DELAY_BOUNDS_S = (0.0, 0.6)
+#: Below this share of the rate's variance explained (VAF) a vehicle fit is indicative only: the
+#: stick does not drive the rate directly (an autopilot mode, gusts, a nonlinear vehicle). [-]
+INDICATIVE_VAF = 0.6
 
 
 @dataclass(frozen=True)
@@ -132,6 +136,21 @@ class VehicleModelFit:
     def delay_s(self) -> float:
         """Pure delay. [s]"""
         return self.vehicle.delay_s
+
+    @property
+    def indicative(self) -> bool:
+        """True where the fit explains less than :data:`INDICATIVE_VAF` of the rate's variance:
+        anything computed on it (the PIO criteria) is indicative only."""
+        return not (math.isfinite(self.vaf) and self.vaf >= INDICATIVE_VAF)
+
+    @property
+    def right_half_plane_zeros(self) -> tuple[float, ...]:
+        """Real parts of the numerator's zeros in the right half plane (a non-minimum-phase fit),
+        largest first; empty where there are none. [rad/s]"""
+        num = np.trim_zeros(np.asarray(self.num, dtype=float), "f")
+        if num.size < 2 or not np.all(np.isfinite(num)):
+            return ()
+        return tuple(sorted((float(z.real) for z in np.roots(num) if z.real > 0), reverse=True))
 
     @property
     def actuator_time_constant_s(self) -> float | None:

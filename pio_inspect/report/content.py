@@ -19,6 +19,7 @@ from ..clock import Clock
 from ..detect.episodes import category_text
 from ..detect.modes import mode_qualifier
 from ..events.model import EVENT_KINDS
+from ..hq.identified import identified_criteria
 from ..identify.pilot import PilotModelFit
 from .derive import (
     bandwidth_chart,
@@ -26,7 +27,6 @@ from .derive import (
     default_omega,
     nyquist_curves,
     pilot_fit,
-    pio_criteria,
 )
 from .model import ReportInput, Section, WhatIfSummary, kp_unit_text, task_span
 from .safety import display_text
@@ -131,6 +131,24 @@ def _num(v: float, fmt: str = ".2f", unit: str = "") -> str:
     if v is None or not math.isfinite(v):
         return "n/a"
     return f"{v:{fmt}}{unit}"
+
+
+def _num_std(v: float, s: float, fmt: str, sfmt: str, unit: str = "") -> str:
+    """``"1.43 ± 0.18 /rad"``: a fitted value with its standard deviation as the text output gives
+    it (the ± left out where the fit gave none)."""
+    if v is None or not math.isfinite(v):
+        return "n/a"
+    pm = f" ± {s:{sfmt}}" if s is not None and math.isfinite(s) else ""
+    return f"{v:{fmt}}{pm}{unit}"
+
+
+def _response_std(fit: PilotModelFit) -> str:
+    """``"; the fitted response within ±1.1 dB / ±43° over 0.5-5 rad/s"`` (one sigma, the largest
+    over that band), "" where the fit gave none."""
+    db, deg = fit.response_std_db, fit.response_std_deg
+    if not (math.isfinite(db) and math.isfinite(deg)):
+        return ""
+    return f"; the fitted response within ±{db:.1f} dB / ±{deg:.0f}° over 0.5-5 rad/s"
 
 
 def _kp_unit(inp: ReportInput) -> str:
@@ -289,7 +307,7 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
     if fit is None:
         out.append(Finding("pilot_model", "Pilot model", "", missing=inp.reason("pilot_model")))
     else:
-        p, conf, unit = fit.params, fit.confidence, _kp_unit(inp)
+        p, sd, conf, unit = fit.params, fit.std, fit.confidence, _kp_unit(inp)
         wc = math.nan if fit.crossover_rad_s is None else fit.crossover_rad_s
         pm_deg = math.nan if fit.phase_margin_deg is None else fit.phase_margin_deg
         window = fit.window_s
@@ -297,7 +315,8 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
             Finding(
                 "pilot_model",
                 "Pilot model",
-                f"Fit confidence {display_text(conf, 20)} (VAF {_pct(fit.vaf)}). "
+                f"Fit confidence {display_text(conf, 20)} (VAF {_pct(fit.vaf)}{_response_std(fit)}; "
+                "± below is one standard deviation). "
                 + (
                     f"The pilot-vehicle loop crosses over at {_num(wc, '.2f')} rad/s "
                     f"with a phase margin of {_num(pm_deg, '.0f')}°"
@@ -307,7 +326,7 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
                 )
                 + " Model Kp (TL s+1)/(TI s+1) e^-τs:",
                 rows=(
-                    ("Kp", _num(p.kp, ".3g", f" {unit}" if unit else "")),
+                    ("Kp", _num_std(p.kp, sd.kp, ".3g", ".2g", f" {unit}" if unit else "")),
                     *(
                         (
                             (
@@ -320,7 +339,7 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
                     ),
                     ("TL", _num(p.tl_s, ".3f", " s")),
                     ("TI", _num(p.ti_s, ".3f", " s")),
-                    ("τ (delay)", _num(p.tau_s, ".3f", " s")),
+                    ("τ (delay)", _num_std(p.tau_s, sd.tau_s, ".3f", ".3f", " s")),
                     ("VAF", _pct(fit.vaf)),
                     (
                         "fit window",
@@ -1091,8 +1110,11 @@ def _criteria_finding(inp: ReportInput) -> Finding:
     key, heading = "pio_criteria", "PIO-prediction criteria (identified vehicle)"
     if inp.vehicle_model is None:
         return Finding(key, heading, "", missing=inp.reason("bandwidth"))
-    c = pio_criteria(inp.vehicle_model, inp.airspeed_m_s)
+    judged = identified_criteria(inp.vehicle_model, inp.airspeed_m_s)
+    c = judged.criteria
     ns, sg, cap = c.neal_smith, c.smith_geddes, c.cap
+    # on an indicative fit the figures describe the model only: no "predicted", no PIO-prone tone
+    would = "would be " if judged.indicative else ""
 
     def level(v: int | None) -> str:
         return "not judged" if v is None else f"Level {v}"
@@ -1106,7 +1128,7 @@ def _criteria_finding(inp: ReportInput) -> Finding:
         ns_text = display_text(ns.reason, 200)
     sg_text = (
         f"phase {sg.phase_deg:.0f}° at {sg.criterion_frequency_rad_s:.2f} rad/s: "
-        + ("attitude PIO predicted" if sg.attitude_pio else "no attitude PIO predicted")
+        + (f"attitude PIO {would}predicted" if sg.attitude_pio else f"no attitude PIO {would}predicted")
         + f", {level(sg.level)}; phase parameter "
         + (
             f"{sg.phase_parameter_deg:.0f}°"
@@ -1120,6 +1142,18 @@ def _criteria_finding(inp: ReportInput) -> Finding:
         else display_text(cap.reason, 200)
     )
     prone = sg.attitude_pio or ns.level == 3
+    if judged.indicative:
+        return Finding(
+            key,
+            heading,
+            f"Indicative only: {display_text(judged.caveat, 400)}. What the vehicle model alone "
+            "would predict for a pilot tracking pitch attitude tightly"
+            + (" (PIO-prone by these criteria, on this model)." if prone else ".")
+            + " The Level boundaries are from a secondary source and not yet checked against the "
+            "published figures (UNVERIFIED).",
+            rows=(("Neal-Smith", ns_text), ("Smith-Geddes", sg_text), ("CAP", cap_text)),
+            tone="warn",
+        )
     return Finding(
         key,
         heading,

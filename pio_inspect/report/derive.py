@@ -11,7 +11,6 @@ independent) and the rate-limited first-order actuator's (amplitude and frequenc
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
@@ -19,11 +18,10 @@ import numpy.typing as npt
 from parsers import LogRecord
 
 from ..freq.describing import actuator_df, pcd_df
-from ..freq.loop import integrator_count
 from ..freq.plots import lagging_phase_deg
-from ..hq.bandwidth import bandwidth_criterion, low_frequency_sign
-from ..hq.prediction import PioCriteria, response_pio_criteria
-from ..hq.short_period import short_period
+from ..hq.bandwidth import bandwidth_criterion
+from ..hq.identified import NO_LOG_AIRSPEED, vehicle_criteria
+from ..hq.prediction import PioCriteria
 from ..identify.pilot import PilotModelFit, regulation_error
 from ..identify.vehicle import VehicleModelFit
 from ..loop.pilot import Pilot
@@ -31,6 +29,7 @@ from ..loop.vehicle import Vehicle
 from .model import BandwidthChart, Curve, FrequencyCurve, PilotFit
 
 __all__ = [
+    "NO_LOG_AIRSPEED",
     "bandwidth_chart",
     "bode_curves",
     "default_omega",
@@ -273,29 +272,9 @@ def bandwidth_chart(vehicle: VehicleLike, category: str = "A") -> BandwidthChart
     )
 
 
-#: What CAP and the Smith-Geddes phase parameter say for an identified vehicle without airspeed.
-NO_LOG_AIRSPEED = "not judged: no airspeed in the log"
-
-
 def pio_criteria(vehicle: VehicleLike, airspeed_m_s: float | None = None) -> PioCriteria:
-    """Neal-Smith, Smith-Geddes and CAP (:mod:`pio_inspect.hq.prediction`) of the identified vehicle.
-
-    ``airspeed_m_s`` is the log's (:func:`pio_inspect.analysis.log_airspeed`) [m/s]: CAP and the
-    Smith-Geddes phase parameter need it for the normal acceleration, and without it say
-    :data:`NO_LOG_AIRSPEED`. The judged response is the stick-to-attitude one of the bandwidth
-    chart.
-    """
-    rate = replace(_vehicle(vehicle)[0], airspeed_m_s=None)
-    sign = low_frequency_sign(rate.num, rate.den)
-
-    def theta(w: FloatArray) -> ComplexArray:
-        return np.asarray(sign * vehicle_attitude_response(vehicle, np.asarray(w, dtype=float)))
-
-    return response_pio_criteria(
-        theta,
-        integrators=integrator_count(rate),
-        period=short_period(rate),
-        airspeed_m_s=airspeed_m_s,
-        vehicle=rate,
-        no_airspeed_reason=NO_LOG_AIRSPEED,
-    )
+    """Neal-Smith, Smith-Geddes and CAP of the identified vehicle
+    (:func:`pio_inspect.hq.identified.vehicle_criteria`, its one implementation; a fit's
+    caveat comes with :func:`~pio_inspect.hq.identified.identified_criteria`)."""
+    v, tau_a = _vehicle(vehicle)
+    return vehicle_criteria(v, tau_a, airspeed_m_s)

@@ -98,9 +98,15 @@ def _pilot_fit(d: Any, *, window_keys: bool = False) -> PilotModelFit | None:
         return None
     vaf = _float(d, "vaf")
     method = d.get("method")
+    sd = d.get("std")
+    std = (
+        Pilot(*(_float(sd, k) for k in ("kp", "tl_s", "ti_s", "tau_s")))
+        if isinstance(sd, Mapping)
+        else _NAN_PILOT
+    )
     return PilotModelFit(
         params=Pilot(kp, tl, ti, tau),
-        std=_NAN_PILOT,
+        std=std,
         covariance=(),
         vaf=vaf,
         window_s=span or (math.nan, math.nan),

@@ -27,6 +27,7 @@ from .subscores import (
     STILL_STICK_RMS,
     aggressiveness_score,
     pilot_model_score,
+    pilot_out_of_loop,
     pio_tendency_score,
     rate_saturation_score,
     tracking_score,
@@ -176,14 +177,17 @@ def score_session(
     stick, dt_s, stick_why = _stick(record, names.stick, start, end)
     detection = result.detection
     supported = detection is not None and detection.supported
+    coached, aside = pilot_out_of_loop(tuple(result.episodes), result.axis)
     subs = {
         "tracking": tracking,
         "pilot_model": pilot_model_score(result.pilot_model),
         "pio_tendency": pio_tendency_score(
-            result.episodes,
+            coached,
             result.window_s,
             supported,
             "" if supported else why_no_detection(result),
+            set_aside=aside,
+            axis=result.axis,
         ),
         "aggressiveness": aggressiveness_score(
             stick, dt_s, missing_reason=stick_why, still_rms=_still_rms(record, names.stick)
@@ -212,9 +216,14 @@ def score_session(
             subscores=tuple(subs[n] for n in SUBSCORE_NAMES),
             score_reason=f"not scored: PIO detection was not possible: {why}",
         )
-    rating, reason = pio_rating(
-        result.episodes, result.window_s, phase_margin_deg=pm, saturated_fraction=sat
-    )
+    rating, reason = pio_rating(coached, result.window_s, phase_margin_deg=pm, saturated_fraction=sat)
+    if aside:
+        n = len(aside)
+        modes = ", ".join(dict.fromkeys(e.mode or "" for e in aside))
+        reason += (
+            f"; {n} oscillation{'s' if n != 1 else ''} in {modes} set aside: the pilot was not in "
+            "the attitude loop there"
+        )
     subs["pio_tendency"] = _cap_tendency(subs["pio_tendency"], rating)
     ordered = tuple(subs[n] for n in SUBSCORE_NAMES)
     if all(subs[n].value is None for n in PILOT_SUBSCORES):

@@ -16,6 +16,7 @@ import scipy.signal
 from parsers.record import FloatArray
 
 from ..detect import Episode
+from ..detect.modes import mode_caveat, stick_commands_attitude
 from ..identify import PilotModelFit, SaturationReport
 from .model import SubScore
 
@@ -25,8 +26,10 @@ __all__ = [
     "STILL_STICK_RMS",
     "aggressiveness_score",
     "pilot_model_score",
+    "pilot_out_of_loop",
     "pio_tendency_score",
     "rate_saturation_score",
+    "set_aside_text",
     "severity_weight",
     "tracking_score",
 ]
@@ -194,17 +197,52 @@ def pilot_model_score(fit: PilotModelFit | None) -> SubScore:
     )
 
 
+def pilot_out_of_loop(
+    episodes: tuple[Episode, ...], axis: str
+) -> tuple[tuple[Episode, ...], tuple[Episode, ...]]:
+    """The episodes the pilot may answer for, and those set aside: flown in a mode where the
+    ``axis`` stick does not command the attitude (:func:`pio_inspect.detect.modes.stick_commands_attitude`
+    False: LOITER, AUTO...), so the pilot was not in the attitude loop. A mode the tool does not
+    know keeps its episode (with the detector's caveat)."""
+    out = [stick_commands_attitude(e.mode or "", axis) is False for e in episodes]
+    return (
+        tuple(e for e, o in zip(episodes, out, strict=True) if not o),
+        tuple(e for e, o in zip(episodes, out, strict=True) if o),
+    )
+
+
+def set_aside_text(aside: tuple[Episode, ...], axis: str) -> str:
+    """``"1 oscillation (8 s, in LOITER) set aside, not counted as yours: in LOITER the pitch
+    stick does not command the attitude ..."`` ("" when none), the mode's caveat
+    (:func:`pio_inspect.detect.modes.mode_caveat`) said once per mode."""
+    if not aside:
+        return ""
+    modes = list(dict.fromkeys(e.mode or "" for e in aside))
+    length = sum(max(e.end_s - e.start_s, 0.0) for e in aside)
+    n = len(aside)
+    caveats = "; ".join(mode_caveat(m, axis) for m in modes)
+    return (
+        f"{n} oscillation{'s' if n != 1 else ''} ({length:.0f} s, in {', '.join(modes)}) set aside, "
+        f"not counted as yours: {caveats}."
+    )
+
+
 def pio_tendency_score(
     episodes: tuple[Episode, ...],
     window_s: tuple[float, float],
     supported: bool = True,
     reason: str = "",
+    *,
+    set_aside: tuple[Episode, ...] = (),
+    axis: str = "pitch",
 ) -> SubScore:
     """Time spent in pilot-induced oscillation, weighted by severity.
 
     ``share = sum(severity weight x episode length) / window length``; the score is
     ``100 (1 - share)``, clipped: no oscillation scores 100, severe oscillation for the whole
     session scores 0. ``reason`` says why detection was not possible when ``supported`` is false.
+    ``set_aside`` are episodes flown where the pilot was not in the loop
+    (:func:`pilot_out_of_loop`): not counted, and said so, with no advice to the pilot on them.
     """
     length = max(window_s[1] - window_s[0], 1e-9)
     if not supported:
@@ -223,7 +261,10 @@ def pio_tendency_score(
     value = _linear(share, 0.0, PIO_SHARE_ZERO)
     worst = max((e.severity for e in episodes), key=severity_weight, default="none")
     peak = max((e.amplitude_deg for e in episodes), default=0.0)
-    if not episodes:
+    aside = set_aside_text(set_aside, axis)
+    if not episodes and aside:
+        text = f"No pilot-induced oscillation counted: {aside}"
+    elif not episodes:
         text = "No pilot-induced oscillation was found: the aircraft never rocked against your inputs."
     else:
         text = (
@@ -231,6 +272,8 @@ def pio_tendency_score(
             f"{plain:.0f} s in all ({100 * plain / length:.0f}% of the session), the worst {worst}, "
             f"up to {peak:.1f} deg. Easing off the stick (lower gain) is what breaks such a cycle."
         )
+        if aside:
+            text += f" Also {aside[0].lower()}{aside[1:]}"
     return SubScore(
         "pio_tendency",
         value,
@@ -241,6 +284,8 @@ def pio_tendency_score(
             "weighted_share": share,
             "worst_severity": worst,
             "max_amplitude_deg": peak,
+            "set_aside_episodes": len(set_aside),
+            "set_aside_modes": list(dict.fromkeys(e.mode or "" for e in set_aside)),
         },
         text,
     )
