@@ -259,9 +259,10 @@ def _not_examined(
     elif loop.desired_kind != "desired":
         out.append(("attitude_tracking", "a tracking target, not an autopilot's desired attitude"))
     rate_out = any(n in record.signals for n in ("pitch_rate_out", "roll_rate_out"))
-    surface_judged = surface is not None and surface.rate_limit_per_s is not None
+    # the surface's rate-saturation analysis ran (a rate limit found or not)
+    surface_judged = surface is not None
     if not has_motors and not rate_out and not surface_judged:
-        out.append(("control_saturation", "no motor, rate controller or surface rate output"))
+        out.append(("control_saturation", "no motor, rate controller or control surface signal"))
     if not known:
         out.append(("log_ends_in_flight", "no armed, landed or motor state"))
     return tuple(sorted(out, key=lambda kw: EVENT_KINDS.index(kw[0])))

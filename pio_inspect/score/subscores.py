@@ -285,7 +285,7 @@ def pio_tendency_score(
             "worst_severity": worst,
             "max_amplitude_deg": peak,
             "set_aside_episodes": len(set_aside),
-            "set_aside_modes": list(dict.fromkeys(e.mode or "" for e in set_aside)),
+            "set_aside_modes": ", ".join(dict.fromkeys(e.mode or "" for e in set_aside)),
         },
         text,
     )
