@@ -8,6 +8,7 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from . import _output
+from ._criteria_summary import criteria_lines
 from ._events_summary import verdict_lines
 from ._pio_summary import (
     add_pio_arguments,
@@ -218,6 +219,7 @@ def format_analysis(result: AnalysisResult, clock: Clock | None = None) -> str:
             f"vehicle   {v.input_signal} -> rate: [{num}] / [{den}], delay {v.delay_s:.3f} s, "
             f"VAF {100 * v.vaf:.0f}%{act}"
         )
+        lines.extend(criteria_lines(result))
     sat = result.rate_saturation
     if sat is None:
         lines.append(

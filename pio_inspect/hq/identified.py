@@ -10,6 +10,7 @@ report's criteria card are this one result.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -50,6 +51,47 @@ class IdentifiedCriteria:
     def to_dict(self) -> dict[str, object]:
         """``analyse --json``'s ``pio_criteria``: the three criteria, ``indicative``, ``caveat``."""
         return {**self.criteria.to_dict(), "indicative": self.indicative, "caveat": self.caveat}
+
+    @property
+    def prone(self) -> bool:
+        """True where the model is PIO-prone by these criteria (Smith-Geddes predicts an
+        attitude PIO, or Neal-Smith gives Level 3); on an indicative fit, of the model only."""
+        return bool(self.criteria.smith_geddes.attitude_pio or self.criteria.neal_smith.level == 3)
+
+    def rows(self) -> tuple[tuple[str, str], ...]:
+        """``(criterion, what it says)`` for Neal-Smith, Smith-Geddes and CAP, as the text and the
+        report show them (degrees at this edge); on an indicative fit a prediction reads "would be
+        predicted"."""
+        ns, sg, cap = self.criteria.neal_smith, self.criteria.smith_geddes, self.criteria.cap
+        would = "would be " if self.indicative else ""
+
+        def level(v: int | None) -> str:
+            return "not judged" if v is None else f"Level {v}"
+
+        if ns.applicable and ns.compensation_deg is not None and ns.resonance_peak_db is not None:
+            ns_text = (
+                f"pilot compensation {ns.compensation_deg:+.0f}°, resonance peak "
+                f"{ns.resonance_peak_db:.1f} dB at {ns.bandwidth_rad_s:g} rad/s bandwidth: "
+                f"{level(ns.level)}"
+            )
+        else:
+            ns_text = ns.reason
+        sg_text = (
+            f"phase {sg.phase_deg:.0f}° at {sg.criterion_frequency_rad_s:.2f} rad/s: "
+            + ("" if sg.attitude_pio else "no ")
+            + f"attitude PIO {would}predicted, {level(sg.level)}; phase parameter "
+            + (
+                f"{sg.phase_parameter_deg:.0f}°"
+                if sg.phase_parameter_deg is not None
+                else sg.phase_parameter_reason
+            )
+        )
+        cap_text = (
+            f"CAP {cap.cap:.2f} at {cap.airspeed_m_s or math.nan:.0f} m/s: {level(cap.level)}"
+            if cap.applicable and cap.cap is not None
+            else cap.reason
+        )
+        return (("Neal-Smith", ns_text), ("Smith-Geddes", sg_text), ("CAP", cap_text))
 
 
 def vehicle_criteria(

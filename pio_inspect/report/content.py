@@ -1111,37 +1111,8 @@ def _criteria_finding(inp: ReportInput) -> Finding:
     if inp.vehicle_model is None:
         return Finding(key, heading, "", missing=inp.reason("bandwidth"))
     judged = identified_criteria(inp.vehicle_model, inp.airspeed_m_s)
-    c = judged.criteria
-    ns, sg, cap = c.neal_smith, c.smith_geddes, c.cap
-    # on an indicative fit the figures describe the model only: no "predicted", no PIO-prone tone
-    would = "would be " if judged.indicative else ""
-
-    def level(v: int | None) -> str:
-        return "not judged" if v is None else f"Level {v}"
-
-    if ns.applicable and ns.compensation_deg is not None and ns.resonance_peak_db is not None:
-        ns_text = (
-            f"pilot compensation {ns.compensation_deg:+.0f}°, resonance peak "
-            f"{ns.resonance_peak_db:.1f} dB at {ns.bandwidth_rad_s:g} rad/s bandwidth: {level(ns.level)}"
-        )
-    else:
-        ns_text = display_text(ns.reason, 200)
-    sg_text = (
-        f"phase {sg.phase_deg:.0f}° at {sg.criterion_frequency_rad_s:.2f} rad/s: "
-        + (f"attitude PIO {would}predicted" if sg.attitude_pio else f"no attitude PIO {would}predicted")
-        + f", {level(sg.level)}; phase parameter "
-        + (
-            f"{sg.phase_parameter_deg:.0f}°"
-            if sg.phase_parameter_deg is not None
-            else display_text(sg.phase_parameter_reason, 120)
-        )
-    )
-    cap_text = (
-        f"CAP {cap.cap:.2f} at {cap.airspeed_m_s or math.nan:.0f} m/s: {level(cap.level)}"
-        if cap.applicable and cap.cap is not None
-        else display_text(cap.reason, 200)
-    )
-    prone = sg.attitude_pio or ns.level == 3
+    rows = tuple((name, display_text(text, 240)) for name, text in judged.rows())
+    prone = judged.prone
     if judged.indicative:
         return Finding(
             key,
@@ -1151,7 +1122,7 @@ def _criteria_finding(inp: ReportInput) -> Finding:
             + (" (PIO-prone by these criteria, on this model)." if prone else ".")
             + " The Level boundaries are from a secondary source and not yet checked against the "
             "published figures (UNVERIFIED).",
-            rows=(("Neal-Smith", ns_text), ("Smith-Geddes", sg_text), ("CAP", cap_text)),
+            rows=rows,
             tone="warn",
         )
     return Finding(
@@ -1162,6 +1133,6 @@ def _criteria_finding(inp: ReportInput) -> Finding:
         + " The Level boundaries are from a secondary source and not yet checked against the "
         "published figures (UNVERIFIED); the figures themselves are computed exactly "
         "(docs/pio-criteria.md).",
-        rows=(("Neal-Smith", ns_text), ("Smith-Geddes", sg_text), ("CAP", cap_text)),
+        rows=rows,
         tone="bad" if prone else "neutral",
     )
