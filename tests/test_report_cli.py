@@ -31,7 +31,9 @@ def test_analyse_writes_a_report_for_the_sample_log(
     # the pilot model of the JSON document is the one in the report
     doc = json.loads((tmp_path / "a.json").read_text(encoding="utf-8"))
     assert doc["pilot_model"] is not None
-    assert f'<td class="n">{doc["pilot_model"]["kp"]:.3g} /rad</td>' in html  # with its unit
+    pm = doc["pilot_model"]
+    # with its one-sigma and its unit, as the text gives it
+    assert f'<td class="n">{pm["kp"]:.3g} ± {pm["std"]["kp"]:.2g} /rad</td>' in html
     # the what-if card: a table of the correctors (from the typed result), the recommendation
     table = html.split('id="whatif-table"', 1)[1].split("</table>", 1)[0]
     for c in doc["whatif"]["compensators"]:
