@@ -43,7 +43,9 @@ def test_caveat_mode_and_set_aside_are_shown_and_escaped() -> None:
     # in LOITER the stick does not command the attitude: the verdict names an oscillation in
     # LOITER with the mode's caveat in short, not a PIO
     verdict = text[text.index('id="verdict">') :].split("</p>", 1)[0]
-    assert "Oscillation in LOITER (an autopilot mode: not necessarily pilot-induced): 1 episode" in verdict
+    assert (
+        "Oscillation in LOITER (an autopilot mode: not necessarily pilot-induced): 1 episode" in verdict
+    )
     assert "Pilot-induced oscillation" not in verdict
     assert "see its caveat below" in verdict
 
