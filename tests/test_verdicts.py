@@ -259,3 +259,22 @@ def test_the_pilot_card_carries_the_texts_uncertainties(tmp_path: Path) -> None:
     assert f"Kp {m.group(1)}" in card
     assert f"τ (delay) {m.group(2)}" in card
     assert "the fitted response within ±" in card
+
+
+def test_the_batch_row_carries_the_verdict(tmp_path: Path) -> None:
+    if not LOG171.is_file():
+        pytest.skip("the shared real logs are not available")
+    from pio_inspect.analysis import AnalyseOptions
+    from pio_inspect.batch import run_batch
+
+    folder = tmp_path / "in"
+    folder.mkdir()
+    (folder / "log171.bin").write_bytes(LOG171.read_bytes())
+    out = tmp_path / "out"
+    run_batch([folder], out, report=False, options=AnalyseOptions(whatif=False))
+    (row,) = json.loads((out / "summary.json").read_text(encoding="utf-8"))["logs"]
+    text = _run(["analyse", str(LOG171), "--no-whatif"])
+    assert row["verdict"] == _line(text, "verdict")[len("verdict   ") :]
+    page = html_lib.unescape((out / "index.html").read_text(encoding="utf-8"))
+    assert "verdict: control lost at 227.6 s (log 239.1 s), not recovered; earlier and apart" in page
+    assert "oscillation in LOITER (an autopilot mode: not necessarily pilot-induced)" in page

@@ -115,7 +115,8 @@ def _status(row: dict[str, Any]) -> str:
 
 
 def _reason(row: dict[str, Any]) -> str:
-    """The one reason a row gives: why it failed, why it was not examined, or its score's note.
+    """The one reason a row gives: why it failed, why it was not examined, or its verdict (the
+    text's own: an oscillation in LOITER is not called a PIO) and its score's note.
 
     A score note that only repeats the not-examined reason is not shown twice.
     """
@@ -123,6 +124,9 @@ def _reason(row: dict[str, Any]) -> str:
         return display_text(row.get("message", "") or "", 300)
     parts = []
     not_examined = str(row.get("not_examined_reason") or "")
+    verdict = str(row.get("verdict") or "")
+    if verdict and not not_examined:  # where detection could not run, its reason says it once
+        parts.append(f"verdict: {verdict}")
     if not_examined:
         parts.append(f"not examined: {not_examined}")
     score_reason = str(row.get("score_reason") or "")
@@ -130,7 +134,7 @@ def _reason(row: dict[str, Any]) -> str:
         parts.append(score_reason)
     if _damaged(row):
         parts.append("damaged: the result uses what could be recovered (its report lists the damage)")
-    return display_text("; ".join(parts), 400)
+    return display_text("; ".join(parts), 700)
 
 
 def render_index(rows: list[dict[str, Any]], *, not_logs: int = 0) -> str:

@@ -475,6 +475,7 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "pio",
     "worst_severity",
     "not_examined_reason",
+    "verdict",
     "score",
     "pio_rating",
     "score_reason",

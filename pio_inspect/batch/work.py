@@ -18,7 +18,9 @@ from typing import Any, Literal
 from parsers import LogError, read_log
 
 from ..analysis import AnalyseOptions, analyse_record
+from ..clock import Clock
 from ..errors import PioInspectError
+from ..events.headline import analysis_headline
 from ..score.session import score_session, why_no_detection
 
 __all__ = ["LogJob", "LogOutcome", "detection_summary", "output_stem", "process_log"]
@@ -153,6 +155,7 @@ def process_log(job: LogJob) -> LogOutcome:
         "duration_s": result.duration_s,
         "damaged": result.damaged,
         **detection_summary(result),
+        "verdict": analysis_headline(result, Clock(result.time_origin_s, result.time_origin_clock)).text,
         "score": None if not math.isfinite(score.score) else round(score.score, 2),
         "pio_rating": score.pio_rating,
         "score_reason": score.score_reason,
