@@ -1,0 +1,185 @@
+"""What the window's newest edge costs the early warning: the tuning screen with a perfect edge.
+
+    python benchmarks/screen_watch_edge.py --sessions 80 --tune-even 20 --save edge.pkl
+    python benchmarks/screen_watch_edge.py --load edge.pkl --rules 3,1,1 2,1,1 1,1,1
+
+The watcher band-passes each 30 s window with a zero-phase filter and takes its analytic signal,
+so at the window's newest edge a zero crossing is placed late and a half-cycle's amplitude reads
+low (docs/watch.md, "Where the time goes"). A causal or predicted estimate of that edge could
+only ever do as well as knowing the data after it. This screen measures that bound: each session
+of the tuning set of ``screen_watch_early.py`` (seed 2025 indices 0..N-1 and the even indices of
+seed 2026; never the held-out odd ones) is replayed once through the watcher with its defaults;
+in every window, besides the early runs of the window itself (``screen_watch_early``'s record),
+the early runs are recorded as they would be read at an earlier time T with :data:`FUTURE_S`
+of the data after T already filtered (the window's features cut at T, the half-cycles found again
+on the cut, :func:`cut_at`): the edge a perfect estimate would give. T is the window's end less
+:data:`FUTURE_S` (the watcher's own 0.5 s hop) and, for the finer hop, less 0.1-0.4 s more, so
+the cuts of consecutive windows fall on a 0.1 s grid. Each rule is then scored on the three
+records as ``screen_watch_early`` scores one (the offline-rule episodes of the windows, at the
+windows' own times, are in all three): the difference between the first two rows is what the
+edge costs, the third adds a 0.1 s hop for the early rule.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pickle
+import sys
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import eval_watch  # noqa: E402
+import screen_watch_early as screen  # noqa: E402
+
+from parsers import read_log  # noqa: E402
+from pio_inspect.detect import DetectConfig, Features, detect_in_record  # noqa: E402
+from pio_inspect.detect.features import half_cycles  # noqa: E402
+from pio_inspect.watch import LiveConfig, ReplayLink, WatchOptions, WatchSession  # noqa: E402
+from pio_inspect.watch import live as live_module  # noqa: E402
+from pio_inspect.watch.early import EarlyRule  # noqa: E402
+from pio_inspect.watch.edge import predicted_edge  # noqa: E402
+
+#: How much data after the cut the filter has seen (the band-pass's memory at the band's lower
+#: edge is a few seconds; the analytic signal's edge effect is a fraction of a cycle). [s]
+FUTURE_S = 8.0
+#: The cuts' offsets before ``window end - FUTURE_S``: 0 is the watcher's hop, all of them a
+#: 0.1 s hop. [s]
+STEPS_S = (0.0, 0.1, 0.2, 0.3, 0.4)
+
+_SERIES = (
+    "stick",
+    "response",
+    "stick_bp",
+    "response_bp",
+    "stick_amplitude_rad",
+    "response_amplitude_rad",
+    "lag_deg",
+    "stick_rate_rms_rad_s",
+)
+
+
+def cut_at(features: Features, end_s: float) -> Features:
+    """The features up to ``end_s``, the half-cycles found again on what is left (the band-pass
+    and the analytic signal were computed on the whole window, so the cut's edge is read as if
+    the data after it were known)."""
+    n = int(np.searchsorted(features.time_s, end_s, side="right"))
+    cut: dict[str, Any] = {name: getattr(features, name)[:n] for name in _SERIES}
+    target_bp = None if features.target_bp is None else features.target_bp[:n]
+    target_amp = None if features.target_amplitude_rad is None else features.target_amplitude_rad[:n]
+    time_s = features.time_s[:n]
+    hc = half_cycles(time_s, cut["stick_bp"], cut["response_amplitude_rad"], cut["lag_deg"], target_amp)
+    return replace(
+        features,
+        time_s=time_s,
+        half_cycles=hc,
+        target_bp=target_bp,
+        target_amplitude_rad=target_amp,
+        **cut,
+    )
+
+
+Cuts = dict[float, list[screen.Run]]
+Session = tuple[list[tuple[float, float, float]], list[screen.Run], Cuts, Cuts]
+
+
+def record_session(tlog: Path) -> Session:
+    """The offline episodes of ``tlog``, every window's runs and offline-rule episodes, and the
+    early runs of each cut (keyed by its offset in :data:`STEPS_S`)."""
+    runs: list[screen.Run] = []
+    cuts: dict[float, list[screen.Run]] = {s: [] for s in STEPS_S}
+    predicted: dict[float, list[screen.Run]] = {s: [] for s in STEPS_S}
+    early, track = live_module.early_episodes, live_module.LiveDetector._track
+
+    def spy_early(
+        features: Features, config: DetectConfig, rule: EarlyRule, now_s: float, known_s: Any = ()
+    ) -> Any:
+        runs.extend(screen._runs(features, config, now_s))
+        if float(features.time_s[-1] - features.time_s[0]) > 2 * FUTURE_S:
+            for step in STEPS_S:
+                t = now_s - FUTURE_S - step
+                cuts[step].extend(screen._runs(cut_at(features, t), config, t))
+                ahead = predicted_edge(features, now_s - step)
+                if ahead is not None:
+                    predicted[step].extend(screen._runs(ahead, config, now_s - step))
+        return early(features, config, rule, now_s, known_s)
+
+    def spy_track(self: Any, now: float, window_start: float, found: Any) -> Any:
+        runs.extend(screen.Run(False, now, e.start_s, e.end_s) for e in found)
+        return track(self, now, window_start, found)
+
+    live_module.early_episodes = spy_early  # type: ignore[assignment]
+    live_module.LiveDetector._track = spy_track  # type: ignore[method-assign]
+    try:
+        link = ReplayLink(tlog, speed=0)
+        WatchSession(link, WatchOptions(live=LiveConfig()), on_event=lambda e: None).run()
+        link.close()
+    finally:
+        live_module.early_episodes = early
+        live_module.LiveDetector._track = track  # type: ignore[method-assign]
+    offline = detect_in_record(read_log(tlog)).episodes
+    return [(e.start_s, e.end_s, e.frequency_rad_s) for e in offline], runs, cuts, predicted
+
+
+def views(sessions: list[Session]) -> dict[str, list[Any]]:
+    """The five records as ``screen_watch_early`` scores them."""
+    out: dict[str, list[Any]] = {"the window's own edge (the watcher)": [(s[0], s[1]) for s in sessions]}
+    rules = [[r for r in s[1] if not r.early] for s in sessions]
+    for k, name in ((2, "a perfect edge"), (3, "the predicted edge")):
+        for hop, steps in (("0.5 s", (0.0,)), ("0.1 s", STEPS_S)):
+            out[f"{name}, {hop} hop"] = [
+                (s[0], rule + [r for step in steps for r in s[k][step]])  # type: ignore[index]
+                for s, rule in zip(sessions, rules, strict=True)
+            ]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--sessions", type=int, default=80, help=f"indices 0..N-1 of seed {eval_watch.TUNING_SEED}"
+    )
+    ap.add_argument(
+        "--tune-even", type=int, default=20, metavar="M", help="and M even indices of the held-out seed"
+    )
+    ap.add_argument("--save", type=Path, help="write the record (pickle)")
+    ap.add_argument("--load", type=Path, help="read a record written by --save instead of replaying")
+    ap.add_argument("--rules", nargs="+", default=["3,1,1"], metavar="AMPLITUDE,OPEN_PREV,STICK_GROWTH")
+    args = ap.parse_args(argv)
+    if args.load:
+        sessions = pickle.loads(args.load.read_bytes())
+    else:
+        sessions = []
+        plan = eval_watch._tuning_plan(eval_watch.TUNING_SEED, args)
+        with tempfile.TemporaryDirectory() as tmp:
+            for k, (seed, index) in enumerate(plan):
+                sessions.append(record_session(eval_watch.session_tlog(index, seed, Path(tmp))))
+                if (k + 1) % 10 == 0:
+                    print(f"  {k + 1} sessions", file=sys.stderr)
+        if args.save:
+            args.save.write_bytes(pickle.dumps(sessions))
+    print(
+        "| rule | edge | offline episodes warned | median latency [cycles] | 10 % | 90 % | "
+        "false warnings (clusters) | calm sessions with a warning |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for spec in args.rules:
+        rule = screen.rule_of(spec)
+        for name, record in views(sessions).items():
+            n, q50, q10, q90, false, calm_warned, calm = screen._scored(record, rule)
+            print(
+                f"| x{rule.amplitude_factor:g} | {name} | {n} | {q50:.2f} | {q10:.2f} | {q90:.2f} | "
+                f"{false} | {calm_warned} of {calm} |"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
