@@ -26,13 +26,14 @@ from .continuity import check_grid_span, continuous_window
 from .detect import DetectConfig, DetectionResult, Episode
 from .events import FlightEvents, find_flight_events
 from .identify.grid import Grid, GridError, common_grid
-from .identify.loop import loop_margins
+from .identify.loop import fit_margins
 from .identify.pilot import (
     PilotModelFit,
     find_forcing,
     fit_pilot_frequency,
+    fit_pilot_regulation,
     fit_pilot_time,
-    regulation_error,
+    regulation_errors,
 )
 from .identify.saturation import SaturationReport, autopilot_evidence, saturation_report
 from .identify.vehicle import SurfacePath, VehicleModelFit, fit_actuator, fit_surface_path, fit_vehicle
@@ -485,15 +486,19 @@ def _fit_pilot_on(
     fallback: bool,
     plant: VehicleModelFit | None = None,
     forcing: tuple[float, ...] | None = None,
+    alternatives: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> PilotModelFit:
     """One pilot fit; ``plant`` (stick to rate, sign-corrected) makes the frequency fit closed-loop.
 
     ``forcing`` gives the target's lines (found on the whole window) instead of detecting them
-    again: a sliding window keeps every line with at least one cycle in it.
+    again: a sliding window keeps every line with at least one cycle in it. With ``fallback``,
+    ``error`` is the nominal regulation error and ``alternatives`` the slower and the faster
+    reference's (:func:`regulation_errors`).
     """
     t0 = float(time[0])
     if fallback:
-        return fit_pilot_time(error, stick, dt, t0_s=t0, method="regulation-fallback")
+        assert alternatives is not None
+        return fit_pilot_regulation((error, *alternatives), stick, dt, t0_s=t0)
     if forcing is not None:
         span = (time.size - 1) * dt
         forcing = tuple(w for w in forcing if w * span >= 2 * math.pi)
@@ -549,8 +554,10 @@ def _pilot(
                 "(the attitude low-passed at 0.6 rad/s), lower confidence."
             )
         )
-        error = regulation_error(att, grid.dt_s)
+        error, *others = regulation_errors(att, grid.dt_s)
+        alternatives: tuple[np.ndarray, np.ndarray] | None = (others[0], others[1])
     else:
+        alternatives = None
         assert target is not None
         error = target - att
     sign = 1.0
@@ -566,7 +573,9 @@ def _pilot(
             )
     u = sign * stick
     plant = _closed_loop_plant(vehicle, names, sign, saturation)
-    fit = _fit_pilot_on(grid.time_s, error, u, target, grid.dt_s, fallback, plant)
+    fit = _fit_pilot_on(
+        grid.time_s, error, u, target, grid.dt_s, fallback, plant, alternatives=alternatives
+    )
     if not (math.isfinite(fit.vaf) and fit.vaf >= 0.2):
         notes.append(
             _note(
@@ -585,8 +594,9 @@ def _pilot(
         for a in range(0, grid.time_s.size - n_w + 1, step):
             sl = slice(a, a + n_w)
             tw = target[sl] if target is not None else None
+            alt = None if alternatives is None else (alternatives[0][sl], alternatives[1][sl])
             wf = _fit_pilot_on(
-                grid.time_s[sl], error[sl], u[sl], tw, grid.dt_s, fallback, plant, whole_lines
+                grid.time_s[sl], error[sl], u[sl], tw, grid.dt_s, fallback, plant, whole_lines, alt
             )
             windows.append(_with_loop(wf, vehicle, names, sign))
     return fit, tuple(windows)
@@ -615,7 +625,9 @@ def _with_loop(
 ) -> PilotModelFit:
     if vehicle is None or vehicle.input_signal != names.stick:
         return fit
-    wc, pm = loop_margins(fit.params, vehicle.vehicle.scaled(sign))
+    wc, pm, why = fit_margins(fit, vehicle.vehicle.scaled(sign))
+    if why is not None:
+        fit = replace(fit, notes=(*fit.notes, why))
     return fit.with_loop(wc, pm)
 
 

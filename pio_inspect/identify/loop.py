@@ -11,10 +11,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..loop.vehicle import Vehicle
-from .pilot import PilotParams
+from .pilot import PilotModelFit, PilotParams
 from .vehicle import VehicleModelFit
 
-__all__ = ["loop_margins", "open_loop"]
+__all__ = ["MARGIN_SPREAD_DEG", "fit_margins", "loop_margins", "open_loop"]
+
+#: The phase margin is not stated where the fit's alternatives (its other assumed references) move
+#: it by more than this: the phase tolerance of a ``medium`` confidence response. [deg]
+MARGIN_SPREAD_DEG = 10.0
 
 
 def open_loop(
@@ -40,3 +44,32 @@ def loop_margins(
         return open_loop(pilot, vehicle, w)
 
     return crossover_and_margin(fn, np.geomspace(*band_rad_s, 4000))
+
+
+def fit_margins(
+    fit: PilotModelFit, vehicle: Vehicle | VehicleModelFit
+) -> tuple[float | None, float | None, str | None]:
+    """The margins of ``fit``'s loop, declined where its alternatives disagree.
+
+    Returns crossover [rad/s], phase margin [deg] and None, or (None, None, why) where a fit with
+    ``alternatives`` (:attr:`PilotModelFit.alternatives`) gives phase margins more than
+    :data:`MARGIN_SPREAD_DEG` apart, or a crossover in one and not another.
+    """
+    wc, pm = loop_margins(fit.params, vehicle)
+    if not fit.alternatives:
+        return wc, pm, None
+    each = [(wc, pm), *(loop_margins(p, vehicle) for p in fit.alternatives)]
+    pms = [m for _, m in each if m is not None]
+    wcs = [w for w, _ in each if w is not None]
+    if len(pms) == len(each) and max(pms) - min(pms) <= MARGIN_SPREAD_DEG:
+        return wc, pm, None
+    found = (
+        f"crossover {min(wcs):.2f}-{max(wcs):.2f} rad/s, phase margin {min(pms):.0f}-{max(pms):.0f} deg"
+        if len(pms) == len(each)
+        else "a crossover in some and none in others"
+    )
+    return (
+        None,
+        None,
+        f"crossover and phase margin not stated: the fits about the assumed references give {found}.",
+    )

@@ -35,9 +35,11 @@ __all__ = [
     "PilotParams",
     "find_forcing",
     "fit_pilot_frequency",
+    "fit_pilot_regulation",
     "fit_pilot_time",
     "pilot_response",
     "regulation_error",
+    "regulation_errors",
     "response_std",
     "simulate_pilot",
     "sine_coefficients",
@@ -109,6 +111,10 @@ class PilotModelFit:
         Open-loop crossover and phase margin with the fitted vehicle (None until known). [rad/s], [deg]
     notes
         Caveats for the user.
+    alternatives
+        The same fit about the other assumed references (regulation fallback: the slower and the
+        faster one, :func:`fit_pilot_regulation`); what is derived from the parameters, such as the
+        loop's margins, is only as sure as these agree. Empty for the other methods.
     """
 
     params: PilotParams
@@ -125,6 +131,7 @@ class PilotModelFit:
     crossover_rad_s: float | None = None
     phase_margin_deg: float | None = None
     notes: tuple[str, ...] = field(default=())
+    alternatives: tuple[PilotParams, ...] = field(default=())
 
     def with_loop(self, crossover_rad_s: float | None, phase_margin_deg: float | None) -> PilotModelFit:
         """A copy with the open-loop crossover and phase margin filled in."""
@@ -642,7 +649,109 @@ def fit_pilot_time(
     )
 
 
-def regulation_error(attitude: FloatArray, dt_s: float, cutoff_rad_s: float = 0.6) -> FloatArray:
+#: The regulation fallback's reference: the attitude below this cutoff. [rad/s]
+REGULATION_CUTOFF_RAD_S = 0.6
+#: The factor on the cutoff taken as the assumption's one-sigma range (the fallback refits at the
+#: cutoff divided and multiplied by it, :func:`fit_pilot_regulation`). [-]
+REGULATION_CUTOFF_FACTOR = 2.0
+
+
+def regulation_errors(attitude: FloatArray, dt_s: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The fallback's errors about the nominal reference, then the slower and the faster one. [rad]
+
+    The cutoffs are :data:`REGULATION_CUTOFF_RAD_S` and it divided and multiplied by
+    :data:`REGULATION_CUTOFF_FACTOR` (:func:`regulation_error`); the input of
+    :func:`fit_pilot_regulation`.
+    """
+    c, f = REGULATION_CUTOFF_RAD_S, REGULATION_CUTOFF_FACTOR
+    return (
+        regulation_error(attitude, dt_s, c),
+        regulation_error(attitude, dt_s, c / f),
+        regulation_error(attitude, dt_s, c * f),
+    )
+
+
+def _theta(p: PilotParams) -> FloatArray:
+    return np.array([p.kp, p.tl_s, p.ti_s, p.tau_s])
+
+
+def _gain_phase(p: PilotParams, omega_rad_s: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The model's gain [dB] and its phase [deg], continuous in frequency (no wrapping)."""
+    w = np.asarray(omega_rad_s, dtype=float)
+    gain = np.abs(p.response(w))
+    phase = np.arctan(p.tl_s * w) - np.arctan(p.ti_s * w) - p.tau_s * w
+    return 20.0 * np.log10(np.maximum(gain, 1e-300)), np.degrees(phase)
+
+
+def fit_pilot_regulation(
+    errors: tuple[FloatArray, FloatArray, FloatArray],
+    stick: FloatArray,
+    dt_s: float,
+    *,
+    t0_s: float = 0.0,
+) -> PilotModelFit:
+    """The regulation fallback, its uncertainty including the assumed reference's.
+
+    Without a target the error is an assumption: the attitude about a reference slower than
+    :data:`REGULATION_CUTOFF_RAD_S`. A pilot who tracks a task the log does not hold moves the
+    attitude above that cutoff too, and the fit then depends on it (on the sample PIO flight without
+    its target: tau 0.60, 0.52 and 0.06 s at 0.3, 0.6 and 1.2 rad/s, truth 0.18 s), which the
+    residuals of one fit cannot show. So the fit is repeated about the slower and the faster
+    reference (a factor :data:`REGULATION_CUTOFF_FACTOR` either way, taken as one sigma of the
+    assumption) and their deviations ``d1``, ``d2`` from the nominal fit add
+    ``(d1 d1' + d2 d2') / 2`` to its covariance; a note gives the range.
+
+    Parameters
+    ----------
+    errors
+        From :func:`regulation_errors` (nominal, slower, faster reference). [rad]
+    stick
+        The pilot's output on the same grid. [stick unit]
+    dt_s
+        Grid step. [s]
+    t0_s
+        Time of the first sample, for ``window_s``. [s]
+    """
+    nominal, *others = (
+        fit_pilot_time(e, stick, dt_s, t0_s=t0_s, method="regulation-fallback") for e in errors
+    )
+    th = _theta(nominal.params)
+    dev = [_theta(o.params) - th for o in others]
+    cov0 = np.asarray(nominal.covariance, dtype=float)
+    cov = cov0 + sum(np.outer(d, d) for d in dev) / len(dev)
+    sd = PilotParams(*(float(math.sqrt(max(c, 0.0))) for c in np.diag(cov)))
+    # the response's spread from the alternatives' own responses (exact: far too large a spread
+    # for the covariance's linear propagation), with the nominal fit's noise
+    omega = np.geomspace(*CONFIDENCE_BAND_RAD_S, 25)
+    noise_db, noise_deg = response_std(nominal.params, cov0, omega)
+    db0, deg0 = _gain_phase(nominal.params, omega)
+    sys_db = np.mean([(_gain_phase(o.params, omega)[0] - db0) ** 2 for o in others], axis=0)
+    sys_deg = np.mean([(_gain_phase(o.params, omega)[1] - deg0) ** 2 for o in others], axis=0)
+    sd_db = float(np.sqrt(noise_db**2 + sys_db).max())
+    sd_deg = float(np.sqrt(noise_deg**2 + sys_deg).max())
+    kps = [f.params.kp for f in (nominal, *others)]
+    taus = [f.params.tau_s for f in (nominal, *others)]
+    c, f = REGULATION_CUTOFF_RAD_S, REGULATION_CUTOFF_FACTOR
+    note = (
+        f"no target, so the reference is assumed (the attitude below {c:.2g} rad/s); about "
+        f"references below {c / f:.2g}, {c:.2g} and {c * f:.2g} rad/s the fit gives Kp "
+        f"{min(kps):.3g}-{max(kps):.3g}, tau {min(taus):.2f}-{max(taus):.2f} s: that spread is "
+        "in its std."
+    )
+    return replace(
+        nominal,
+        std=sd,
+        covariance=_as_tuple(cov),
+        response_std_db=sd_db,
+        response_std_deg=sd_deg,
+        notes=(*nominal.notes, note),
+        alternatives=tuple(o.params for o in others),
+    )
+
+
+def regulation_error(
+    attitude: FloatArray, dt_s: float, cutoff_rad_s: float = REGULATION_CUTOFF_RAD_S
+) -> FloatArray:
     """The fallback error where a log has no target: a zero-phase low-pass of the attitude minus the attitude. [rad]
 
     The pilot is assumed to regulate about a reference that moves slower than ``cutoff_rad_s``
