@@ -262,6 +262,12 @@ class AnalysisResult:
                     "confidence": w.confidence,
                     "crossover_rad_s": w.crossover_rad_s,
                     "phase_margin_deg": w.phase_margin_deg,
+                    "std": {
+                        "kp": w.std.kp,
+                        "tl_s": w.std.tl_s,
+                        "ti_s": w.std.ti_s,
+                        "tau_s": w.std.tau_s,
+                    },
                 }
                 for w in self.pilot_windows
             ],
