@@ -63,7 +63,8 @@ def test_the_three_formats_agree_on_the_delay_within_their_uncertainty(
 ) -> None:
     for a, b in itertools.combinations(FORMATS, 2):
         pa, pb = results[a].pilot_model, results[b].pilot_model
-        assert pa is not None and pb is not None
+        assert pa is not None
+        assert pb is not None
         sd = math.hypot(pa.std.tau_s, pb.std.tau_s)
         assert abs(pa.params.tau_s - pb.params.tau_s) <= 2.0 * sd, (a, b)
 
@@ -79,11 +80,14 @@ def test_without_the_target_the_fit_says_what_it_assumed(results: dict[str, Anal
         assert len(p.alternatives) == 2
         assert any("assumed" in n and "tau" in n for n in p.notes)
         # the loop's margins move by far more than 10 deg with the reference: not stated
-        assert p.crossover_rad_s is None and p.phase_margin_deg is None
+        assert p.crossover_rad_s is None
+        assert p.phase_margin_deg is None
         assert any("phase margin not stated" in n for n in p.notes)
-    # with the target, the margins are stated (truth at Kp 0.25: about 1.2 rad/s and 51 deg)
+    # with the target, the margins are stated: the true calm pilot (Kp 0.25 deg/deg = 1.43 /rad
+    # of a 10 deg full scale) with the vehicle fitted gives about 1.2 rad/s and 51 deg
     csv = results["csv"].pilot_model
-    assert csv.phase_margin_deg is not None and csv.crossover_rad_s is not None
+    assert csv.crossover_rad_s == pytest.approx(1.2, rel=0.15)
+    assert csv.phase_margin_deg == pytest.approx(51.0, abs=10.0)
 
 
 def _pilot_output(p: PilotParams, t: np.ndarray, e: np.ndarray) -> np.ndarray:
