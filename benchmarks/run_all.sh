@@ -15,6 +15,7 @@ if [ "$quick" = 1 ]; then
   run benchmarks/bench_batch.py --logs 4 --duration 30
   run benchmarks/bench_startup.py --hours 0.25 --repeat 1
   run benchmarks/bench_correctors.py --repeat 1
+  run benchmarks/bench_pilot_fallback.py --repeat 1
   run benchmarks/bench_watch.py --hours 0.25
 else
   run benchmarks/bench_sim.py
@@ -26,5 +27,6 @@ else
   run benchmarks/bench_batch.py
   run benchmarks/bench_startup.py
   run benchmarks/bench_correctors.py
+  run benchmarks/bench_pilot_fallback.py
   run benchmarks/bench_watch.py
 fi
