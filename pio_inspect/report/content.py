@@ -274,7 +274,8 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
                     f"with a phase margin of {_num(pm_deg, '.0f')}°"
                     + (" (unstable or on the edge)." if pm_deg < 10 else ".")
                     if math.isfinite(wc) and math.isfinite(pm_deg)
-                    else "The loop's crossover is unknown (it needs the vehicle model)."
+                    else "The loop's crossover is unknown (it needs the vehicle model and a "
+                    "pilot fit that the data pin down; the notes say which was missing)."
                 )
                 + " Model Kp (TL s+1)/(TI s+1) e^-τs:",
                 rows=(
