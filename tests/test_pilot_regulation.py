@@ -83,6 +83,9 @@ def test_without_the_target_the_fit_says_what_it_assumed(results: dict[str, Anal
         assert p.crossover_rad_s is None
         assert p.phase_margin_deg is None
         assert any("phase margin not stated" in n for n in p.notes)
+        doc = results[ext].to_dict()["pilot_model"]
+        assert isinstance(doc, dict)
+        assert [a["tau_s"] for a in doc["alternatives"]] == [a.tau_s for a in p.alternatives]
     # with the target, the margins are stated: the true calm pilot (Kp 0.25 deg/deg = 1.43 /rad
     # of a 10 deg full scale) with the vehicle fitted gives about 1.2 rad/s and 51 deg
     csv = results["csv"].pilot_model

@@ -158,6 +158,9 @@ class PilotModelFit:
             "forcing_rad_s": list(self.forcing_rad_s),
             "sample_rate_hz": self.sample_rate_hz,
             "notes": list(self.notes),
+            "alternatives": [
+                {"kp": a.kp, "tl_s": a.tl_s, "ti_s": a.ti_s, "tau_s": a.tau_s} for a in self.alternatives
+            ],
         }
 
 
