@@ -200,9 +200,7 @@ def format_analysis(result: AnalysisResult, clock: Clock | None = None) -> str:
             f"phase margin {_pm(p.phase_margin_deg)}; {p.window_s[0]:.1f}-{p.window_s[1]:.1f} s"
         )
         if result.pilot_windows:
-            kps = ", ".join(
-                f"{w.params.kp:.3g} ± {w.std.kp:.2g}" for w in result.pilot_windows[:12]
-            )
+            kps = ", ".join(f"{w.params.kp:.3g} ± {w.std.kp:.2g}" for w in result.pilot_windows[:12])
             more = " ..." if len(result.pilot_windows) > 12 else ""
             lines.append(f"          Kp by {len(result.pilot_windows)} sliding windows: {kps}{more}")
     v = result.vehicle_model
