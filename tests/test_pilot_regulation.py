@@ -122,3 +122,30 @@ def test_a_regulating_pilot_keeps_a_tight_interval() -> None:
     assert fit.params.kp == pytest.approx(truth.kp, rel=0.1)
     assert fit.std.kp < 0.1 * fit.params.kp
     assert fit.vaf > 0.95
+
+
+def test_the_calm_flight_without_its_target_covers_the_true_pilot() -> None:
+    """A session the fallback's factor was not set on: calm_flight.csv (Kp 0.25 deg/deg throughout).
+
+    Without its target the single fit stated Kp 2.93 ± 0.7 /rad (truth 1.43: 2.1 sigma off) and a
+    20.7 deg phase margin (the true pilot's is about 50 deg, as the fit with the target finds).
+    """
+    path = LOGS / "calm_flight.csv"
+    if not path.exists():
+        pytest.skip("calm_flight.csv not generated")
+    doc = json.loads((LOGS / "calm_flight.truth.json").read_text(encoding="utf-8"))
+    kp_true = float(doc["pilot"]["kp"]) / math.radians(float(doc["full_scale_deg"]))  # [1/rad]
+    tau_true = float(doc["pilot"]["tau_s"])
+    record = read_log(path)
+    signals = {k: v for k, v in record.signals.items() if k != "pitch_target"}
+    blind = type(record)(record.file, record.format, signals, duration_s=record.duration_s)
+    opts = AnalyseOptions(whatif=False, sliding_window_s=0.0)
+    with_target = analyse_record(record, opts).pilot_model
+    p = analyse_record(blind, opts).pilot_model
+    assert with_target is not None
+    assert p is not None
+    assert p.method == "regulation-fallback"
+    assert abs(p.params.kp - kp_true) <= 2.0 * p.std.kp
+    assert abs(p.params.tau_s - tau_true) <= 2.0 * p.std.tau_s
+    assert p.phase_margin_deg is None
+    assert with_target.phase_margin_deg == pytest.approx(51.0, abs=10.0)
