@@ -27,7 +27,8 @@ def test_a_sinusoid_is_forecast_as_itself() -> None:
     t = np.arange(0, 30, 1 / FS)
     n = 1200
     ext = forecast(_sine(t[:n]), FS, 4.0)
-    assert ext is not None and ext.size == n + 200
+    assert ext is not None
+    assert ext.size == n + 200
     assert np.array_equal(ext[:n], _sine(t[:n]))
     err = ext[n:] - _sine(t[n : n + 200])
     assert float(np.max(np.abs(err))) < 0.02  # 2 % of its amplitude over 4 s (1.6 cycles)
