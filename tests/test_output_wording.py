@@ -53,7 +53,8 @@ def test_kp_carries_its_unit_in_the_report(tmp_path: Path, capsys: pytest.Captur
     html = report.read_text(encoding="utf-8")
     cell = re.search(r"<th>Kp</th><td class=\"n\">([^<]+)</td>", html)
     assert cell is not None
-    assert cell.group(1) == f"{pilot['kp']:.3g} /rad"
+    # the value, its one-sigma uncertainty as the text gives it, and the unit
+    assert cell.group(1) == f"{pilot['kp']:.3g} ± {pilot['std']['kp']:.2g} /rad"
     assert f"Kp {pilot['kp']:.3g} ± " in text
     assert " /rad  TL" in text
     paper = re.search(r"<th>Kp in the paper&#39;s units</th><td class=\"n\">([0-9.]+) deg/deg", html)

@@ -40,6 +40,11 @@ CROSSOVER_BAND_RAD_S = (1.5, 4.0)
 DELAY_BAND_S = (0.1, 0.4)
 #: A lead above this is a sign of high workload (docs/sources.md: TL "up to 1-2 s"). [s]
 LEAD_WORKLOAD_S = 1.0
+#: The largest one-sigma uncertainty of the delay that is graded: a third of the band's width
+#: (a delay known to +- 0.1 s can still be told inside from outside 0.1-0.4 s). [s]
+DELAY_STD_MAX_S = 0.1
+#: The same for the lead: half the workload threshold. [s]
+LEAD_STD_MAX_S = 0.5
 #: Phase margin at or above which the loop counts as well damped (our choice). [deg]
 GOOD_PHASE_MARGIN_DEG = 30.0
 #: Tracking scores half marks when the in-band error is this share of the in-band target. [-]
@@ -152,10 +157,17 @@ def pilot_model_score(fit: PilotModelFit | None) -> SubScore:
             parts["crossover"] = _linear(wc, hi, 2 * hi)
     if pm is not None and math.isfinite(pm):
         parts["phase_margin"] = _linear(-pm, -GOOD_PHASE_MARGIN_DEG, 0.0)
-    tau = fit.params.tau_s
-    parts["delay"] = _linear(tau, DELAY_BAND_S[1], 2 * DELAY_BAND_S[1])
-    parts["lead"] = _linear(fit.params.tl_s, LEAD_WORKLOAD_S, 2 * LEAD_WORKLOAD_S)
-    value = float(np.mean(list(parts.values())))
+    tau, tau_sd = fit.params.tau_s, fit.std.tau_s
+    delay_known = not tau_sd > DELAY_STD_MAX_S  # NaN (its spread not known): stated as before
+    lead_known = not fit.std.tl_s > LEAD_STD_MAX_S
+    if delay_known:
+        parts["delay"] = _linear(tau, DELAY_BAND_S[1], 2 * DELAY_BAND_S[1])
+    if lead_known:
+        parts["lead"] = _linear(fit.params.tl_s, LEAD_WORKLOAD_S, 2 * LEAD_WORKLOAD_S)
+    # the lead alone (a workload sign) does not grade the loop: without the crossover, the
+    # margin or the delay there is nothing of the crossover law to score
+    graded = any(k in parts for k in ("crossover", "phase_margin", "delay"))
+    value = float(np.mean(list(parts.values()))) if graded else None
     words: list[str] = []
     if wc is not None and math.isfinite(wc):
         where = "inside" if lo <= wc <= hi else ("below" if wc < lo else "above")
@@ -174,12 +186,21 @@ def pilot_model_score(fit: PilotModelFit | None) -> SubScore:
             )
             + ")"
         )
-    words.append(f"your reaction delay was about {tau:.2f} s")
-    if fit.params.tl_s > LEAD_WORKLOAD_S:
+    if delay_known:
+        sd = f" (+- {tau_sd:.2f} s)" if math.isfinite(tau_sd) else ""
+        words.append(f"your reaction delay was about {tau:.2f} s{sd}")
+    else:
+        words.append(
+            f"your reaction delay could not be told from this log ({tau:.2f} +- {tau_sd:.2f} s, "
+            "more than the score can grade: not scored)"
+        )
+    if lead_known and fit.params.tl_s > LEAD_WORKLOAD_S:
         words.append(
             f"and you anticipated heavily (lead {fit.params.tl_s:.1f} s), a sign of high workload"
         )
     text = "; ".join(words)
+    if not graded:
+        text = "not scored: " + text
     return SubScore(
         "pilot_model",
         value,
