@@ -1,8 +1,12 @@
 """Write a MAVLink telemetry log (``.tlog``) of a known flight, with pymavlink's own encoders.
 
 The vehicle (``system_id``) sends ATTITUDE on every sample of the history, RC_CHANNELS and
-SERVO_OUTPUT_RAW on every ``rc_every``-th, HEARTBEAT at 1 Hz (mode from ``history.modes``), a
-PARAM_VALUE burst at the start and STATUSTEXT at ``history.texts``; a ground station (``gcs_id``)
+SERVO_OUTPUT_RAW on every ``rc_every``-th, HEARTBEAT at 1 Hz (type and autopilot from the history,
+mode from ``history.modes``, armed flag from ``history.arming``), a PARAM_VALUE burst at the start
+and STATUSTEXT at ``history.texts``. Where the history has them, ATTITUDE_TARGET carries
+``pitch_desired`` / ``roll_desired`` on every sample, SERVO_OUTPUT_RAW the ``motor_<n>`` outputs on
+the channels whose SERVOn_FUNCTION is that motor, and EXTENDED_SYS_STATE ``landed`` on every
+``rc_every``-th sample (a NaN sample is not sent). A ground station (``gcs_id``)
 sends its own HEARTBEAT and, with ``manual_control=True``, MANUAL_CONTROL addressed to the vehicle.
 Stick and servo values become PWM through the inverse of :func:`parsers.mapping.normalise_pwm` with
 the parameters written (so the reader recovers them to within one microsecond of PWM).
@@ -21,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .._mavlink_dialect import dialect, spec_by_name
-from ..mapping import PwmRange, ardupilot_channels
+from ..mapping import PwmRange, ardupilot_channels, motor_channels
 from . import FlightHistory
 
 __all__ = [
@@ -50,8 +54,9 @@ DEFAULT_PARAMETERS: dict[str, float] = {
     "SERVO2_FUNCTION": 19.0,
 }
 _REBOOT_CLOCK_S = 2.0  # vehicle clock just after a simulated reboot [s]
-_FIXED_WING, _ARDUPILOT, _GCS, _INVALID = 1, 3, 6, 8
+_GCS, _INVALID = 6, 8
 _CUSTOM_MODE_ENABLED, _ARMED = 1, 128
+_ON_GROUND, _IN_AIR = 1, 2  # MAV_LANDED_STATE
 
 
 def pwm_from_normalised(x: np.ndarray[Any, Any], cal: PwmRange) -> np.ndarray[Any, Any]:
@@ -114,6 +119,8 @@ def write_tlog(
     rc_channels: bool = True,
     telemetry: Mapping[str, float] | None = None,
     default_parameters: bool = True,
+    exact_heartbeats: bool = False,
+    sent_at: Mapping[str, np.ndarray[Any, Any]] | None = None,
 ) -> None:
     """Write ``history`` as a tlog (see module docstring).
 
@@ -144,6 +151,16 @@ def write_tlog(
         Extra message types and their rates, filled with placeholder values. [Hz]
     default_parameters
         Write :data:`DEFAULT_PARAMETERS` under the history's own parameters.
+    exact_heartbeats
+        Also send a HEARTBEAT at each mode and arming change (not only on the whole second), and
+        before the first of ``history.modes`` send it from MAV_AUTOPILOT_INVALID, naming no mode
+        (a log whose mode is not known from its start).
+    sent_at
+        Where given, the samples at which each of ATTITUDE, RC_CHANNELS, SERVO_OUTPUT_RAW,
+        ATTITUDE_TARGET and EXTENDED_SYS_STATE is sent (a boolean mask over ``history.time_s``
+        per message name; a message not named is not sent), instead of the fixed pattern;
+        ``rc_every`` and ``manual_control`` are then not used. For a history whose signals keep
+        their own sample times on a common, non-uniform grid (a replayed log).
     """
     mav = dialect()
     t = np.asarray(history.time_s, dtype=np.float64)
@@ -177,6 +194,22 @@ def write_tlog(
         servo_pwm[ch.aileron_servo] = pwm_from_normalised(
             sig["aileron_cmd"], ch.servo_range(ch.aileron_servo)
         )
+    for n, out_ch in motor_channels(params).items():
+        motor = sig.get(f"motor_{n}")
+        if motor is not None:
+            servo_pwm[out_ch] = np.where(np.isfinite(motor), np.rint(motor), 0.0).astype(np.int64)
+    target_q: np.ndarray[Any, Any] | None = None
+    if "pitch_desired" in sig or "roll_desired" in sig:
+        from scipy.spatial.transform import Rotation
+
+        euler = np.column_stack(
+            [zeros, sig.get("pitch_desired", zeros), sig.get("roll_desired", zeros)]
+        )
+        ok = np.isfinite(euler).all(axis=1)
+        target_q = np.full((t.size, 4), np.nan)
+        if ok.any():
+            target_q[ok] = Rotation.from_euler("ZYX", euler[ok]).as_quat(scalar_first=True)
+    landed = sig.get("landed")
     names = sorted(params)
     for index, name in enumerate(names):
         emit(
@@ -184,46 +217,78 @@ def write_tlog(
             vehicle,
             mav.MAVLink_param_value_message(name.encode()[:16], params[name], 9, len(names), index),
         )
+    if sent_at is not None:
+        never = np.zeros(t.size, dtype=bool)
+        att_at, rc_at, servo_at, state_at = (
+            np.asarray(sent_at.get(m, never), dtype=bool)
+            for m in ("ATTITUDE", "RC_CHANNELS", "SERVO_OUTPUT_RAW", "EXTENDED_SYS_STATE")
+        )
+        target_at = np.asarray(sent_at.get("ATTITUDE_TARGET", never), dtype=bool)
+    else:
+        att_at = np.ones(t.size, dtype=bool)
+        rc_at = servo_at = np.arange(t.size) % rc_every == 0
+        state_at = rc_at & (np.isfinite(landed) if landed is not None else False)
+        target_at = np.ones(t.size, dtype=bool)
     for i, when in enumerate(t.tolist()):
         boot = clock_s(when)
         boot_ms = round(boot * 1000.0)
-        emit(
-            when,
-            vehicle,
-            mav.MAVLink_attitude_message(
-                boot_ms,
-                float(sig.get("roll", zeros)[i]),
-                float(sig.get("pitch", zeros)[i]),
-                0.0,
-                float(sig.get("roll_rate", zeros)[i]),
-                float(sig.get("pitch_rate", zeros)[i]),
-                0.0,
-            ),
-        )
-        if i % rc_every == 0:
+        if att_at[i]:
+            emit(
+                when,
+                vehicle,
+                mav.MAVLink_attitude_message(
+                    boot_ms,
+                    float(sig.get("roll", zeros)[i]),
+                    float(sig.get("pitch", zeros)[i]),
+                    0.0,
+                    float(sig.get("roll_rate", zeros)[i]),
+                    float(sig.get("pitch_rate", zeros)[i]),
+                    0.0,
+                ),
+            )
+        if target_q is not None and target_at[i] and np.isfinite(target_q[i]).all():
+            emit(
+                when,
+                vehicle,
+                mav.MAVLink_attitude_target_message(boot_ms, 7, target_q[i].tolist(), 0.0, 0.0, 0.0, 0.0),
+            )
+        if state_at[i] and landed is not None:
+            state = _ON_GROUND if landed[i] > 0.5 else _IN_AIR
+            emit(when, vehicle, mav.MAVLink_extended_sys_state_message(0, state))
+        if rc_at[i] and rc_channels:
             chans = [int(rc_pwm[n][i]) if n in rc_pwm else 1500 for n in range(1, 19)]
-            if rc_channels:
-                emit(when, vehicle, mav.MAVLink_rc_channels_message(boot_ms, 16, *chans, 255))
+            emit(when, vehicle, mav.MAVLink_rc_channels_message(boot_ms, 16, *chans, 255))
+        if servo_at[i]:
             servos = [int(servo_pwm[n][i]) if n in servo_pwm else 1500 for n in range(1, 17)]
             usec = round(boot * 1e6) & 0xFFFFFFFF
             emit(when, vehicle, mav.MAVLink_servo_output_raw_message(usec, 0, *servos))
+        if rc_at[i] and sent_at is None:
             if manual_control and gcs is not None:
                 x = int(np.rint(-float(sig.get("stick_pitch", zeros)[i]) * 1000.0))  # x: forward = +
                 y = int(np.rint(float(sig.get("stick_roll", zeros)[i]) * 1000.0))
                 emit(when, gcs, mav.MAVLink_manual_control_message(system_id, x, y, 500, 0, 0))
     duration = float(t[-1]) if t.size else 0.0
     modes = sorted(history.modes)
-    for k in range(int(duration) + 1):
-        when = float(k)
+    arming = sorted(history.arming)
+    beats = [float(k) for k in range(int(duration) + 1)]
+    if exact_heartbeats:
+        changes = {float(tm) for tm, _ in (*modes, *arming) if 0.0 <= tm <= duration}
+        beats = sorted(set(beats) | changes)
+    for when in beats:
         mode = [m for (tm, m) in modes if tm <= when]
+        armed = [a for (tm, a) in arming if tm <= when] or [a for (_, a) in arming[:1]] or [True]
+        autopilot = history.autopilot
+        if autopilot == _INVALID or (exact_heartbeats and modes and not mode):
+            base, custom, autopilot = 0, 0, _INVALID  # names no mode and no arming
+        else:
+            base = _CUSTOM_MODE_ENABLED | (_ARMED if armed[-1] else 0)
+            custom = mode[-1] if mode else 0
         emit(
             when,
             vehicle,
-            mav.MAVLink_heartbeat_message(
-                _FIXED_WING, _ARDUPILOT, _CUSTOM_MODE_ENABLED | _ARMED, mode[-1] if mode else 0, 4, 3
-            ),
+            mav.MAVLink_heartbeat_message(history.vehicle_type, autopilot, base, custom, 4, 3),
         )
-        if gcs is not None:
+        if gcs is not None and when == int(when):
             emit(when + 0.5, gcs, mav.MAVLink_heartbeat_message(_GCS, _INVALID, 0, 0, 4, 3))
     for when, text in history.texts:
         emit(float(when), vehicle, mav.MAVLink_statustext_message(6, text.encode("utf-8")[:50]))

@@ -21,6 +21,10 @@ from ATTITUDE_TARGET's quaternion (time_boot_ms), ``motor_<n>`` [us] from SERVO_
 the air) from EXTENDED_SYS_STATE ``landed_state`` (at the newest attitude's time; an unknown
 state is skipped).
 
+A HEARTBEAT from MAV_AUTOPILOT_INVALID (a companion computer, a camera, or a replayed log whose
+mode is not known) keeps the link alive but names no mode and no arming state, as the file reader
+reads it.
+
 The stick is RC_CHANNELS ``chanN_raw`` (RC_CHANNELS_RAW port 0 until an RC_CHANNELS arrives) with
 ``N`` from RCMAP_PITCH / RCMAP_ROLL, kept as raw PWM: the window is normalised when it is analysed,
 with the RCn_MIN / TRIM / MAX / REVERSED parameters received so far (PARAM_VALUE), by
@@ -468,7 +472,9 @@ class VehicleStream:
             return
         self.heartbeat_count += 1
         autopilot = int(fields["autopilot"])
-        if autopilot != _AUTOPILOT_INVALID and autopilot != self.autopilot:
+        if autopilot == _AUTOPILOT_INVALID:
+            return  # not a flight controller's: no mode, no arming (as the file reader reads it)
+        if autopilot != self.autopilot:
             self.autopilot = autopilot
             self._recalibrate()
         armed = 1.0 if int(fields["base_mode"]) & _ARMED_FLAG else 0.0
