@@ -162,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
             record_fh.close()
             record_fh = None
         if args.report and record_path is not None:
-            _report(record_path, args, _output)
+            _report(record_path, args, _output, getattr(link, "vehicle", ""))
         return status
     finally:
         link.close()
@@ -319,7 +319,11 @@ def format_summary(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _report(path: Any, args: argparse.Namespace, output: Any) -> None:
+def _report(path: Any, args: argparse.Namespace, output: Any, vehicle: str = "") -> None:
+    """The offline report of the recording; a replay's names the replayed log (not the recording,
+    which may be a temporary file) and, where the log's reader names it, the log's vehicle."""
+    import dataclasses
+
     from parsers import ReadOptions, read_log
 
     from ..analysis import AnalyseOptions, analyse_record
@@ -332,6 +336,8 @@ def _report(path: Any, args: argparse.Namespace, output: Any) -> None:
 
     cmap = load_channel_map(args.map) if args.map else None
     record = read_log(path, ReadOptions(system_id=args.system_id, mapping=cmap))
+    if args.replay:
+        record = dataclasses.replace(record, file=str(args.replay), vehicle=vehicle or record.vehicle)
     result = analyse_record(record, AnalyseOptions(axis=args.axis))
     write_analysis_report(record, result, args.report)
     sys.stderr.write(f"pio-inspect: report written to {output.terminal_safe(args.report, 300)}\n")

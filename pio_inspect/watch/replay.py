@@ -97,6 +97,10 @@ _POSITION = {"elevator_cmd": "elevator", "aileron_cmd": "aileron"}
 #: the log's parameters name none.
 _SURFACE_FUNCTION = {"elevator_cmd": (19.0, 2), "aileron_cmd": (4.0, 1)}
 _MOTOR_FUNCTION_0 = 32
+#: The calibration (MIN, TRIM, MAX) [us] written for a channel the log does not calibrate (its
+#: signal normalised, a CSV's): MAVLink's whole microseconds then step by 1/32000 of full scale,
+#: not the 1/400 of a usual 1100-1900 us channel, which would quantise a slow surface's rate.
+_FINE_PWM = (1000.0, 33000.0, 65000.0)
 #: MAV_TYPE by the word of an ArduPilot firmware string, and of a Copter's ``Frame:`` message.
 _ARDUPILOT_TYPES = {"Plane": 1, "Rover": 10, "Sub": 12, "Tracker": 5, "Blimp": 7}
 _COPTER_FRAMES = {
@@ -159,14 +163,12 @@ def _arming(record: LogRecord, t0: float) -> tuple[tuple[float, bool], ...]:
 
 
 def _parameters(record: LogRecord, signals: dict[str, FloatArray]) -> dict[str, float]:
-    """The log's parameters, with what the watcher needs to read the carried signals back: the
-    stick's RC calibration where the log has none, each carried surface's and motor's output."""
+    """The log's parameters, with what the watcher needs to read the carried signals back: each
+    carried surface's and motor's output function where the log names none, and a fine
+    calibration (:data:`_FINE_PWM`) for a stick or surface channel the log does not calibrate."""
     from parsers.mapping import ardupilot_channels, motor_channels
 
-    from parsers.writers.tlog import DEFAULT_PARAMETERS
-
-    params = {k: v for k, v in DEFAULT_PARAMETERS.items() if not k.endswith("_FUNCTION")}
-    params.update(record.parameters)
+    params = dict(record.parameters)
     ch = ardupilot_channels(params)
     taken = {*motor_channels(params).values()}
     for name, (function, output) in _SURFACE_FUNCTION.items():
@@ -179,6 +181,13 @@ def _parameters(record: LogRecord, signals: dict[str, FloatArray]) -> dict[str, 
     for n, out_ch in motor_channels(params, frames[0] if frames else "").items():
         if f"motor_{n}" in signals and n not in known and out_ch not in taken:
             params[f"SERVO{out_ch}_FUNCTION"] = float(_MOTOR_FUNCTION_0 + n)
+    ch = ardupilot_channels(params)
+    used = [f"RC{ch.pitch_rc}", f"RC{ch.roll_rc}"]
+    used += [f"SERVO{n}" for n in (ch.elevator_servo, ch.aileron_servo) if n is not None]
+    for prefix in used:
+        alt = prefix.replace("SERVO", "RC")  # RCn_ before 2017 calibrated the outputs too
+        if not any(all(f"{p}_{k}" in params for k in ("MIN", "TRIM", "MAX")) for p in (prefix, alt)):
+            params.update({f"{prefix}_{k}": v for k, v in zip(("MIN", "TRIM", "MAX"), _FINE_PWM, strict=True)})
     return params
 
 
