@@ -11,6 +11,7 @@ the default rate envelope, "fixed wing" and a temporary file's name in the repor
 
 from __future__ import annotations
 
+import io
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -44,30 +45,42 @@ def _time_limit() -> Iterator[None]:
         yield
 
 
-def _watch(path: Path) -> list[WatchEvent]:
+def _watch(path: Path) -> tuple[list[WatchEvent], bytes]:
+    """The events of a replay of ``path`` and the recording of its frames (``--record``)."""
     link = ReplayLink(path, speed=0)
     events: list[WatchEvent] = []
+    recording = io.BytesIO()
     session = WatchSession(
-        link, WatchOptions(), on_event=events.append, flight_events=flight_event_hook("pitch")
+        link,
+        WatchOptions(),
+        on_event=events.append,
+        record=recording,
+        flight_events=flight_event_hook("pitch"),
     )
     session.run()
     link.close()
-    return events
+    return events, recording.getvalue()
 
 
 def _analyse(path: Path) -> AnalysisResult:
     return analyse_record(read_log(path), AnalyseOptions(axis="pitch"))
 
 
-_CACHE: dict[Path, tuple[list[WatchEvent], AnalysisResult]] = {}
+_CACHE: dict[Path, tuple[list[WatchEvent], AnalysisResult, bytes]] = {}
 
 
-def _both(path: Path) -> tuple[list[WatchEvent], AnalysisResult]:
+def _replayed(path: Path) -> tuple[list[WatchEvent], AnalysisResult, bytes]:
     if not path.is_file():
         pytest.skip(f"{path.name} is not available")
     if path not in _CACHE:
-        _CACHE[path] = (_watch(path), _analyse(path))
+        events, recording = _watch(path)
+        _CACHE[path] = (events, _analyse(path), recording)
     return _CACHE[path]
+
+
+def _both(path: Path) -> tuple[list[WatchEvent], AnalysisResult]:
+    events, offline, _ = _replayed(path)
+    return events, offline
 
 
 def _summary(events: list[WatchEvent]) -> dict[str, object]:
@@ -114,7 +127,9 @@ def test_log171_has_no_false_loss_of_control_and_reads_the_logs_rate_limit() -> 
     events, offline = _both(LOG171)
     assert offline.flight_events is not None
     off_loc = [e for e in offline.flight_events.events if e.kind == "loss_of_control"]
-    live_loc = [e.data for e in events if e.event == "flight_event" and e.data["kind"] == "loss_of_control"]
+    live_loc = [
+        e.data for e in events if e.event == "flight_event" and e.data["kind"] == "loss_of_control"
+    ]
     # offline: one loss of control, at 227.6 s (the crash); none at 115 s, where the pitch
     # follows the log's desired pitch
     assert [round(e.start_s) for e in off_loc] == [228]
@@ -136,8 +151,10 @@ def test_log171_report_names_the_log_and_its_vehicle(tmp_path: Path) -> None:
         pytest.skip("log171.bin is not available")
     report = tmp_path / "w.html"
     out = subprocess.run(
-        [sys.executable, "-m", "pio_inspect.cli", "watch", "--replay", str(LOG171), "--speed", "0"]
-        + ["--quiet", "--report", str(report)],
+        [
+            *(sys.executable, "-m", "pio_inspect.cli", "watch", "--replay", str(LOG171)),
+            *("--speed", "0", "--quiet", "--report", str(report)),
+        ],
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -189,6 +206,22 @@ def test_the_ulog_keeps_its_clock_and_claims_no_stick() -> None:
     assert summary["judged"] is False
     assert "RC_CHANNELS" in str(summary["not_judged_reason"])
     assert offline.judged_episodes is None
+
+
+@pytest.mark.parametrize("path", [LOG171, SAMPLE_BIN], ids=["log171", "pio_flight.bin"])
+def test_the_recording_of_a_replay_analyses_to_the_logs_episodes(path: Path, tmp_path: Path) -> None:
+    # what the replay sent, analysed offline as a tlog, is the log's own analysis: the frames
+    # carry each signal at its own sample times, the mode, the clock and the parameters
+    _, offline, recording = _replayed(path)
+    tlog = tmp_path / "recording.tlog"
+    tlog.write_bytes(recording)
+    again = _analyse(tlog)
+    assert again.time_origin_s == pytest.approx(offline.time_origin_s, abs=5e-4)
+    assert len(again.episodes) == len(offline.episodes) > 0
+    for a, b in zip(again.episodes, offline.episodes, strict=True):
+        assert (a.start_s, a.end_s) == pytest.approx((b.start_s, b.end_s), abs=0.01)
+        assert a.frequency_rad_s == pytest.approx(b.frequency_rad_s, rel=0.01)
+        assert (a.mode, a.category) == (b.mode, b.category)
 
 
 # ----------------------------------------------------------------------------- the parts

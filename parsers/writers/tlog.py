@@ -202,9 +202,7 @@ def write_tlog(
     if "pitch_desired" in sig or "roll_desired" in sig:
         from scipy.spatial.transform import Rotation
 
-        euler = np.column_stack(
-            [zeros, sig.get("pitch_desired", zeros), sig.get("roll_desired", zeros)]
-        )
+        euler = np.column_stack([zeros, sig.get("pitch_desired", zeros), sig.get("roll_desired", zeros)])
         ok = np.isfinite(euler).all(axis=1)
         target_q = np.full((t.size, 4), np.nan)
         if ok.any():
@@ -250,7 +248,9 @@ def write_tlog(
             emit(
                 when,
                 vehicle,
-                mav.MAVLink_attitude_target_message(boot_ms, 7, target_q[i].tolist(), 0.0, 0.0, 0.0, 0.0),
+                mav.MAVLink_attitude_target_message(
+                    boot_ms, 7, target_q[i].tolist(), 0.0, 0.0, 0.0, 0.0
+                ),
             )
         if state_at[i] and landed is not None:
             state = _ON_GROUND if landed[i] > 0.5 else _IN_AIR
@@ -262,11 +262,10 @@ def write_tlog(
             servos = [int(servo_pwm[n][i]) if n in servo_pwm else 1500 for n in range(1, 17)]
             usec = round(boot * 1e6) & 0xFFFFFFFF
             emit(when, vehicle, mav.MAVLink_servo_output_raw_message(usec, 0, *servos))
-        if rc_at[i] and sent_at is None:
-            if manual_control and gcs is not None:
-                x = int(np.rint(-float(sig.get("stick_pitch", zeros)[i]) * 1000.0))  # x: forward = +
-                y = int(np.rint(float(sig.get("stick_roll", zeros)[i]) * 1000.0))
-                emit(when, gcs, mav.MAVLink_manual_control_message(system_id, x, y, 500, 0, 0))
+        if rc_at[i] and sent_at is None and manual_control and gcs is not None:
+            x = int(np.rint(-float(sig.get("stick_pitch", zeros)[i]) * 1000.0))  # x: forward = +
+            y = int(np.rint(float(sig.get("stick_roll", zeros)[i]) * 1000.0))
+            emit(when, gcs, mav.MAVLink_manual_control_message(system_id, x, y, 500, 0, 0))
     duration = float(t[-1]) if t.size else 0.0
     modes = sorted(history.modes)
     arming = sorted(history.arming)

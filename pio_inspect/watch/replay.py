@@ -187,7 +187,9 @@ def _parameters(record: LogRecord, signals: dict[str, FloatArray]) -> dict[str, 
     for prefix in used:
         alt = prefix.replace("SERVO", "RC")  # RCn_ before 2017 calibrated the outputs too
         if not any(all(f"{p}_{k}" in params for k in ("MIN", "TRIM", "MAX")) for p in (prefix, alt)):
-            params.update({f"{prefix}_{k}": v for k, v in zip(("MIN", "TRIM", "MAX"), _FINE_PWM, strict=True)})
+            params.update(
+                {f"{prefix}_{k}": v for k, v in zip(("MIN", "TRIM", "MAX"), _FINE_PWM, strict=True)}
+            )
     return params
 
 
