@@ -12,8 +12,6 @@ the default rate envelope, "fixed wing" and a temporary file's name in the repor
 from __future__ import annotations
 
 import io
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -26,6 +24,7 @@ from parsers._mavlink_dialect import dialect
 from parsers.writers import FlightHistory
 from parsers.writers.tlog import write_tlog
 from pio_inspect.analysis import AnalyseOptions, AnalysisResult, analyse_record
+from pio_inspect.cli import main
 from pio_inspect.watch import ReplayLink, WatchEvent, WatchOptions, WatchSession
 from pio_inspect.watch.flight_events import flight_event_hook
 from pio_inspect.watch.frames import FrameSplitter
@@ -150,18 +149,8 @@ def test_log171_report_names_the_log_and_its_vehicle(tmp_path: Path) -> None:
     if not LOG171.is_file():
         pytest.skip("log171.bin is not available")
     report = tmp_path / "w.html"
-    out = subprocess.run(
-        [
-            *(sys.executable, "-m", "pio_inspect.cli", "watch", "--replay", str(LOG171)),
-            *("--speed", "0", "--quiet", "--report", str(report)),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=280,
-        check=False,
-    )
-    assert out.returncode == 0, out.stderr
+    argv = ["watch", "--replay", str(LOG171), "--speed", "0", "--quiet", "--report", str(report)]
+    assert main(argv) == 0
     html = report.read_text(encoding="utf-8")
     assert "log171.bin" in html
     assert "session.tlog" not in html

@@ -2,11 +2,27 @@
 
 A tlog is played frame by frame from its own entries, at its own receive times divided by
 ``speed`` (``speed`` 0: as fast as the watcher takes them). Any other log the readers support
-(DataFlash .bin, CSV, ULog, ...) is read with :func:`parsers.read_log`, its canonical signals laid
-on the attitude's time grid and written as MAVLink frames by the tlog writer
-(:func:`parsers.writers.tlog.write_tlog`, ATTITUDE on every sample, RC_CHANNELS on every one), into a
-temporary file that is then played the same way. The frames go through the same framing, checks
-and decoding as a socket's bytes.
+(DataFlash .bin, CSV, ULog, ...) is read with :func:`parsers.read_log` and written by the tlog
+writer (:func:`parsers.writers.tlog.write_tlog`) as the MAVLink frames of what the watcher reads,
+into a temporary file that is then played the same way:
+
+- each message at the log's own sample times of its first signal (:data:`_GROUPS`): ATTITUDE,
+  RC_CHANNELS, SERVO_OUTPUT_RAW (the surface, its position where the log has one, and the
+  motors), ATTITUDE_TARGET (the desired attitude); EXTENDED_SYS_STATE with the landed state;
+- ``time_boot_ms`` on the log's own clock (``LogRecord.time_origin_s``), the attitude's first
+  sample also sent at the record's ``t = 0`` where it comes within one interval of it, so that
+  the stream clock is the record's;
+- the log's parameters (PARAM_VALUE), with an output function for a carried surface or motor the
+  log does not assign and a fine calibration (:data:`_FINE_PWM`) for a channel it does not
+  calibrate;
+- HEARTBEAT with the vehicle's type, its ArduPilot modes (where MAVLink's table for the type names
+  each as the log does) and its arming; where the mode is not known, from MAV_AUTOPILOT_INVALID,
+  which names neither a mode nor an arming state (the watcher and the tlog reader read none);
+- the log's texts (STATUSTEXT).
+
+What has no message the watcher reads (a tracking target, the rate controllers' outputs, PX4's
+mode names) is not sent. The frames go through the same framing, checks and decoding as a
+socket's bytes.
 """
 
 from __future__ import annotations
@@ -110,14 +126,26 @@ _COPTER_FRAMES = {
 _QUADROTOR, _GENERIC, _ARDUPILOT, _INVALID = 2, 0, 3, 8
 
 
+def _frame(record: LogRecord) -> str:
+    """A Copter log's ``Frame: QUAD`` message's frame (``"QUAD"``), or ""."""
+    for e in record.events:
+        if e.kind == "text" and e.text.startswith("Frame:"):
+            return e.text.split(":", 1)[1].strip()
+    return ""
+
+
 def _vehicle_type(record: LogRecord) -> int | None:
-    """The MAV_TYPE of an ArduPilot log's vehicle (its firmware string), or None."""
+    """The MAV_TYPE of an ArduPilot log's vehicle (its firmware string), or None.
+
+    A Copter whose frame the log does not name is sent as a quadrotor (every Copter type shares
+    one mode table; the type only names the frame).
+    """
     name = record.vehicle
     if not name.startswith(("Ardu", "APM:")):
         return None
     if "Copter" in name or "Heli" in name:
-        frames = [e.text.split(":", 1)[1].split() for e in record.events if e.text.startswith("Frame:")]
-        frame = frames[0][0].upper() if frames and frames[0] else ("HELI" if "Heli" in name else "")
+        words = _frame(record).split()
+        frame = words[0].upper() if words else ("HELI" if "Heli" in name else "")
         return _COPTER_FRAMES.get(frame, _QUADROTOR)
     return next((v for k, v in _ARDUPILOT_TYPES.items() if k in name), None)
 
@@ -176,9 +204,8 @@ def _parameters(record: LogRecord, signals: dict[str, FloatArray]) -> dict[str, 
         if name in signals and servo is None:
             params[f"SERVO{output}_FUNCTION"] = function
             taken.add(output)
-    frames = [e.text.split(":", 1)[1].strip() for e in record.events if e.text.startswith("Frame:")]
     known = motor_channels(params)
-    for n, out_ch in motor_channels(params, frames[0] if frames else "").items():
+    for n, out_ch in motor_channels(params, _frame(record)).items():
         if f"motor_{n}" in signals and n not in known and out_ch not in taken:
             params[f"SERVO{out_ch}_FUNCTION"] = float(_MOTOR_FUNCTION_0 + n)
     ch = ardupilot_channels(params)
