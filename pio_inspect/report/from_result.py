@@ -98,9 +98,15 @@ def _pilot_fit(d: Any, *, window_keys: bool = False) -> PilotModelFit | None:
         return None
     vaf = _float(d, "vaf")
     method = d.get("method")
+    sd = d.get("std")
+    std = (
+        Pilot(*(_float(sd, k) for k in ("kp", "tl_s", "ti_s", "tau_s")))
+        if isinstance(sd, Mapping)
+        else _NAN_PILOT
+    )
     return PilotModelFit(
         params=Pilot(kp, tl, ti, tau),
-        std=_NAN_PILOT,
+        std=std,
         covariance=(),
         vaf=vaf,
         window_s=span or (math.nan, math.nan),
@@ -370,6 +376,7 @@ def report_input_from_result(
         runs=whatif_result,
         replay_log_start_s=replay_start,
         flight_events=_flight_events(doc.get("flight_events")),
+        flight_events_not_examined=_not_examined(doc.get("flight_events_not_examined")),
         headline=headline,
         clock=clock,
         tool_version=tool_version,
@@ -385,6 +392,15 @@ def _positive(raw: Any) -> float | None:
         return None
     v = float(raw)
     return v if math.isfinite(v) and v > 0 else None
+
+
+def _not_examined(raw: Any) -> tuple[tuple[str, str], ...]:
+    """The document's ``flight_events_not_examined`` as ``(kind, why)`` (bad entries left out)."""
+    return tuple(
+        (str(d["kind"]), str(d.get("reason", "")))
+        for d in _items(raw)
+        if isinstance(d, Mapping) and d.get("kind") in EVENT_KINDS
+    )
 
 
 def _flight_events(raw: Any) -> tuple[FlightEvent, ...] | None:
