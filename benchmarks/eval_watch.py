@@ -350,15 +350,16 @@ def run_sessions(indices: list[int], seed: int, live: LiveConfig, work: Path) ->
     return results
 
 
-RULE_SPEC = "K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S[,OPEN_PREV[,STICK_GROWTH[,STEP[,WEAK[,PREDICT]]]]]]]]"
+RULE_SPEC = (
+    "K,GROWTH,AMPLITUDE,LAG[,PEAK[,NOVELTY[,BASELINE_S[,OPEN_PREV[,STICK_GROWTH[,STEP[,WEAK]]]]]]]"
+)
 
 
 def _rule(spec: str, base: EarlyRule) -> EarlyRule:
-    """:data:`RULE_SPEC` (PEAK, OPEN_PREV and PREDICT 1 or 0: ``at_peak``, ``open_at_least_previous``,
-    ``predicted_edge``);
+    """:data:`RULE_SPEC` (PEAK and OPEN_PREV 1 or 0: ``at_peak``, ``open_at_least_previous``);
     the fields left out keep ``base``'s values."""
     parts = spec.split(",")
-    if not 4 <= len(parts) <= 12:
+    if not 4 <= len(parts) <= 11:
         raise SystemExit(f"eval_watch: a rule is {RULE_SPEC}, got {spec!r}")
     k, g, amp, lag = parts[:4]
     return replace(
@@ -374,7 +375,6 @@ def _rule(spec: str, base: EarlyRule) -> EarlyRule:
         stick_growth_min=float(parts[8]) if len(parts) > 8 else base.stick_growth_min,
         amplitude_factor_step=float(parts[9]) if len(parts) > 9 else base.amplitude_factor_step,
         weak_half_cycles=int(parts[10]) if len(parts) > 10 else base.weak_half_cycles,
-        predicted_edge=bool(int(parts[11])) if len(parts) > 11 else base.predicted_edge,
     )
 
 

@@ -1,4 +1,5 @@
-"""The predicted newest edge (pio_inspect.watch.edge): the forecast, and the crossings it places.
+"""The predicted newest edge of benchmarks/screen_watch_edge.py: the forecast, and the crossings
+it places (the screen's third record rests on them; docs/watch.md, "The window's newest edge").
 
 The checks are against what is known without the code: a sinusoid's continuation is itself, and
 its zero crossings lie at multiples of pi / w.
@@ -7,12 +8,16 @@ its zero crossings lie at multiples of pi / w.
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from pio_inspect.detect import DetectConfig
 from pio_inspect.detect.features import SampledSignal, SharedInputs, channel_features
-from pio_inspect.watch.edge import forecast, predicted_edge
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from screen_watch_edge import forecast, predicted_edge
 
 FS = 50.0
 W = 2.5  # rad/s

@@ -146,11 +146,6 @@ class EarlyRule:
         reading at a threshold need not break an oscillation), each between two qualifying
         ones, of a length consistent with both, and each costing one more qualifying
         half-cycle: with one, 4 of 5 half-cycles must qualify (0: every one must). [-]
-    predicted_edge
-        Read the window's newest seconds with the stick and attitude extended by their
-        autoregressive forecast before the band-pass (:func:`pio_inspect.watch.edge.predicted_edge`),
-        so that the zero-phase filter's edge falls seconds after the newest sample; off: the
-        window's own features (docs/watch.md, "The window's newest edge"). [-]
     """
 
     half_cycles: int = 3
@@ -165,7 +160,6 @@ class EarlyRule:
     stick_growth_min: float = 1.0
     amplitude_factor_step: float = 0.0
     weak_half_cycles: int = 0
-    predicted_edge: bool = False
 
     def amplitude_factor_for(self, half_cycles: int) -> float:
         """The amplitude factor a run of ``half_cycles`` half-cycles must reach

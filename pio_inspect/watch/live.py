@@ -61,7 +61,6 @@ from ..detect.detector import DetectionResult, short_data_note
 from ..detect.features import BoolArray
 from ..identify.saturation import SaturationReport, saturation_report
 from .early import EarlyRule, early_episodes
-from .edge import predicted_edge
 from .events import WatchEvent
 from .vehicle import VehicleStream, extra_source
 
@@ -787,8 +786,6 @@ class LiveDetector:
         gap = self.config.detect.merge_gap_s
         # reported episodes, except the open early ones (whose runs the rule still follows)
         known = [(tr.start_s, tr.end_s) for tr in self.episodes if tr.confirmed or not tr.open]
-        if self.config.early.predicted_edge and self.config.early.half_cycles > 0:
-            features = predicted_edge(features, now) or features
         for ep in early_episodes(features, self.config.detect, self.config.early, now, known):
             near = self._near(ep, gap, retracted=True)
             if near:
