@@ -632,6 +632,36 @@ def test_view_shows_the_warning() -> None:
     assert "episodes" in text
 
 
+def test_the_view_fits_an_80_column_terminal() -> None:
+    """The sparklines shorten to the terminal's width: at 80 columns no line of the view is
+    wider (they were 97 wide), at 140 they keep their full 60 characters."""
+    import io
+
+    from rich.console import Console
+
+    frames = _frames(SAMPLE)
+    cut = next(
+        i for i, (s, _) in enumerate(tlog_entries(SAMPLE)) if (s - 1_699_999_999_999_000) / 1e6 > 65
+    )
+    widths = {}
+    for columns in (80, 140):
+        buf = io.StringIO()
+        view = TerminalView(Console(file=buf, width=columns, color_system=None))
+        session = WatchSession(ListLink(frames[:cut]), on_event=view.on_event)
+        with view:
+            session.run()
+            view.refresh(session, force=True)
+        lines = [ln for ln in buf.getvalue().splitlines() if "▁" in ln or "█" in ln]
+        assert lines, "no sparkline drawn"
+        # each sparkline whole on its line with its span (a wrapped one leaves the span apart)
+        assert all("(last 20 s)" in ln for ln in lines)
+        widths[columns] = max(len(ln.rstrip()) for ln in lines)
+        if columns == 80:
+            assert all(len(ln.rstrip()) <= 80 for ln in buf.getvalue().splitlines())
+    assert widths[80] <= 80
+    assert widths[140] > 90  # the full 60-character sparkline and its span
+
+
 def test_the_view_says_when_the_oscillation_has_stopped() -> None:
     """Between the end of the sample's first PIO (77.75 s offline) and its close about 12 s later,
     the red warning gives way to "fading" (not seen for N s, over if it stays away): never while

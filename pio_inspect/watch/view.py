@@ -148,12 +148,16 @@ class TerminalView:
         att_t, att_v = det._att.time_s, det._att.values
         stick_t, stick_v = det._stick.time_s, det._stick.values
         if math.isfinite(t_now):
-            a = att_v[att_t >= t_now - _SPARK_S]
+            a = np.degrees(att_v[att_t >= t_now - _SPARK_S])
             s = stream.normalise(stick_v[stick_t >= t_now - _SPARK_S])
-            parts.append(
-                Text(f"{stream.axis:>6} {sparkline(np.degrees(a))}  {_span(np.degrees(a), 'deg')}")
-            )
-            parts.append(Text(f"{'stick':>6} {sparkline(s)}  {_span(s * 100.0, '% travel')}"))
+            for label, values, span in (
+                (stream.axis, a, _span(a, "deg")),
+                ("stick", s, _span(s * 100.0, "% travel")),
+            ):
+                # as wide as the terminal leaves beside the label and the span (an 80-column
+                # terminal gets a shorter line, not a wrapped one)
+                width = int(np.clip(self.console.width - 10 - len(span), 10, _SPARK_WIDTH))
+                parts.append(Text(f"{label:>6} {sparkline(values, width)}  {span}"))
         open_eps = [e for e in det.episodes if e.open]
         if open_eps:
             e = open_eps[-1]
