@@ -77,7 +77,13 @@ def test_a_renamed_copy_is_skipped_by_content(logs: Path, tmp_path: Path) -> Non
     (src / "a.csv").write_bytes((logs / "session_0.csv").read_bytes())
     (src / "copy_of_a.csv").write_bytes((logs / "session_0.csv").read_bytes())
     s = run_batch([src], tmp_path / "out", workers=1, options=_OPTIONS, report=False)
-    assert (s.processed, s.skipped, s.total) == (1, 1, 1)
+    # a fresh output folder: nothing was done before, the copy is a duplicate, not "already done"
+    assert (s.processed, s.skipped, s.total) == (1, 0, 1)
+    assert s.duplicates == ((str(src / "copy_of_a.csv"), str(src / "a.csv")),)
+    doc = json.loads((tmp_path / "out" / "summary.json").read_text(encoding="utf-8"))
+    assert doc["duplicates"] == [{"file": str(src / "copy_of_a.csv"), "same_as": str(src / "a.csv")}]
+    again = run_batch([src], tmp_path / "out", workers=1, options=_OPTIONS, report=False)
+    assert (again.processed, again.skipped, len(again.duplicates)) == (0, 1, 1)
 
 
 def test_sigkill_mid_batch_then_rerun_completes(logs: Path, tmp_path: Path) -> None:

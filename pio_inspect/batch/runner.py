@@ -68,7 +68,7 @@ class BatchSummary:
     processed
         Logs processed in this run.
     skipped
-        Logs skipped because the ledger already had them (or a duplicate of them).
+        Logs skipped because the ledger already had them (an earlier run did them).
     ok, failed
         Ledger counts after the run.
     outcomes
@@ -81,6 +81,9 @@ class BatchSummary:
         Sessions written to the history database this run (``--pilot``).
     found
         Logs the walk over this run's inputs found (0: no log at all; the command warns, status 1).
+    duplicates
+        Logs of this run with the same content as another of its logs, each as ``(path, the
+        other's path)``: analysed once, under the other's name (the ledger is by content).
     """
 
     total: int
@@ -93,6 +96,7 @@ class BatchSummary:
     not_examined: int = 0
     stored_sessions: int = 0
     found: int = 0
+    duplicates: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -357,10 +361,10 @@ def run_batch(
     finally:
         if history is not None:
             history.close()
-    outcomes, skipped, stored, items, pre_failed = result
+    outcomes, skipped, stored, items, pre_failed, duplicates = result
     rows = [_row(i) for i in items] + [_row(_item(o)) for o in pre_failed]
     not_logs = tuple(str(p) for p in search.not_logs)
-    _write_summaries(out, rows, not_logs)
+    _write_summaries(out, rows, not_logs, duplicates)
     write_index(out / "index.html", rows, not_logs=len(not_logs))
     return BatchSummary(
         total=len(rows),
@@ -373,6 +377,7 @@ def run_batch(
         not_examined=sum(bool(r.get("not_examined_reason")) for r in rows),
         stored_sessions=stored,
         found=len(logs),
+        duplicates=tuple(duplicates),
     )
 
 
@@ -387,10 +392,11 @@ def _run_ledger(
     dask_address: str | None,
     workers: int,
     progress: Callable[[int, int], None] | None,
-) -> tuple[list[LogOutcome], int, int, list[BatchItem], list[LogOutcome]]:
+) -> tuple[list[LogOutcome], int, int, list[BatchItem], list[LogOutcome], list[tuple[str, str]]]:
     """Process the logs the ledger lacks; store each outcome (and its session) as it comes."""
     todo: list[LogJob] = []
-    seen: set[str] = set()
+    seen: dict[str, str] = {}
+    duplicates: list[tuple[str, str]] = []
     skipped = 0
     pre_failed: list[LogOutcome] = []
     for path in logs:
@@ -403,10 +409,13 @@ def _run_ledger(
         done = item is not None and (item.status == "ok" or not retry_failed)
         if history is not None and item is not None and item.status == "ok":
             _store_session(history, template.pilot, item.file, digest, item.json_path, out)
-        if digest in seen or done:
+        if digest in seen:
+            duplicates.append((str(path), seen[digest]))
+            continue
+        seen[digest] = str(path)
+        if done:
             skipped += 1
             continue
-        seen.add(digest)
         todo.append(replace(template, path=str(path), content_hash=digest))
     outcomes: list[LogOutcome] = []
     stored = 0
@@ -421,7 +430,7 @@ def _run_ledger(
             progress(len(outcomes), total)
     for outcome in pre_failed:  # unreadable files have no hash: reported, not in the ledger
         outcomes.append(outcome)
-    return outcomes, skipped, stored, ledger.batch_items(), pre_failed
+    return outcomes, skipped, stored, ledger.batch_items(), pre_failed, duplicates
 
 
 def _add_session(history: HistoryStore, doc: dict[str, Any]) -> int:
@@ -502,7 +511,12 @@ def _row(item: BatchItem) -> dict[str, Any]:
     return row
 
 
-def _write_summaries(out: Path, rows: list[dict[str, Any]], not_logs: tuple[str, ...] = ()) -> None:
+def _write_summaries(
+    out: Path,
+    rows: list[dict[str, Any]],
+    not_logs: tuple[str, ...] = (),
+    duplicates: Sequence[tuple[str, str]] = (),
+) -> None:
     try:
         with open(out / "summary.csv", "w", newline="", encoding="utf-8") as f:
             w = csv.DictWriter(f, fieldnames=list(SUMMARY_COLUMNS), extrasaction="ignore")
@@ -515,6 +529,7 @@ def _write_summaries(out: Path, rows: list[dict[str, Any]], not_logs: tuple[str,
             "failed": sum(r["status"] == "failed" for r in rows),
             "not_examined": sum(bool(r.get("not_examined_reason")) for r in rows),
             "not_logs": list(not_logs),
+            "duplicates": [{"file": f, "same_as": other} for f, other in duplicates],
             "logs": rows,
         }
         (out / "summary.json").write_text(

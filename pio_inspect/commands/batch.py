@@ -77,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
         "not_examined": summary.not_examined,
         "not_logs": list(summary.not_logs),
         "found": summary.found,
+        "duplicates": [{"file": f, "same_as": other} for f, other in summary.duplicates],
         "stored_sessions": summary.stored_sessions,
         "history": history,
         "failures": [
@@ -94,6 +95,15 @@ def run(args: argparse.Namespace) -> int:
             f"{summary.processed} processed, {summary.skipped} skipped (already done); "
             f"{summary.ok} ok and {summary.failed} failed of {summary.total} in {args.out}"
         ]
+        if summary.duplicates:
+            k = len(summary.duplicates)
+            f, other = summary.duplicates[0]
+            more = f" and {k - 1} more" if k > 1 else ""
+            lines.append(
+                f"{k} log{'' if k == 1 else 's'} not analysed again, the same content as another "
+                f"of this run: {_output.terminal_safe(f, 80)} is the same as "
+                f"{_output.terminal_safe(other, 80)}{more} (summary.json lists them)"
+            )
         if summary.not_examined:
             lines.append(
                 f"{summary.not_examined} of the ok logs were not examined for PIO (detection was "
