@@ -39,6 +39,22 @@ def test_ranking_chart_and_words() -> None:
     assert "&lt;script&gt;" in page
 
 
+def test_the_ranking_shows_what_it_follows() -> None:
+    """Each pilot's own mean beside the compared mean the rank follows and the sessions with a
+    loss of control (which rank a pilot last): the page's numbers are the standings' own."""
+    standings = (
+        PilotStanding("ann", 2, 63.6, 2, None, 2, 2, ("pio_tendency",), 73.3, 1),
+        PilotStanding("bob", 1, 55.0, 1, None, 3, 1, ("pio_tendency",), 55.0, 0),
+    )
+    page = render_trainer_report(standings, {"ann": [], "bob": []})
+    row = re.search(r">ann</a></td>(.*?)</tr>", page, re.S)
+    assert row is not None
+    cells = re.findall(r'<td class="num">([^<]*)</td>', row.group(1))
+    assert cells[:4] == ["2", "63.6", "73.3", "1"]  # sessions, own mean, compared, control lost
+    assert "own mean" in page
+    assert 'follows "compared"' in page
+
+
 def _page(name: str) -> str:
     standings = (PilotStanding(name, 1, 50.0, 1, None, 2),)
     return render_trainer_report(standings, {name: [_doc(name, float("nan"), None)]})

@@ -48,15 +48,17 @@ _TEMPLATE = """<!DOCTYPE html>
 6 (divergent oscillation in normal control). Composite weights: {{ weights }}. A PIO rating of 4 or
 worse caps the score (50, 35, 20 at 4, 5, 6).</p>
 <h2>Ranking</h2>
-{% if basis %}<p class="note">Mean scores compare every scored session on the sub-scores all of them
-have: {{ basis }}. Sessions without a score are counted but not averaged.</p>{% endif %}
+<p class="note">"own mean" is the mean of each pilot's sessions as they were scored. The ranking
+follows "compared"{% if basis %}: every scored session recomputed on the sub-scores all of them have
+({{ basis }}){% endif %}; a pilot who lost control in a session ranks below every pilot who did
+not. Sessions without a score are counted but not averaged.</p>
 <table>
 <thead><tr><th class="num">rank</th><th>pilot</th><th class="num">sessions</th>
-<th class="num">mean score</th><th class="num">trend [points/session]</th><th class="num">worst PIO rating</th></tr></thead>
+<th class="num">own mean</th><th class="num">compared</th><th class="num">control lost [sessions]</th><th class="num">trend [points/session]</th><th class="num">worst PIO rating</th></tr></thead>
 <tbody>
 {% for p in ranking %}
 <tr><td class="num">{{ p.rank }}</td><td><a href="#pilot-{{ p.anchor }}">{{ p.name }}</a></td>
-<td class="num">{{ p.sessions }}</td><td class="num">{{ p.mean }}</td><td class="num">{{ p.trend }}</td>
+<td class="num">{{ p.sessions }}</td><td class="num">{{ p.mean }}</td><td class="num">{{ p.compared }}</td><td class="num">{{ p.lost }}</td><td class="num">{{ p.trend }}</td>
 <td class="num">{{ p.worst }}</td></tr>
 {% endfor %}
 </tbody>
@@ -142,6 +144,8 @@ def render_trainer_report(
             "anchor": anchors[s.pilot],
             "sessions": s.sessions,
             "mean": _num(s.mean_score),
+            "compared": _num(s.common_score),
+            "lost": s.losses_of_control,
             "trend": "n/a" if s.trend_per_session is None else f"{s.trend_per_session:+.1f}",
             "worst": "n/a" if s.worst_pio_rating is None else s.worst_pio_rating,
         }
