@@ -61,3 +61,27 @@ def test_kp_carries_its_unit_in_the_report(tmp_path: Path, capsys: pytest.Captur
     assert paper is not None
     assert float(paper.group(1)) == pytest.approx(pilot["kp_deg_per_deg"], rel=1e-2)
     assert "Kp [/rad]" in html  # the window chart's axis
+
+
+def test_a_settled_replay_reads_no_amplitude_not_round_off() -> None:
+    """A corrector whose replay settled (1e-13 deg of round-off) is written under the floor the
+    simulation verdict uses, not as '7.7e-13 deg 0.85 rad/s'."""
+    from types import SimpleNamespace
+
+    from pio_inspect.commands._pio_summary import corrector_lines
+
+    run = SimpleNamespace(
+        name="command_gain",
+        diverged=False,
+        pio=False,
+        amplitude_deg=7.7e-13,
+        frequency_rad_s=0.85,
+        suppression_ratio=0.0,
+        tracking_error_ratio=1.1,
+        compensator=SimpleNamespace(label="stick gain x0.3"),
+        note="",
+    )
+    line = corrector_lines(SimpleNamespace(runs=[run], best="command_gain", best_reason="r"))[1]
+    assert "<0.001 deg" in line
+    assert "e-13" not in line
+    assert "0.85" not in line

@@ -506,6 +506,8 @@ def _row(item: BatchItem) -> dict[str, Any]:
     for k in SUMMARY_COLUMNS:
         if k not in row:
             row[k] = s.get(k)
+    if isinstance(row.get("duration_s"), float):
+        row["duration_s"] = round(row["duration_s"], 3)  # the log's own ms, not binary round-off
     row["timings_s"] = s.get("timings_s", {})
     row["peak_rss_mib"] = s.get("peak_rss_mib")
     return row

@@ -156,7 +156,7 @@ def detection_lines(result: AnalysisResult, clock: Clock | None = None) -> list[
         lines.append(f"PIO       cannot tell: {_output.terminal_safe(det.reason, 300)}")
     elif not det.episodes:
         lo, hi = det.band_rad_s or (math.nan, math.nan)
-        lines.append(f"PIO       none found ({lo:g}-{hi:.3g} rad/s examined)")
+        lines.append(f"PIO       none found ({lo:.3g}-{hi:.3g} rad/s examined)")
     else:
         lines.append(f"PIO       {len(det.episodes)} episode(s)")
         for e in det.episodes:
@@ -212,12 +212,17 @@ def corrector_lines(whatif: Any, where: str = "outside the episode") -> list[str
         "          correctors: replayed amplitude and frequency; suppression = amplitude with / "
         f"without; tracking = tracking error with / without ({where})"
     ]
+    from ..sim.verdict import AMPLITUDE_FLOOR_DEG
+
     width = max(len(r.name) for r in runs)
     for r in runs:
         state = "diverged" if r.diverged else ("PIO" if r.pio else "no PIO")
+        amp, freq = _num(r.amplitude_deg, ".2g"), _num(r.frequency_rad_s, ".2f")
+        if r.amplitude_deg < AMPLITUDE_FLOOR_DEG:  # the replay's round-off, not an oscillation
+            amp, freq = f"<{AMPLITUDE_FLOOR_DEG:g}", "-"
         lines.append(
-            f"            {r.name:<{width}}  {state:<8} {_num(r.amplitude_deg, '.2g'):>8} deg "
-            f"{_num(r.frequency_rad_s, '.2f'):>5} rad/s  suppression {_num(r.suppression_ratio, '.2f'):>5}  "
+            f"            {r.name:<{width}}  {state:<8} {amp:>8} deg "
+            f"{freq:>5} rad/s  suppression {_num(r.suppression_ratio, '.2f'):>5}  "
             f"tracking {_num(r.tracking_error_ratio, '.2f'):>5}  {safe(r.compensator.label, 120)}"
             f"{'; ' + safe(r.note, 160) if r.note else ''}"
         )
