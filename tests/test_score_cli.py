@@ -32,7 +32,9 @@ def test_score_json_history_and_report(
     db = tmp_path / "h.sqlite"
     out = tmp_path / "s.json"
     assert main(["score", str(calm), "--pilot", "Ann", "--db", str(db), "--json", str(out)]) == 0
-    assert "PIO rating" in capsys.readouterr().out  # the readable summary without --json -
+    text = capsys.readouterr().out
+    assert "PIO rating" in text  # the readable summary without --json -
+    assert f"history database: {db}\n" in text  # where the session went
     report = tmp_path / "t.html"
     args = ["score", str(wild), "--pilot", PAYLOAD, "--db", str(db), "--json", "-"]
     assert main([*args, "--report", str(report)]) == 0

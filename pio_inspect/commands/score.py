@@ -158,6 +158,9 @@ def run(args: argparse.Namespace) -> int:
         write_trainer_report(args.report, standings, by_pilot)
     if args.json != "-":
         sys.stdout.write(format_sessions(docs) + format_standings(standings))
+        where = Path(args.db) if args.db else default_db_path()
+        default = "" if args.db else " (the default; --db names another)"
+        sys.stdout.write(f"history database: {_output.terminal_safe(str(where), 200)}{default}\n")
     return status
 
 
