@@ -53,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
 
 def format_info(record: LogRecord) -> str:
     """The human-readable summary of ``info``."""
+    import numpy as np
+
     safe = _output.terminal_safe
     lines = [
         f"file      {safe(record.file, 300)}",
@@ -73,9 +75,11 @@ def format_info(record: LogRecord) -> str:
         width = max(14, *(len(safe(name, 40)) for name in record.signals))
         lines.append(f"{'signal':<{width}} {'samples':>8} {'rate Hz':>8}  {'unit':<6} source")
         for name, s in record.signals.items():
+            valid = int(np.count_nonzero(np.isfinite(s.values)))
+            invalid = "" if valid == s.samples else f" ({valid} of {s.samples} samples valid)"
             lines.append(
                 f"{safe(name, 40):<{width}} {s.samples:>8} {s.rate_hz:>8.1f}  {s.unit:<6} "
-                f"{safe(s.source, 80)}"
+                f"{safe(s.source, 80)}{invalid}"
             )
     else:
         lines.append("no canonical signals found (see the diagnostics; a --map file can name them)")

@@ -166,7 +166,16 @@ def detect_in_record(
     if stick_sig.unit == "1":
         stick = replace(stick, values=stick.values * cfg.stick_full_scale_rad)
     finite = stick.values[np.isfinite(stick.values)]
-    if finite.size < 4 or float(np.ptp(finite)) < 1e-3 * cfg.stick_full_scale_rad:
+    if finite.size < 4:
+        return DetectionResult(
+            supported=False,
+            reason=(
+                f"{stick_sig.name} holds {finite.size} valid sample(s) of {stick.values.size} in "
+                "the window (its values are missing or marked unused: no stick was recorded)"
+            ),
+            source_rate_hz=min(stick.rate_hz, att.rate_hz),
+        )
+    if float(np.ptp(finite)) < 1e-3 * cfg.stick_full_scale_rad:
         return DetectionResult(
             supported=False,
             reason=f"{stick_sig.name} never moves in the window (no pilot activity to examine)",
