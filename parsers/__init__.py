@@ -39,6 +39,7 @@ if TYPE_CHECKING:
         Signal,
     )
     from .sniff import detect_format
+    from .timed_text import TimedText, TimeMark, timed
 
 # before any reader imports numba (the modules above do not): parsers/_numba_cache.py
 use_user_cache_dir()
@@ -58,6 +59,9 @@ _LAZY: dict[str, str] = {
     "ChannelMap": "mapping",
     "load_channel_map": "mapping",
     "detect_format": "sniff",
+    "TimeMark": "timed_text",
+    "TimedText": "timed_text",
+    "timed": "timed_text",
 }
 
 
@@ -91,10 +95,13 @@ __all__ = [
     "Segment",
     "Signal",
     "StrictModeError",
+    "TimeMark",
+    "TimedText",
     "UnsupportedFormatError",
     "detect_format",
     "load_channel_map",
     "read_log",
+    "timed",
 ]
 
 #: Progress callback: (bytes done, bytes total).

@@ -22,6 +22,8 @@ from typing import TYPE_CHECKING, Literal, overload
 import numpy as np
 import numpy.typing as npt
 
+from .timed_text import TimedText
+
 if TYPE_CHECKING:
     import pandas as pd
 
@@ -132,14 +134,28 @@ class Diagnostic:
         1-based line of the first occurrence (CSV), where it applies.
     damage
         True when the input was damaged (the CLI then exits with status 3); False for notes.
+    timed
+        The message with its times as data, where it names times (``message`` is then its text
+        on t = 0 and may be left empty to be filled from it); the text output and the report show
+        it on the chosen clock. Not part of the JSON.
     """
 
     kind: DiagnosticKind
-    message: str
+    message: str = ""
     count: int = 1
     offset: int | None = None
     line: int | None = None
     damage: bool = True
+    timed: TimedText | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.timed is None:
+            return
+        plain = str(self.timed)
+        if not self.message:
+            object.__setattr__(self, "message", plain)
+        elif self.message != plain:
+            raise ValueError("a Diagnostic's message must be its timed text on t = 0")
 
     def to_dict(self) -> dict[str, object]:
         out: dict[str, object] = {"kind": self.kind, "message": self.message, "count": self.count}

@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-from parsers import Diagnostic, LogRecord, Signal
+from parsers import Diagnostic, LogRecord, Signal, TimedText, TimeMark, timed
 
 from .config import PCDConfig
 from .continuity import check_grid_span, continuous_window
@@ -274,7 +274,10 @@ class AnalysisResult:
         }
 
 
-def _note(message: str, kind: Literal["note", "no-signal"] = "note") -> Diagnostic:
+def _note(message: str | TimedText, kind: Literal["note", "no-signal"] = "note") -> Diagnostic:
+    """A note of the analysis (a :class:`TimedText` where it names times)."""
+    if isinstance(message, TimedText):
+        return Diagnostic(kind=kind, timed=message, count=1, damage=False)
     return Diagnostic(kind=kind, message=message, count=1, damage=False)
 
 
@@ -318,7 +321,7 @@ def _grid(
             min_duration_s=options.min_duration_s,
         )
     except GridError as exc:
-        notes.append(_note(f"{what}: no fit, {exc}."))
+        notes.append(_note(timed(f"{what}: no fit, ", exc.timed or str(exc), ".")))
         return None
     if grid.rate_hz < options.min_rate_hz:
         notes.append(
@@ -652,7 +655,7 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         notes.append(step_note)
         opts = replace(opts, start_s=window[0], end_s=window[1])
     if window[1] <= window[0]:
-        notes.append(_note(f"the analysis window {window[0]:.1f}-{window[1]:.1f} s is empty."))
+        notes.append(_note(timed("the analysis window ", TimeMark(*window), " is empty.")))
         return AnalysisResult(
             record.file,
             record.format,
@@ -702,7 +705,7 @@ def analyse_record(record: LogRecord, options: AnalyseOptions | None = None) -> 
         axis=opts.axis,
     )
     events = found.within(user_window[0], user_window[1])
-    notes.extend(_note(f"flight events: {n}") for n in events.notes)
+    notes.extend(_note(timed("flight events: ", n)) for n in events.notes)
     return AnalysisResult(
         file=record.file,
         format=record.format,

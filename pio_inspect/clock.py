@@ -4,7 +4,8 @@ Every time inside pio-inspect (and in its JSON) is measured from the log's first
 The log's own clock (the vehicle's boot clock, the recorder's log time) reads
 ``t + time_origin_s``; a user comparing with the log's messages or with another tool wants that
 one. :class:`Clock` formats a time the way the text and the report show it: ``82.7 s (log 94.1 s)``
-by default, ``94.1 s`` on the log's clock (``analyse --clock log``).
+by default, ``94.1 s`` on the log's clock (``analyse --clock log``); :meth:`Clock.text` shows a
+note's times the same way (a :class:`~parsers.timed_text.TimedText` keeps them as numbers).
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from typing import Literal
+
+from parsers.timed_text import TimedText, seconds_span_text, seconds_text
 
 __all__ = ["Clock", "ClockChoice"]
 
@@ -53,20 +56,25 @@ class Clock:
     def at(self, t_s: float, digits: int = 1) -> str:
         """One time: ``82.7 s (log 94.1 s)``, ``94.1 s`` on the log clock, ``82.7 s`` without one."""
         if not self.differs:
-            return f"{t_s:.{digits}f} s"
+            return seconds_text(t_s, digits)
         log = t_s + (self.origin_s or 0.0)
         if self.on_log:
-            return f"{log:.{digits}f} s"
-        return f"{t_s:.{digits}f} s (log {log:.{digits}f} s)"
+            return seconds_text(log, digits)
+        return f"{seconds_text(t_s, digits)} (log {seconds_text(log, digits)})"
 
     def span(self, a_s: float, b_s: float, digits: int = 1) -> str:
         """A stretch: ``82.7-90.1 s (log 94.1-101.5 s)``."""
         if not self.differs:
-            return f"{a_s:.{digits}f}-{b_s:.{digits}f} s"
+            return seconds_span_text(a_s, b_s, digits)
         o = self.origin_s or 0.0
         if self.on_log:
-            return f"{a_s + o:.{digits}f}-{b_s + o:.{digits}f} s"
-        return f"{a_s:.{digits}f}-{b_s:.{digits}f} s (log {a_s + o:.{digits}f}-{b_s + o:.{digits}f} s)"
+            return seconds_span_text(a_s + o, b_s + o, digits)
+        return f"{seconds_span_text(a_s, b_s, digits)} (log {seconds_span_text(a_s + o, b_s + o, digits)})"
+
+    def text(self, note: str | TimedText) -> str:
+        """A note as shown: a :class:`TimedText`'s times through :meth:`at` and :meth:`span`; a
+        plain string (a note that names no time) as it is."""
+        return note if isinstance(note, str) else note.render(self.at, self.span)
 
     def header(self) -> str:
         """A line saying which clock the times are on ("" when the log has no clock of its own)."""

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from parsers import Diagnostic, LogRecord
+from parsers import Diagnostic, LogRecord, TimeMark, timed
 from parsers.record import FloatArray
 
 from .errors import AnalysisError
@@ -88,18 +88,20 @@ def continuous_window(
     pieces = common_stretches(times, [CLOCK_STEP_S] * len(times))
     if pieces:
         start, end = max(pieces, key=lambda p: p[1] - p[0])
-        kept = f"the analysis covers the longest continuous stretch, {start:.1f}-{end:.1f} s"
+        kept = timed("the analysis covers the longest continuous stretch, ", TimeMark(start, end))
     else:
         start = end = window_s[0]
-        kept = "no stretch is continuous, so nothing is analysed"
+        kept = timed("no stretch is continuous, so nothing is analysed")
     count = max(counts)
     more = f", {count} steps over {CLOCK_STEP_S:.0f} s" if count > 1 else ""
     note = Diagnostic(
         kind="time-anomaly",
-        message=(
-            f"the log's clock jumps by {largest:.6g} s at {at:.1f} s ({present[k]}{more}): no stage "
-            f"resamples across a step over {CLOCK_STEP_S:.0f} s; {kept} (--start/--end picks "
-            "another)."
+        timed=timed(
+            f"the log's clock jumps by {largest:.6g} s at ",
+            TimeMark(at),
+            f" ({present[k]}{more}): no stage resamples across a step over {CLOCK_STEP_S:.0f} s; ",
+            kept,
+            " (--start/--end picks another).",
         ),
         count=count,
         damage=False,

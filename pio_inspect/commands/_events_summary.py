@@ -44,7 +44,7 @@ def verdict_lines(result: AnalysisResult, clock: Clock) -> list[str]:
         lines.append(f"{label}{kind.replace('_', ' ')}: {count}")
         for e in shown:
             lines.append(
-                f"            {clock.span(e.start_s, e.end_s)}  {e.severity}  {safe(e.text, 300)}"
+                f"            {clock.span(e.start_s, e.end_s)}  {e.severity}  {safe(clock.text(e.sentence), 300)}"
             )
         if len(evs) > len(shown):
             lines.append(

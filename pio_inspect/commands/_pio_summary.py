@@ -189,7 +189,7 @@ def detection_lines(result: AnalysisResult, clock: Clock | None = None) -> list[
         lines.append(f"          set aside {clock.span(r.start_s, r.end_s)}: {safe(r.reason, 300)}")
     if det.supported and det.reason:
         lines.append(f"          note: {_output.terminal_safe(det.reason, 300)}")
-    lines.extend(whatif_lines(result))
+    lines.extend(whatif_lines(result, clock))
     return lines
 
 
@@ -226,8 +226,12 @@ def corrector_lines(whatif: Any, where: str = "outside the episode") -> list[str
     return lines
 
 
-def whatif_lines(result: AnalysisResult) -> list[str]:
-    """The what-if's lines: the replay, the PCD's legacy lines, the correctors, the notes."""
+def whatif_lines(result: AnalysisResult, clock: Clock | None = None) -> list[str]:
+    """The what-if's lines: the replay (its times on ``clock``), the PCD's legacy lines, the
+    correctors, the notes."""
+    from ..clock import Clock
+
+    clock = clock or Clock()
     lines: list[str] = []
     w = result.whatif
     if w is None:
@@ -238,9 +242,10 @@ def whatif_lines(result: AnalysisResult) -> list[str]:
     if w is not None:
         p = w.pcd
         span = w.pilot_window_s or (math.nan, math.nan)
+        task = clock.text(w.task_timed or w.task)
         lines.append(
-            f"what-if   replayed pilot ({span[0]:.0f}-{span[1]:.0f} s) and "
-            f"vehicle on the {w.task}; PCD T1 {p.t1_s:g} s, T2 {p.t2_s:g} s, k {p.k:g} ({w.pcd_source})"
+            f"what-if   replayed pilot fitted on {clock.span(*span, 0)} and "
+            f"vehicle on the {task}; PCD T1 {p.t1_s:g} s, T2 {p.t2_s:g} s, k {p.k:g} ({w.pcd_source})"
         )
         ep = w.episode is not None
         if ep and w.episode is not None:

@@ -197,7 +197,7 @@ def format_analysis(result: AnalysisResult, clock: Clock | None = None) -> str:
         lines.append(
             f"          {p.confidence} confidence ({p.method}, ±{p.response_std_db:.1f} dB / "
             f"±{p.response_std_deg:.0f} deg over 0.5-5 rad/s); crossover {cross}, "
-            f"phase margin {_pm(p.phase_margin_deg)}; {p.window_s[0]:.1f}-{p.window_s[1]:.1f} s"
+            f"phase margin {_pm(p.phase_margin_deg)}; {clock.span(*p.window_s)}"
         )
         if result.pilot_windows:
             kps = ", ".join(f"{w.params.kp:.3g}" for w in result.pilot_windows[:12])
@@ -246,13 +246,13 @@ def format_analysis(result: AnalysisResult, clock: Clock | None = None) -> str:
             if parts:
                 lines.append(f"          autopilot {ev.source}: {', '.join(parts)} of samples")
     lines.extend(detection_lines(result, clock))
-    notes = _field_listings_folded(result)
+    notes = _field_listings_folded(result, clock)
     for label, fit_notes in (
         ("pilot model", p.notes if p is not None else ()),
         ("vehicle model", v.notes if v is not None else ()),
         ("rate saturation", sat.notes if sat is not None else ()),
     ):
-        notes.extend(f"{label}: {n}" for n in fit_notes)
+        notes.extend(f"{label}: {clock.text(n)}" for n in fit_notes)
     if notes:
         lines.append("")
         lines.append("notes:")
@@ -265,13 +265,15 @@ def format_analysis(result: AnalysisResult, clock: Clock | None = None) -> str:
 _MAX_LISTINGS = 6
 
 
-def _field_listings_folded(result: AnalysisResult) -> list[str]:
-    """The record's notes, with the channels' field listings folded into one line.
+def _field_listings_folded(result: AnalysisResult, clock: Clock | None = None) -> list[str]:
+    """The record's notes (their times on ``clock``, the result's own by default), with the
+    channels' field listings folded into one line.
 
     The listings help only where the axis's stick or attitude is missing (a --map is then needed);
     otherwise they are ``info``'s business, and a file with many channels would bury the other
     notes under them.
     """
+    clock = clock or result_clock(result)
     notes: list[str] = []
     listings: list[str] = []
     for d in result.diagnostics:
@@ -280,7 +282,7 @@ def _field_listings_folded(result: AnalysisResult) -> list[str]:
         if d.message.startswith("channel ") and " fields for --map as " in d.message:
             listings.append(d.message)
         else:
-            notes.append(d.message)
+            notes.append(clock.text(d.timed or d.message))
     wanted = ("stick_pitch", "pitch") if result.axis == "pitch" else ("stick_roll", "roll")
     missing = any(
         d.kind == "no-signal" and any(d.message.startswith(f"no {w} ") for w in wanted)

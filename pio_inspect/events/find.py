@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from parsers import LogRecord
+from parsers import LogRecord, TimedText, TimeMark, timed
 
 from ..identify.saturation import SaturationReport
 from .departure import (
@@ -41,7 +41,8 @@ class FlightEvents:
     events
         In order of :data:`~pio_inspect.events.model.EVENT_KINDS`, then time.
     notes
-        Signals the log lacks, defaults used, damage left out.
+        Signals the log lacks, defaults used, damage left out (a :class:`~parsers.TimedText`
+        where a note names times).
     angle_max_rad
         The attitude limit used. [rad]
     angle_max_source
@@ -51,7 +52,7 @@ class FlightEvents:
     """
 
     events: tuple[FlightEvent, ...]
-    notes: tuple[str, ...]
+    notes: tuple[str | TimedText, ...]
     angle_max_rad: float
     angle_max_source: str
     rate_envelope: RateEnvelope | None = None
@@ -90,23 +91,34 @@ class FlightEvents:
                 clipped += 1
                 ev = dict(e.evidence)
                 ev["clipped_from_s"] = [round(e.start_s, 3), round(e.end_s, 3)]
+                text = timed(
+                    e.sentence,
+                    " (clipped to the analysis window; the whole event spans ",
+                    TimeMark(e.start_s, e.end_s),
+                    ")",
+                )
                 e = replace(
                     e,
                     start_s=max(e.start_s, lo),
                     end_s=min(e.end_s, hi),
-                    text=f"{e.text} (clipped to the analysis window; the whole event spans "
-                    f"{e.start_s:.1f}-{e.end_s:.1f} s)",
+                    text=str(text),
                     evidence=ev,
+                    timed=text,
                 )
             kept.append(e)
         notes = list(self.notes)
         if left_out or clipped:
-            a = "the start" if start_s is None else f"{lo:.1f} s"
-            b = "the end" if end_s is None else f"{hi:.1f} s"
-            shown = f"{a} to {b}"
+            a = "the start" if start_s is None else TimeMark(lo)
+            b = "the end" if end_s is None else TimeMark(hi)
             notes.append(
-                f"{left_out} flight event(s) outside the analysis window {shown} left out, "
-                f"{clipped} clipped to it (--start/--end; without them the events cover the whole log)."
+                timed(
+                    f"{left_out} flight event(s) outside the analysis window ",
+                    a,
+                    " to ",
+                    b,
+                    f" left out, {clipped} clipped to it (--start/--end; without them the events "
+                    "cover the whole log).",
+                )
             )
         return replace(self, events=tuple(kept), notes=tuple(notes))
 

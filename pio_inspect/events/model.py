@@ -6,6 +6,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
+from parsers.timed_text import TimedText
+
 __all__ = ["EVENT_KINDS", "EventKind", "EventsConfig", "FlightEvent", "Severity"]
 
 EventKind = Literal["loss_of_control", "control_saturation", "attitude_tracking", "log_ends_in_flight"]
@@ -38,6 +40,9 @@ class FlightEvent:
     evidence
         The numbers behind it (degrees and microseconds at this edge, named so), the signals
         used (``"series"``) and the thresholds applied.
+    timed
+        ``text`` with its times as data, where it names times (``text`` is then its sentence on
+        t = 0); the text output and the report show it on the chosen clock. Not in the JSON.
     """
 
     kind: EventKind
@@ -46,6 +51,16 @@ class FlightEvent:
     severity: Severity
     text: str
     evidence: Evidence = field(default_factory=dict)
+    timed: TimedText | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.timed is not None and self.text != str(self.timed):
+            raise ValueError("a flight event's text must be its timed text on t = 0")
+
+    @property
+    def sentence(self) -> str | TimedText:
+        """The text as a note for :meth:`pio_inspect.clock.Clock.text` (timed where it can be)."""
+        return self.timed if self.timed is not None else self.text
 
     def to_dict(self) -> dict[str, object]:
         return {

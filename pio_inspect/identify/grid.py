@@ -14,14 +14,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from parsers import Signal
+from parsers import Signal, TimedText, TimeMark, timed
 from parsers.record import FloatArray
 
 __all__ = ["Grid", "GridError", "common_grid", "common_stretches", "stream_gaps"]
 
 
 class GridError(ValueError):
-    """The signals have no common stretch long enough to analyse (the message says why)."""
+    """The signals have no common stretch long enough to analyse (the message says why).
+
+    ``timed`` is the message with its times as data, where it names times (the message is then
+    its text on t = 0).
+    """
+
+    def __init__(self, message: str | TimedText) -> None:
+        super().__init__(str(message))
+        self.timed = message if isinstance(message, TimedText) else None
 
 
 @dataclass(frozen=True)
@@ -160,8 +168,11 @@ def common_grid(
     s, e = max(stretches, key=lambda p: p[1] - p[0])
     if e - s < min_duration_s:
         raise GridError(
-            f"the longest common stretch without gaps is {e - s:.1f} s ({s:.1f}-{e:.1f} s); "
-            f"at least {min_duration_s:.0f} s are needed"
+            timed(
+                f"the longest common stretch without gaps is {e - s:.1f} s (",
+                TimeMark(s, e),
+                f"); at least {min_duration_s:.0f} s are needed",
+            )
         )
     rates: dict[str, float] = {}
     for name, (t, _) in cleaned.items():

@@ -25,6 +25,7 @@ import numpy as np
 from scipy import optimize, signal
 
 from parsers.record import FloatArray
+from parsers.timed_text import TimedText
 
 from ..loop.pilot import Pilot
 from .lti import lstsq, residual_inflation, vaf
@@ -108,7 +109,8 @@ class PilotModelFit:
     crossover_rad_s, phase_margin_deg
         Open-loop crossover and phase margin with the fitted vehicle (None until known). [rad/s], [deg]
     notes
-        Caveats for the user.
+        Caveats for the user (a :class:`~parsers.TimedText` where a caveat names times; the JSON
+        carries its text on t = 0).
     """
 
     params: PilotParams
@@ -124,7 +126,7 @@ class PilotModelFit:
     sample_rate_hz: float = 0.0
     crossover_rad_s: float | None = None
     phase_margin_deg: float | None = None
-    notes: tuple[str, ...] = field(default=())
+    notes: tuple[str | TimedText, ...] = field(default=())
 
     def with_loop(self, crossover_rad_s: float | None, phase_margin_deg: float | None) -> PilotModelFit:
         """A copy with the open-loop crossover and phase margin filled in."""
@@ -150,7 +152,7 @@ class PilotModelFit:
             "covariance": [list(r) for r in self.covariance],
             "forcing_rad_s": list(self.forcing_rad_s),
             "sample_rate_hz": self.sample_rate_hz,
-            "notes": list(self.notes),
+            "notes": [str(n) for n in self.notes],
         }
 
 

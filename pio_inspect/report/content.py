@@ -166,10 +166,13 @@ def _replay_span_s(inp: ReportInput) -> tuple[float, float] | None:
 def _task_text(inp: ReportInput) -> str:
     """The what-if task as shown, the stretch it names on the report's clock.
 
-    ``"regulation reference 29-78 s (log 39-88 s) with the log's remnant"``: the task names its
-    stretch from t = 0 to the second; the replay's own start and end are used where its runs
+    ``"regulation reference 29-78 s (log 39-88 s) with the log's remnant"``. The typed analysis
+    keeps the stretch as data (``task_timed``). A task read back from a JSON document names its
+    stretch from t = 0 to the second; the replay's own start and end are used there where its runs
     are at hand (they round to the task's), so the log's clock is not off by a rounding.
     """
+    if inp.whatif is not None and inp.whatif.task_timed is not None:
+        return display_text(inp.clock.text(inp.whatif.task_timed), 160)
     task = inp.whatif.task if inp.whatif is not None else ""
     named = task_span(task)
     if named is None:
@@ -614,7 +617,7 @@ def _event_bands(inp: ReportInput) -> list[Band]:
     """Flight events and mode changes as marks on the time histories."""
     out: list[Band] = []
     for e in inp.flight_events or ():
-        label = f"{e.kind.replace('_', ' ')} ({e.severity}): {display_text(e.text, 160)}"
+        label = f"{e.kind.replace('_', ' ')} ({e.severity}): {display_text(inp.clock.text(e.sentence), 160)}"
         if e.kind == "loss_of_control":
             out.append(Band(e.start_s, e.end_s, "loss", label))
         elif e.kind == "control_saturation":
@@ -642,7 +645,7 @@ def _event_rows(inp: ReportInput) -> tuple[dict[str, str], ...] | None:
                 "kind": e.kind.replace("_", " "),
                 "severity": e.severity,
                 "time": inp.clock.span(e.start_s, e.end_s, 2),
-                "text": display_text(e.text, 300),
+                "text": display_text(inp.clock.text(e.sentence), 300),
                 "evidence": display_text(ev, 1200),
                 "tone": "bad" if e.severity == "fail" else "warn",
             }

@@ -159,6 +159,7 @@ def whatif_summary(prediction: Any) -> WhatIfSummary | None:
         suppression_ratio=_ratio(res.suppression_ratio),
         pcd_source=str(prediction.pcd_source),
         task=str(prediction.task),
+        task_timed=prediction.task_timed,
         notes=tuple(str(n) for n in prediction.notes),
         correctors=rows,
         best=res.best or "",
@@ -356,9 +357,11 @@ def report_input_from_analysis(
     pilot: PilotModelFit | None = result.pilot_model
     paper = None if pilot is None else result.kp_deg_per_deg(pilot.params.kp)
     events = result.flight_events
+    shown = clock or Clock(result.time_origin_s, result.time_origin_clock)
     return assemble_report_input(
         record,
-        messages=[d.message for d in result.diagnostics],
+        # the notes' times on the report's clock, like every other time in it
+        messages=[shown.text(d.timed or d.message) for d in result.diagnostics],
         produced=_PRODUCED,
         axis="roll" if result.axis == "roll" else "pitch",
         pilot=pilot,
@@ -379,7 +382,7 @@ def report_input_from_analysis(
         replay_log_start_s=None if prediction is None else prediction.log_start_s,
         flight_events=None if events is None else tuple(events.events),
         headline=headline,
-        clock=clock or Clock(result.time_origin_s, result.time_origin_clock),
+        clock=shown,
         tool_version=tool_version,
         kp_unit=result.kp_unit,
         kp_deg_per_deg=math.nan if paper is None else float(paper),

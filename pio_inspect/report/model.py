@@ -23,6 +23,7 @@ import numpy.typing as npt
 
 from parsers import LogRecord
 from parsers.record import FloatArray
+from parsers.timed_text import TimedText
 
 from ..clock import Clock
 from ..events.headline import Headline
@@ -193,6 +194,9 @@ class WhatIfSummary:
         Where the PCD's parameters came from (``"option"``, ``"optimiser"``, ``"paper"``) or "".
     task
         The replayed tracking task (``"log target"``, ``"step 1 deg"``) or "".
+    task_timed
+        The task with its stretch as data, where the typed analysis is at hand (None for a report
+        from a JSON document, whose task names its stretch on t = 0 only).
     notes
         The replay's caveats.
     correctors
@@ -213,6 +217,7 @@ class WhatIfSummary:
     task: str = ""
     notes: tuple[str, ...] = ()
     correctors: tuple[CorrectorRow, ...] = ()
+    task_timed: TimedText | None = None
     best: str = ""
     best_reason: str = ""
 

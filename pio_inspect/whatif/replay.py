@@ -63,12 +63,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
 
-from parsers import LogRecord
+from parsers import LogRecord, TimedText, TimeMark, timed
 from parsers.record import FloatArray
 
 from ..config import ActuatorConfig, InputConfig, ModelConfig, PCDConfig, PilotConfig, VehicleConfig
@@ -209,6 +209,9 @@ class WhatIfPrediction:
         The loop's unit (``"1"`` normalised, or ``"rad"``).
     task
         ``"log target <a>-<b> s"``, ``"regulation reference <a>-<b> s"`` or ``"step <a> deg"``.
+    task_timed
+        ``task`` with its stretch as data (``task`` is its text on t = 0), for the text output and
+        the report to show on their clock; not in the JSON.
     pilot_window_s
         The window of the pilot fit replayed (the episode, for a pilot pinned there). [s]
     result
@@ -239,6 +242,7 @@ class WhatIfPrediction:
     task: str = ""
     pilot_window_s: tuple[float, float] | None = None
     result: WhatIfResult | None = None
+    task_timed: TimedText | None = field(default=None, compare=False, repr=False)
     notes: tuple[str, ...] = ()
     pilot: PilotParams | None = None
     pilot_source: PilotSource = "fit"
@@ -588,10 +592,13 @@ def episode_pilot(
         window_s=span,
         notes=(
             *base.notes,
-            f"gain and delay pinned to the describing function measured in the episode at "
-            f"{w:.2f} rad/s: |Wp| {point.gain:.3g} ± {point.gain_std:.2g}, phase "
-            f"{point.phase_deg:.0f} ± {point.phase_std_deg:.1f} deg (lead-lag pair of the "
-            f"{base.window_s[0]:.0f}-{base.window_s[1]:.0f} s fit kept){gain_note}.",
+            timed(
+                f"gain and delay pinned to the describing function measured in the episode at "
+                f"{w:.2f} rad/s: |Wp| {point.gain:.3g} ± {point.gain_std:.2g}, phase "
+                f"{point.phase_deg:.0f} ± {point.phase_std_deg:.1f} deg (lead-lag pair of the ",
+                TimeMark(*base.window_s, digits=0),
+                f" fit kept){gain_note}.",
+            ),
         ),
     )
     if vehicle is not None:
@@ -735,7 +742,7 @@ def _replay_episode(
     stick_sign: float,
     forcing_rad_s: tuple[float, ...],
     stick_full_scale: float,
-) -> tuple[str, WhatIfResult, ReplayedEpisode, float, float] | None:
+) -> tuple[TimedText, WhatIfResult, ReplayedEpisode, float, float] | None:
     """Re-fly the worst episode with the log's remnant (module docstring), or None.
 
     Returns the task, the runs, the replayed episode, the remnant's standard deviation and the log
@@ -801,7 +808,7 @@ def _replay_episode(
         with_pcd_frequency_rad_s=None if pcd_run is None else pcd_run.frequency_rad_s,
     )
     kind = "regulation reference" if flown.regulation else "log target"
-    task = f"{kind} {t[0]:.0f}-{t[-1]:.0f} s with the log's remnant"
+    task = timed(f"{kind} ", TimeMark(float(t[0]), float(t[-1]), 0), " with the log's remnant")
     # the episode was observed: the replay flies it (its reproduction is checked by the caller)
     best, why = choose_best(runs, bool(without.verdict.pio) or math.isfinite(a0))
     result = WhatIfResult(
@@ -827,7 +834,7 @@ def _config(loop: _Loop, p: PilotParams, duration_s: float) -> ModelConfig:
 
 def _task(
     record: LogRecord, target_name: str, window_s: tuple[float, float], episodes: tuple[Episode, ...]
-) -> tuple[str, dict[str, Any], float | None]:
+) -> tuple[TimedText, dict[str, Any], float | None]:
     """The replay from rest, without remnant: the log's target (from ``_LEAD_IN_S`` before the
     worst episode to its end; the whole window without episodes), else a step as large as the
     worst episode (1 deg without episodes). The third item is the log time of the replay's start
@@ -845,11 +852,12 @@ def _task(
         if np.count_nonzero(ok) >= 10 and float(np.ptp(v[ok])) > 1e-4 and t[-1] - t[0] >= 10.0:
             grid = np.arange(0.0, t[-1] - t[0], _DT_S)
             series = np.interp(grid + t[0], t[ok], v[ok])
-            return f"log target {a:.0f}-{b:.0f} s", {"target_rad": series - series[0]}, float(t[0])
+            task = timed("log target ", TimeMark(a, b, 0))
+            return task, {"target_rad": series - series[0]}, float(t[0])
     amp_deg = max((e.overall_amplitude_deg for e in episodes), default=1.0)
     amp_deg = min(max(amp_deg, 0.5), 20.0)
     step = {"target_rad": np.full(round(_STEP_DURATION_S / _DT_S) + 1, math.radians(amp_deg))}
-    return f"step {amp_deg:.2g} deg", step, None
+    return timed(f"step {amp_deg:.2g} deg"), step, None
 
 
 def predict_whatif(
@@ -980,7 +988,8 @@ def predict_whatif(
         pcd_source=pcd_source,
         rate_limit_per_s=loop.actuator.rate_limit_rad_s,
         loop_unit=loop.unit,
-        task=task,
+        task=str(task),
+        task_timed=task,
         pilot_window_s=pilot.window_s,
         result=result,
         notes=tuple(notes),
