@@ -140,8 +140,11 @@ def check_grid_span(
     if points <= max(GRID_POINTS_PER_SAMPLE * samples, GRID_FLOOR_POINTS):
         return
     raise AnalysisError(
-        f"{record.file}: {samples} samples spread over {window_s[1] - window_s[0]:.6g} s "
-        f"({window_s[0]:.1f}-{window_s[1]:.1f} s) would need a grid of {points:.3g} points at "
-        f"{rate_hz:g} Hz, more than {GRID_POINTS_PER_SAMPLE} per sample: the log's clock looks "
-        "damaged; pick a stretch with --start/--end. Nothing was analysed."
+        timed(
+            f"{record.file}: {samples} samples spread over {window_s[1] - window_s[0]:.6g} s (",
+            TimeMark(*window_s),
+            f") would need a grid of {points:.3g} points at {rate_hz:g} Hz, more than "
+            f"{GRID_POINTS_PER_SAMPLE} per sample: the log's clock looks damaged; pick a stretch "
+            "with --start/--end. Nothing was analysed.",
+        )
     )

@@ -12,6 +12,8 @@ both families and prints one line, ``pio-inspect: error: <file: what, where, wha
 
 from __future__ import annotations
 
+from parsers.timed_text import TimedText
+
 __all__ = ["AnalysisError", "ConfigError", "PioInspectError"]
 
 
@@ -41,4 +43,16 @@ class ConfigError(PioInspectError):
 
 
 class AnalysisError(PioInspectError):
-    """The data cannot support the requested analysis."""
+    """The data cannot support the requested analysis.
+
+    Parameters
+    ----------
+    message
+        What is wrong and what to do; a :class:`~parsers.TimedText` where it names times (its
+        text on t = 0 is the message, ``timed`` keeps the times for a command to show on the
+        user's clock).
+    """
+
+    def __init__(self, message: str | TimedText = "") -> None:
+        super().__init__(str(message))
+        self.timed = message if isinstance(message, TimedText) else None

@@ -126,10 +126,21 @@ def run(args: argparse.Namespace) -> int:
         from parsers import load_channel_map
 
         options = replace(options, angles_given=load_channel_map(args.map).angles_given)
-    result = analyse(record, options)
+    from ..clock import Clock
+    from ..errors import AnalysisError
+
+    choice = "log" if getattr(args, "clock", "record") == "log" else "record"
+    try:
+        result = analyse(record, options)
+    except AnalysisError as exc:
+        if exc.timed is None:
+            raise
+        # a refusal that names times says them on the user's clock, like the text
+        shown = Clock(record.time_origin_s, record.time_origin_clock, choice)
+        raise AnalysisError(shown.text(exc.timed)) from exc
     if args.json:
         _output.write_json(result.to_dict(), args.json)
-    clock = result_clock(result, getattr(args, "clock", "record"))
+    clock = result_clock(result, choice)
     if getattr(args, "report", None):
         write_report(record, result, args.report, clock=clock)
     if args.json != "-":
