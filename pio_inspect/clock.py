@@ -69,7 +69,8 @@ class Clock:
         o = self.origin_s or 0.0
         if self.on_log:
             return seconds_span_text(a_s + o, b_s + o, digits)
-        return f"{seconds_span_text(a_s, b_s, digits)} (log {seconds_span_text(a_s + o, b_s + o, digits)})"
+        log = seconds_span_text(a_s + o, b_s + o, digits)
+        return f"{seconds_span_text(a_s, b_s, digits)} (log {log})"
 
     def text(self, note: str | TimedText) -> str:
         """A note as shown: a :class:`TimedText`'s times through :meth:`at` and :meth:`span`; a

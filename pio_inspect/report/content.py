@@ -617,7 +617,8 @@ def _event_bands(inp: ReportInput) -> list[Band]:
     """Flight events and mode changes as marks on the time histories."""
     out: list[Band] = []
     for e in inp.flight_events or ():
-        label = f"{e.kind.replace('_', ' ')} ({e.severity}): {display_text(inp.clock.text(e.sentence), 160)}"
+        text = display_text(inp.clock.text(e.sentence), 160)
+        label = f"{e.kind.replace('_', ' ')} ({e.severity}): {text}"
         if e.kind == "loss_of_control":
             out.append(Band(e.start_s, e.end_s, "loss", label))
         elif e.kind == "control_saturation":
