@@ -144,6 +144,13 @@ def jump_runs(
     }
 
 
+def _spans(events: list[dict[str, Any]]) -> list[tuple[float, float]]:
+    return [
+        (float(e["evidence"]["clipped_from_s"][0]), float(e["evidence"]["clipped_from_s"][1]))
+        for e in events
+    ]
+
+
 def _jump_times(jumped_csv: tuple[Path, int]) -> tuple[float, float, float]:
     """(the last time before the jump, the kept stretch's start and end), from t = 0. [s]"""
     rows = pd.read_csv(jumped_csv[0])
@@ -300,6 +307,34 @@ def test_real_bin_grid_note_on_the_log_clock(tmp_path: Path) -> None:
         assert f"({a + o:.1f}-{b + o:.1f} s)" in run["text"]
         assert any(f"({a + o:.1f}-{b + o:.1f} s)" in n for n in _report_notes(run["page"]))
     assert not any(f"({a:.1f}-{b:.1f} s)" in run["text"] for a, b in spans)  # companion
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not (REAL / "ardupilot-bin" / "log171.bin").exists(), reason="real logs absent")
+def test_real_bin_clipped_events_on_the_log_clock(tmp_path: Path) -> None:
+    """log171.bin (boot clock 11.459 s at t = 0) cut to 100-230 s: three events clipped."""
+    log = str(REAL / "ardupilot-bin" / "log171.bin")
+    run = _analyse(tmp_path, log, "--start", "100", "--end", "230", "--no-whatif", "--clock", "log")
+    doc = run["json"]
+    o = float(doc["time_origin_s"])
+    assert o == pytest.approx(11.459, abs=1e-3)
+    clipped = [e for e in doc["flight_events"] if "clipped_from_s" in e["evidence"]]
+    assert len(clipped) == 3
+    page = _page_text(run["page"])
+    on_log = {f"the whole event spans {a + o:.1f}-{b + o:.1f} s)" for a, b in _spans(clipped)}
+    on_t0 = {f"the whole event spans {a:.1f}-{b:.1f} s)" for a, b in _spans(clipped)}
+    for e in clipped:  # the JSON keeps t = 0
+        assert any(e["text"].endswith(w) for w in on_t0)
+    # every clipped event the text lists in full (a long text is cut to the line's width, the
+    # summary lists eight a kind) ends with its whole span on the log's clock, beside its own span
+    # on that clock (the old line mixed the two: "239.1-241.5 s ... spans 227.7-231.5 s")
+    listed = [ln for ln in run["text"].splitlines() if "the whole event spans" in ln]
+    assert listed
+    for ln in listed:
+        assert any(ln.endswith(w) for w in on_log), ln
+    assert any(w in page for w in on_log)  # the report's table cuts a text at 300 characters
+    assert not any(w in run["text"] or w in page for w in on_t0)
+    assert f"outside the analysis window {100 + o:.1f} s to {230 + o:.1f} s left out" in run["text"]
 
 
 # ----------------------------------------------------------------------------- a refusal
