@@ -256,7 +256,7 @@ def test_tlog_notes_on_the_log_clock(tlog_runs: dict[str, dict[str, Any]]) -> No
     w0, w1 = doc["whatif"]["pilot_window_s"]
     start = float(doc["whatif"]["log_start_s"])
     line = next(ln for ln in text.splitlines() if ln.startswith("what-if   "))
-    assert f"replayed pilot fitted on {w0 + o:.0f}-{w1 + o:.0f} s and" in line
+    assert f"replayed pilot ({w0 + o:.0f}-{w1 + o:.0f} s) and" in line
     assert f"reference {start + o:.0f}-" in line
     assert f"reference {start:.0f}-" not in line
     # the report's event table and notes
@@ -276,6 +276,9 @@ def test_tlog_notes_on_the_record_clock(tlog_runs: dict[str, dict[str, Any]]) ->
     assert f"window 30.0 s (log {30 + o:.1f} s) to 119.5 s (log {119.5 + o:.1f} s) left out" in text
     p0, p1 = doc["pilot_model"]["window_s"]
     assert f"; {p0:.1f}-{p1:.1f} s (log {p0 + o:.1f}-{p1 + o:.1f} s)\n" in text
+    w0, w1 = doc["whatif"]["pilot_window_s"]
+    line = next(ln for ln in text.splitlines() if ln.startswith("what-if   "))
+    assert f"replayed pilot ({w0:.0f}-{w1:.0f} s (log {w0 + o:.0f}-{w1 + o:.0f} s)) and" in line
     notes = _report_notes(tlog_runs["record"]["page"])
     assert any(f"window 30.0 s (log {30 + o:.1f} s) to 119.5 s" in n for n in notes), notes
 

@@ -244,7 +244,7 @@ def whatif_lines(result: AnalysisResult, clock: Clock | None = None) -> list[str
         span = w.pilot_window_s or (math.nan, math.nan)
         task = clock.text(w.task_timed or w.task)
         lines.append(
-            f"what-if   replayed pilot fitted on {clock.span(*span, 0)} and "
+            f"what-if   replayed pilot ({clock.span(*span, 0)}) and "
             f"vehicle on the {task}; PCD T1 {p.t1_s:g} s, T2 {p.t2_s:g} s, k {p.k:g} ({w.pcd_source})"
         )
         ep = w.episode is not None
