@@ -126,17 +126,18 @@ def run(args: argparse.Namespace) -> int:
         from parsers import load_channel_map
 
         options = replace(options, angles_given=load_channel_map(args.map).angles_given)
-    from ..clock import Clock
+    from ..clock import Clock, ClockChoice
     from ..errors import AnalysisError
 
-    choice = "log" if getattr(args, "clock", "record") == "log" else "record"
+    choice = getattr(args, "clock", "record")
     try:
         result = analyse(record, options)
     except AnalysisError as exc:
         if exc.timed is None:
             raise
         # a refusal that names times says them on the user's clock, like the text
-        shown = Clock(record.time_origin_s, record.time_origin_clock, choice)
+        on: ClockChoice = "log" if choice == "log" else "record"
+        shown = Clock(record.time_origin_s, record.time_origin_clock, on)
         raise AnalysisError(shown.text(exc.timed)) from exc
     if args.json:
         _output.write_json(result.to_dict(), args.json)
