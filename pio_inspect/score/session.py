@@ -72,12 +72,13 @@ def cap_by_rating(score: float, rating: int | None) -> tuple[float, str]:
 def cap_by_loss_of_control(score: float, lost_at_s: float | None, when: str = "") -> tuple[float, str]:
     """The composite held under :data:`LOSS_OF_CONTROL_CAP` when control was lost, and why.
 
-    ``when`` is the loss's time as the text shows it (``"227.6 s (log 239.1 s)"``).
+    ``when`` is the loss's time as the text shows it (``"227.6 s (log 239.1 s)"``, the session's
+    :class:`~pio_inspect.clock.Clock`; from t = 0 where not given).
     """
     if lost_at_s is None or not math.isfinite(score) or score <= LOSS_OF_CONTROL_CAP:
         return score, ""
     return LOSS_OF_CONTROL_CAP, (
-        f"capped at {LOSS_OF_CONTROL_CAP:.0f}: control was lost at {when or f'{lost_at_s:.1f} s'} (the "
+        f"capped at {LOSS_OF_CONTROL_CAP:.0f}: control was lost at {when or Clock().at(lost_at_s)} (the "
         f"loss_of_control flight event); the sub-scores' weighted mean was {score:.1f}"
     )
 
