@@ -6,10 +6,12 @@ the events' window note, the what-if's pilot window and task) keeps the time as 
 the JSON keeps its text on t = 0 whatever the clock.
 
 The expected numbers are the logs' own: a CSV whose time column starts at 500 s (so the log's
-clock is the column, t = 0 its first row) and jumps by 1e6 s at its middle row, and the sample
-tlog, whose boot clock is 10 s at its first ATTITUDE. The companion assertions (no t = 0 time
-left in the log-clock text) fail on the code before this change, which formatted these notes with
-bare seconds from t = 0.
+clock is the column, t = 0 its first row) and jumps by 1e6 s at its middle row; the sample tlog,
+whose boot clock is 10 s at its first ATTITUDE; the real DataFlash logs log171.bin (11.459 s) and
+test.BIN; and a CSV of bursts whose span no grid can hold (the refusal). The companion assertions
+(no t = 0 time left in the log-clock text) fail on the code before this change, which formatted
+these notes with bare seconds from t = 0: seven of these tests fail there, the JSON ones pass on
+both.
 """
 
 from __future__ import annotations
