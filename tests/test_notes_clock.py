@@ -251,10 +251,8 @@ def test_tlog_notes_on_the_log_clock(tlog_runs: dict[str, dict[str, Any]]) -> No
     assert f"outside the analysis window {30 + o:.1f} s to {119.5 + o:.1f} s left out" in text
     # the pilot fit's window and the what-if's pilot window and task
     p0, p1 = doc["pilot_model"]["window_s"]
-    assert (
-        f"phase margin {doc['pilot_model']['phase_margin_deg']:.0f} deg; {p0 + o:.1f}-{p1 + o:.1f} s\n"
-        in text
-    )
+    fit = next(ln for ln in text.splitlines() if " confidence (" in ln)
+    assert fit.endswith(f"; {p0 + o:.1f}-{p1 + o:.1f} s")
     w0, w1 = doc["whatif"]["pilot_window_s"]
     start = float(doc["whatif"]["log_start_s"])
     line = next(ln for ln in text.splitlines() if ln.startswith("what-if   "))
@@ -277,7 +275,8 @@ def test_tlog_notes_on_the_record_clock(tlog_runs: dict[str, dict[str, Any]]) ->
     assert f"the whole event spans {a:.1f}-{b:.1f} s (log {a + o:.1f}-{b + o:.1f} s))" in text
     assert f"window 30.0 s (log {30 + o:.1f} s) to 119.5 s (log {119.5 + o:.1f} s) left out" in text
     p0, p1 = doc["pilot_model"]["window_s"]
-    assert f"; {p0:.1f}-{p1:.1f} s (log {p0 + o:.1f}-{p1 + o:.1f} s)\n" in text
+    fit = next(ln for ln in text.splitlines() if " confidence (" in ln)
+    assert fit.endswith(f"; {p0:.1f}-{p1:.1f} s (log {p0 + o:.1f}-{p1 + o:.1f} s)")
     w0, w1 = doc["whatif"]["pilot_window_s"]
     line = next(ln for ln in text.splitlines() if ln.startswith("what-if   "))
     assert f"replayed pilot ({w0:.0f}-{w1:.0f} s (log {w0 + o:.0f}-{w1 + o:.0f} s)) and" in line
