@@ -17,6 +17,9 @@ from parsers import LogRecord, Signal
 
 from ..clock import Clock
 from ..detect.episodes import category_text
+from ..detect.modes import mode_qualifier
+from ..events.model import EVENT_KINDS
+from ..hq.identified import identified_criteria
 from ..identify.pilot import PilotModelFit
 from .derive import (
     bandwidth_chart,
@@ -24,7 +27,6 @@ from .derive import (
     default_omega,
     nyquist_curves,
     pilot_fit,
-    pio_criteria,
 )
 from .model import ReportInput, Section, WhatIfSummary, kp_unit_text, task_span
 from .safety import display_text
@@ -114,6 +116,10 @@ class ReportContent:
     flight_events_main: tuple[dict[str, str], ...] = ()
     flight_events_counts: str = ""
     flight_events_more: int = 0
+    #: What was found where no event was (``"No flight event found: no loss of control."``).
+    flight_events_none: str = ""
+    #: The kinds not looked for and why (``"Not examined: attitude tracking (no attitude)."``).
+    flight_events_not_examined: str = ""
     time_history_count: int = 4
     clock_note: str = ""
     #: The log's clock at t = 0 where the charts run from t = 0 and the log's clock differs
@@ -125,6 +131,24 @@ def _num(v: float, fmt: str = ".2f", unit: str = "") -> str:
     if v is None or not math.isfinite(v):
         return "n/a"
     return f"{v:{fmt}}{unit}"
+
+
+def _num_std(v: float, s: float, fmt: str, sfmt: str, unit: str = "") -> str:
+    """``"1.43 ± 0.18 /rad"``: a fitted value with its standard deviation as the text output gives
+    it (the ± left out where the fit gave none)."""
+    if v is None or not math.isfinite(v):
+        return "n/a"
+    pm = f" ± {s:{sfmt}}" if s is not None and math.isfinite(s) else ""
+    return f"{v:{fmt}}{pm}{unit}"
+
+
+def _response_std(fit: PilotModelFit) -> str:
+    """``"; the fitted response within ±1.1 dB / ±43° over 0.5-5 rad/s"`` (one sigma, the largest
+    over that band), "" where the fit gave none."""
+    db, deg = fit.response_std_db, fit.response_std_deg
+    if not (math.isfinite(db) and math.isfinite(deg)):
+        return ""
+    return f"; the fitted response within ±{db:.1f} dB / ±{deg:.0f}° over 0.5-5 rad/s"
 
 
 def _kp_unit(inp: ReportInput) -> str:
@@ -190,6 +214,10 @@ def _verdict(inp: ReportInput) -> tuple[str, str]:
     if loc and inp.headline is not None:
         return (f"Loss of control: {display_text(inp.headline.text, 300)}.", "bad")
     verdict, tone = _pio_verdict(inp)
+    if inp.flight_events_not_examined and not inp.flight_events and not _events_none(inp):
+        # no kind of event could be looked for: say so, never "no flight event"
+        unexamined = _events_not_examined(inp).replace("Not examined", "not examined", 1)
+        return (f"{verdict} Flight events {unexamined}", "unknown" if tone == "good" else tone)
     if tone == "good" and inp.headline is not None and inp.headline.level == "warn":
         return (f"{verdict} Flight events: {display_text(inp.headline.text, 300)}.", "unknown")
     return verdict, tone
@@ -202,8 +230,9 @@ def _pio_verdict(inp: ReportInput) -> tuple[str, str]:
         return (f"No PIO verdict: detection is not available ({inp.reason('episodes')}).", "unknown")
     if not inp.episodes:
         return (f"No pilot-induced oscillation found in {span}.", "good")
-    worst = max(inp.episodes, key=lambda e: e.amplitude_rad)
-    n = len(inp.episodes)
+    in_loop = [e for e in inp.episodes if not mode_qualifier(e.mode or None, inp.axis)]
+    worst = max(in_loop or inp.episodes, key=lambda e: e.amplitude_rad)
+    n = len(in_loop or inp.episodes)
     what = "1 episode" if n == 1 else f"{n} episodes"
     sev = f"{display_text(worst.severity, 20)} " if worst.severity else ""
     cat = f", Category {display_text(worst.category, 8)}" if worst.category else ""
@@ -217,6 +246,24 @@ def _pio_verdict(inp: ReportInput) -> tuple[str, str]:
     if worst.notes:
         in_mode = f" in {display_text(worst.mode, 24)}" if worst.mode else ""
         caveat = f"; flown{in_mode}, with a caveat below: it may not be pilot-induced"
+    others = len(inp.episodes) - len(in_loop)
+    if in_loop and others:
+        caveat += (
+            f"; also {others} oscillation{'s' if others != 1 else ''} in a mode where the pilot "
+            "may not be in the loop"
+        )
+    if not in_loop:
+        # every episode in a mode where the stick does not command the attitude: an
+        # oscillation, not a PIO for certain (the mode's caveat is the headline's, in short)
+        q = display_text(mode_qualifier(worst.mode or None, inp.axis), 120)
+        return (
+            f"Oscillation in {q}: {what} in {span}{where}: {sev}oscillation from "
+            f"{inp.clock.at(worst.start_s, 0)} to {inp.clock.at(worst.end_s, 0)} at "
+            f"{_num(worst.frequency_rad_s, '.1f')} rad/s "
+            f"({_num(worst.frequency_rad_s / (2 * math.pi), '.2f')} Hz), "
+            f"±{_num(worst.amplitude_rad * DEG, '.1f')}° in {inp.axis}{sat}{cat}; see its caveat below.",
+            "unknown",
+        )
     return (
         f"Pilot-induced oscillation: {what} in {span}{where}: {sev}oscillation from "
         f"{inp.clock.at(worst.start_s, 0)} to {inp.clock.at(worst.end_s, 0)} at "
@@ -263,7 +310,7 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
     if fit is None:
         out.append(Finding("pilot_model", "Pilot model", "", missing=inp.reason("pilot_model")))
     else:
-        p, conf, unit = fit.params, fit.confidence, _kp_unit(inp)
+        p, sd, conf, unit = fit.params, fit.std, fit.confidence, _kp_unit(inp)
         wc = math.nan if fit.crossover_rad_s is None else fit.crossover_rad_s
         pm_deg = math.nan if fit.phase_margin_deg is None else fit.phase_margin_deg
         window = fit.window_s
@@ -271,7 +318,8 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
             Finding(
                 "pilot_model",
                 "Pilot model",
-                f"Fit confidence {display_text(conf, 20)} (VAF {_pct(fit.vaf)}). "
+                f"Fit confidence {display_text(conf, 20)} (VAF {_pct(fit.vaf)}{_response_std(fit)}; "
+                "± below is one standard deviation). "
                 + (
                     f"The pilot-vehicle loop crosses over at {_num(wc, '.2f')} rad/s "
                     f"with a phase margin of {_num(pm_deg, '.0f')}°"
@@ -282,7 +330,7 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
                 )
                 + " Model Kp (TL s+1)/(TI s+1) e^-τs:",
                 rows=(
-                    ("Kp", _num(p.kp, ".3g", f" {unit}" if unit else "")),
+                    ("Kp", _num_std(p.kp, sd.kp, ".3g", ".2g", f" {unit}" if unit else "")),
                     *(
                         (
                             (
@@ -295,7 +343,7 @@ def _findings(inp: ReportInput) -> tuple[Finding, ...]:
                     ),
                     ("TL", _num(p.tl_s, ".3f", " s")),
                     ("TI", _num(p.ti_s, ".3f", " s")),
-                    ("τ (delay)", _num(p.tau_s, ".3f", " s")),
+                    ("τ (delay)", _num_std(p.tau_s, sd.tau_s, ".3f", ".3f", " s")),
                     ("VAF", _pct(fit.vaf)),
                     (
                         "fit window",
@@ -686,6 +734,39 @@ def _event_counts(inp: ReportInput) -> str:
     return ("Flight events: " + ", ".join(parts) + ".") if parts else ""
 
 
+def _events_not_examined(inp: ReportInput) -> str:
+    """``Not examined: attitude tracking (no attitude); ...`` ("" when every kind was looked for).
+
+    Every kind for one reason (an empty window) is said once; a report whose input does not say
+    (a document without ``flight_events_not_examined``) and has no search says that."""
+    skipped = inp.flight_events_not_examined
+    reasons = {w for _, w in skipped}
+    if {k for k, _ in skipped} == set(EVENT_KINDS) and len(reasons) == 1:
+        return f"Not examined: {display_text(reasons.pop(), 200)}."
+    if inp.flight_events is None and not skipped:
+        return "Not examined: the analysis did not search for flight events."
+    parts = [
+        f"{display_text(k.replace('_', ' '), 30)} ({display_text(w, 120)})"
+        for k, w in inp.flight_events_not_examined
+    ]
+    return ("Not examined: " + "; ".join(parts) + ".") if parts else ""
+
+
+def _events_none(inp: ReportInput) -> str:
+    """The sentence where no event was found: the kinds looked for only ("" when none was)."""
+    skipped = {k for k, _ in inp.flight_events_not_examined}
+    looked = [k for k in EVENT_KINDS if k not in skipped]
+    if not looked or inp.flight_events is None:
+        return ""
+    names = {
+        "loss_of_control": "no loss of control",
+        "control_saturation": "no control saturation",
+        "attitude_tracking": "no attitude tracking failure",
+        "log_ends_in_flight": "the log does not end in flight",
+    }
+    return "No flight event found: " + ", ".join(names[k] for k in looked) + "."
+
+
 def _evidence_value(v: object) -> str:
     if isinstance(v, list):
         return ", ".join(str(x) for x in v) or "none"
@@ -1020,6 +1101,8 @@ def build_content(inp: ReportInput) -> ReportContent:
         flight_events=_event_rows(inp),
         flight_events_main=_main_event_rows(inp),
         flight_events_counts=_event_counts(inp),
+        flight_events_none=_events_none(inp),
+        flight_events_not_examined=_events_not_examined(inp),
         flight_events_more=max(len(inp.flight_events or ()) - MAX_EVENTS, 0),
         time_history_count=sum(1 for ch in evidence.charts if ch.key.startswith("th-")),
         clock_note=display_text(inp.clock.header(), 300),
@@ -1032,35 +1115,21 @@ def _criteria_finding(inp: ReportInput) -> Finding:
     key, heading = "pio_criteria", "PIO-prediction criteria (identified vehicle)"
     if inp.vehicle_model is None:
         return Finding(key, heading, "", missing=inp.reason("bandwidth"))
-    c = pio_criteria(inp.vehicle_model, inp.airspeed_m_s)
-    ns, sg, cap = c.neal_smith, c.smith_geddes, c.cap
-
-    def level(v: int | None) -> str:
-        return "not judged" if v is None else f"Level {v}"
-
-    if ns.applicable and ns.compensation_deg is not None and ns.resonance_peak_db is not None:
-        ns_text = (
-            f"pilot compensation {ns.compensation_deg:+.0f}°, resonance peak "
-            f"{ns.resonance_peak_db:.1f} dB at {ns.bandwidth_rad_s:g} rad/s bandwidth: {level(ns.level)}"
+    judged = identified_criteria(inp.vehicle_model, inp.airspeed_m_s)
+    rows = tuple((name, display_text(text, 240)) for name, text in judged.rows())
+    prone = judged.prone
+    if judged.indicative:
+        return Finding(
+            key,
+            heading,
+            f"Indicative only: {display_text(judged.caveat, 400)}. What the vehicle model alone "
+            "would predict for a pilot tracking pitch attitude tightly"
+            + (" (PIO-prone by these criteria, on this model)." if prone else ".")
+            + " The Level boundaries are from a secondary source and not yet checked against the "
+            "published figures (UNVERIFIED).",
+            rows=rows,
+            tone="warn",
         )
-    else:
-        ns_text = display_text(ns.reason, 200)
-    sg_text = (
-        f"phase {sg.phase_deg:.0f}° at {sg.criterion_frequency_rad_s:.2f} rad/s: "
-        + ("attitude PIO predicted" if sg.attitude_pio else "no attitude PIO predicted")
-        + f", {level(sg.level)}; phase parameter "
-        + (
-            f"{sg.phase_parameter_deg:.0f}°"
-            if sg.phase_parameter_deg is not None
-            else display_text(sg.phase_parameter_reason, 120)
-        )
-    )
-    cap_text = (
-        f"CAP {cap.cap:.2f} at {cap.airspeed_m_s or math.nan:.0f} m/s: {level(cap.level)}"
-        if cap.applicable and cap.cap is not None
-        else display_text(cap.reason, 200)
-    )
-    prone = sg.attitude_pio or ns.level == 3
     return Finding(
         key,
         heading,
@@ -1069,6 +1138,6 @@ def _criteria_finding(inp: ReportInput) -> Finding:
         + " The Level boundaries are from a secondary source and not yet checked against the "
         "published figures (UNVERIFIED); the figures themselves are computed exactly "
         "(docs/pio-criteria.md).",
-        rows=(("Neal-Smith", ns_text), ("Smith-Geddes", sg_text), ("CAP", cap_text)),
+        rows=rows,
         tone="bad" if prone else "neutral",
     )
