@@ -25,6 +25,7 @@ import numpy as np
 from scipy import optimize, signal
 
 from parsers.record import FloatArray
+from parsers.timed_text import TimedText
 
 from ..loop.pilot import Pilot
 from .lti import lstsq, residual_inflation, vaf
@@ -110,7 +111,8 @@ class PilotModelFit:
     crossover_rad_s, phase_margin_deg
         Open-loop crossover and phase margin with the fitted vehicle (None until known). [rad/s], [deg]
     notes
-        Caveats for the user.
+        Caveats for the user (a :class:`~parsers.TimedText` where a caveat names times; the JSON
+        carries its text on t = 0).
     alternatives
         The same fit about the other assumed references (regulation fallback: the slower and the
         faster one, :func:`fit_pilot_regulation`); what is derived from the parameters, such as the
@@ -130,7 +132,7 @@ class PilotModelFit:
     sample_rate_hz: float = 0.0
     crossover_rad_s: float | None = None
     phase_margin_deg: float | None = None
-    notes: tuple[str, ...] = field(default=())
+    notes: tuple[str | TimedText, ...] = field(default=())
     alternatives: tuple[PilotParams, ...] = field(default=())
 
     def with_loop(self, crossover_rad_s: float | None, phase_margin_deg: float | None) -> PilotModelFit:
@@ -157,7 +159,7 @@ class PilotModelFit:
             "covariance": [list(r) for r in self.covariance],
             "forcing_rad_s": list(self.forcing_rad_s),
             "sample_rate_hz": self.sample_rate_hz,
-            "notes": list(self.notes),
+            "notes": [str(n) for n in self.notes],
             "alternatives": [
                 {"kp": a.kp, "tl_s": a.tl_s, "ti_s": a.ti_s, "tau_s": a.tau_s} for a in self.alternatives
             ],
