@@ -251,3 +251,15 @@ def test_stick_sense_of_a_tied_vote_is_not_told() -> None:
         estimate_stick_sign(SampledSignal(t[first], cmd[first]), SampledSignal(t[first], att[first]))
         == 1.0
     )
+
+
+def test_a_stick_with_no_valid_sample_is_no_stick_recorded(pio_record: LogRecord) -> None:
+    """RC values of 0 or 'unused' throughout (the readers make them NaN): no stick was recorded,
+    which is not a pilot who never moved it."""
+    s = pio_record.signals["stick_pitch"]
+    empty = Signal("stick_pitch", s.time_s, np.full_like(s.values, np.nan), "1", "x")
+    rec = LogRecord(file="x", format="csv", signals={**pio_record.signals, "stick_pitch": empty})
+    r = detect_in_record(rec)
+    assert not r.supported
+    assert "no stick was recorded" in r.reason
+    assert "never moves" not in r.reason
