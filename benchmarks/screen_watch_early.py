@@ -401,6 +401,24 @@ def features_table(sessions: list[Any], relaxed: EarlyRule, late_cycles: float =
     return "\n".join(lines)
 
 
+def recorded(args: argparse.Namespace, record: Any) -> list[Any]:
+    """The tuning set's records: read from ``args.load``, or each session of the plan
+    (``args.sessions``, ``args.tune_even``) simulated and replayed through ``record`` (a tlog's
+    path to its record), written to ``args.save`` when given."""
+    if args.load:
+        return list(pickle.loads(args.load.read_bytes()))
+    sessions = []
+    plan = eval_watch._tuning_plan(eval_watch.TUNING_SEED, args)
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, (seed, index) in enumerate(plan):
+            sessions.append(record(eval_watch.session_tlog(index, seed, Path(tmp))))
+            if (k + 1) % 10 == 0:
+                print(f"  {k + 1} sessions", file=sys.stderr)
+    if args.save:
+        args.save.write_bytes(pickle.dumps(sessions))
+    return sessions
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -430,18 +448,7 @@ def main(argv: list[str] | None = None) -> int:
         "growth and a consistent frequency) added to the default rule",
     )
     args = ap.parse_args(argv)
-    if args.load:
-        sessions = pickle.loads(args.load.read_bytes())
-    else:
-        sessions = []
-        plan = eval_watch._tuning_plan(eval_watch.TUNING_SEED, args)
-        with tempfile.TemporaryDirectory() as tmp:
-            for k, (seed, index) in enumerate(plan):
-                sessions.append(record_session(eval_watch.session_tlog(index, seed, Path(tmp))))
-                if (k + 1) % 10 == 0:
-                    print(f"  {k + 1} sessions", file=sys.stderr)
-        if args.save:
-            args.save.write_bytes(pickle.dumps(sessions))
+    sessions = recorded(args, record_session)
     print(
         "| rule | offline episodes warned | median latency [cycles] | 10 % | 90 % | "
         "false warnings (clusters) | calm sessions with a warning |"

@@ -30,9 +30,7 @@ from __future__ import annotations
 
 import argparse
 import math
-import pickle
 import sys
-import tempfile
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -268,18 +266,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--load", type=Path, help="read a record written by --save instead of replaying")
     ap.add_argument("--rules", nargs="+", default=["3,1,1"], metavar="AMPLITUDE,OPEN_PREV,STICK_GROWTH")
     args = ap.parse_args(argv)
-    if args.load:
-        sessions = pickle.loads(args.load.read_bytes())
-    else:
-        sessions = []
-        plan = eval_watch._tuning_plan(eval_watch.TUNING_SEED, args)
-        with tempfile.TemporaryDirectory() as tmp:
-            for k, (seed, index) in enumerate(plan):
-                sessions.append(record_session(eval_watch.session_tlog(index, seed, Path(tmp))))
-                if (k + 1) % 10 == 0:
-                    print(f"  {k + 1} sessions", file=sys.stderr)
-        if args.save:
-            args.save.write_bytes(pickle.dumps(sessions))
+    sessions = screen.recorded(args, record_session)
     print(
         "| rule | edge | offline episodes warned | median latency [cycles] | 10 % | 90 % | "
         "false warnings (clusters) | calm sessions with a warning |"
