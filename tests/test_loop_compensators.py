@@ -200,3 +200,14 @@ def test_the_frequency_domain_loop_takes_a_compensators_describing_function(pape
     half = open_loop_function(paper, use_pcd=False, compensator=CommandGain(0.5))(w)
     slow = dataclasses.replace(paper.pilot, kp=0.5 * paper.pilot.kp)
     np.testing.assert_allclose(half, open_loop_function(paper, use_pcd=False, pilot=slow)(w), rtol=1e-14)
+
+
+def test_an_optimised_pcd_at_the_search_bounds_says_so() -> None:
+    """The paper's PCD lies inside the optimiser's 0.01-2 s; one at both edges (the sample's
+    answer, T1 2 s and T2 0.01 s) is the search's edge, and the corrector's note says it."""
+    from pio_inspect.loop.pcd import PAPER_PCD, PCD, at_search_bounds
+
+    assert at_search_bounds(PAPER_PCD) == ""
+    edge = at_search_bounds(PCD(t1_s=2.0, t2_s=0.01, k=1.0))
+    assert "T1 and T2 at the search's bounds (0.01-2 s)" in edge
+    assert at_search_bounds(PCD(t1_s=2.0, t2_s=0.35, k=1.0)).startswith("; T1 at")

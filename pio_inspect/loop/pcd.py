@@ -164,4 +164,24 @@ def _setup_optimised(setting: LoopSetting) -> tuple[PCD, str]:
     opt = setting.optimised if setting.optimised_searched else optimised_pcd(config)
     if opt is None:
         raise NotApplicableError("eq. (5) has no feasible loop for this vehicle")
-    return opt, "T1, T2 from eq. (5) for this vehicle and actuator"
+    return opt, "T1, T2 from eq. (5) for this vehicle and actuator" + at_search_bounds(opt)
+
+
+def at_search_bounds(pcd: PCD) -> str:
+    """``"; T1 and T2 at the search's bounds ..."`` where the optimised PCD's time constants sit at
+    the optimiser's bounds (:class:`pio_inspect.optimise.OptimiseBounds`: the optimum may lie
+    beyond them, so the corrector is the search's edge, not shown to be the best); "" inside."""
+    from ..optimise import OptimiseBounds
+
+    bounds = OptimiseBounds()
+    at = [
+        name
+        for name, value, edges in (("T1", pcd.t1_s, bounds.t1_s), ("T2", pcd.t2_s, bounds.t2_s))
+        if any(abs(value - edge) <= 1e-3 * max(abs(edge), 1e-2) for edge in edges)
+    ]
+    if not at:
+        return ""
+    return (
+        f"; {' and '.join(at)} at the search's bounds ({bounds.t1_s[0]:g}-{bounds.t1_s[1]:g} s): "
+        "the best may lie beyond"
+    )
