@@ -128,7 +128,7 @@ def headline(
     unexamined = events_not_examined(events, events_missing)
     tail = f"; flight events not examined: {unexamined}" if unexamined else ""
     if episodes:
-        in_loop = [e for e in episodes if oscillation_name(e, axis) == "PIO"]
+        in_loop = [e for e in episodes if not mode_qualifier(e.mode, axis)]
         if in_loop:
             big = max(in_loop, key=lambda e: e.amplitude_deg)
             n = len(in_loop)

@@ -730,8 +730,9 @@ def fit_pilot_regulation(
     omega = np.geomspace(*CONFIDENCE_BAND_RAD_S, 25)
     noise_db, noise_deg = response_std(nominal.params, cov0, omega)
     db0, deg0 = _gain_phase(nominal.params, omega)
-    sys_db = np.mean([(_gain_phase(o.params, omega)[0] - db0) ** 2 for o in others], axis=0)
-    sys_deg = np.mean([(_gain_phase(o.params, omega)[1] - deg0) ** 2 for o in others], axis=0)
+    each = [_gain_phase(o.params, omega) for o in others]
+    sys_db = np.mean([(db - db0) ** 2 for db, _ in each], axis=0)
+    sys_deg = np.mean([(deg - deg0) ** 2 for _, deg in each], axis=0)
     sd_db = float(np.sqrt(noise_db**2 + sys_db).max())
     sd_deg = float(np.sqrt(noise_deg**2 + sys_deg).max())
     kps = [f.params.kp for f in (nominal, *others)]
