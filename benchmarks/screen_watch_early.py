@@ -401,6 +401,19 @@ def features_table(sessions: list[Any], relaxed: EarlyRule, late_cycles: float =
     return "\n".join(lines)
 
 
+def tuning_arguments(ap: argparse.ArgumentParser, rules: list[str], metavar: str) -> None:
+    """The screens' shared options: the tuning set, the record's file, the rules to score."""
+    ap.add_argument(
+        "--sessions", type=int, default=80, help=f"indices 0..N-1 of seed {eval_watch.TUNING_SEED}"
+    )
+    ap.add_argument(
+        "--tune-even", type=int, default=20, metavar="M", help="and M even indices of the held-out seed"
+    )
+    ap.add_argument("--save", type=Path, help="write the record (pickle)")
+    ap.add_argument("--load", type=Path, help="read a record written by --save instead of replaying")
+    ap.add_argument("--rules", nargs="+", default=rules, metavar=metavar)
+
+
 def recorded(args: argparse.Namespace, record: Any) -> list[Any]:
     """The tuning set's records: read from ``args.load``, or each session of the plan
     (``args.sessions``, ``args.tune_even``) simulated and replayed through ``record`` (a tlog's
@@ -421,20 +434,7 @@ def recorded(args: argparse.Namespace, record: Any) -> list[Any]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--sessions", type=int, default=80, help=f"indices 0..N-1 of seed {eval_watch.TUNING_SEED}"
-    )
-    ap.add_argument(
-        "--tune-even", type=int, default=20, metavar="M", help="and M even indices of the held-out seed"
-    )
-    ap.add_argument("--save", type=Path, help="write the record (pickle)")
-    ap.add_argument("--load", type=Path, help="read a record written by --save instead of replaying")
-    ap.add_argument(
-        "--rules",
-        nargs="+",
-        default=["2.5,0,0", "3,1,1"],
-        metavar="AMPLITUDE,OPEN_PREV,STICK_GROWTH[,STEP[,WEAK]]",
-    )
+    tuning_arguments(ap, ["2.5,0,0", "3,1,1"], "AMPLITUDE,OPEN_PREV,STICK_GROWTH[,STEP[,WEAK]]")
     ap.add_argument(
         "--features",
         metavar="AMPLITUDE,OPEN_PREV,STICK_GROWTH",

@@ -43,7 +43,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-import eval_watch  # noqa: E402
 import screen_watch_early as screen  # noqa: E402
 
 from parsers import read_log  # noqa: E402
@@ -256,15 +255,7 @@ def views(sessions: list[Session]) -> dict[str, list[Any]]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--sessions", type=int, default=80, help=f"indices 0..N-1 of seed {eval_watch.TUNING_SEED}"
-    )
-    ap.add_argument(
-        "--tune-even", type=int, default=20, metavar="M", help="and M even indices of the held-out seed"
-    )
-    ap.add_argument("--save", type=Path, help="write the record (pickle)")
-    ap.add_argument("--load", type=Path, help="read a record written by --save instead of replaying")
-    ap.add_argument("--rules", nargs="+", default=["3,1,1"], metavar="AMPLITUDE,OPEN_PREV,STICK_GROWTH")
+    screen.tuning_arguments(ap, ["3,1,1"], "AMPLITUDE,OPEN_PREV,STICK_GROWTH")
     args = ap.parse_args(argv)
     sessions = screen.recorded(args, record_session)
     print(
